@@ -1,0 +1,88 @@
+cmake_minimum_required(VERSION 3.25)
+project(daa VERSION 0.1.0 DESCRIPTION "Detect-and-avoid image kernels on every accelerator" LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(DAA_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(DAA_BUILD_TESTS "Build the test suite" ON)
+
+include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings for our own targets only (-Wno-restrict: GCC 12 false positives in std::string).
+add_library(daa_warnings INTERFACE)
+target_compile_options(daa_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-missing-field-initializers -Wno-restrict
+                       $<$<BOOL:${DAA_WERROR}>:-Werror>)
+
+# ---------------------------------------------------------------- the library
+add_library(daa_core SHARED
+  host/src/error.cpp
+  host/src/image.cpp
+  host/src/kernels.cpp
+  host/src/validate.cpp
+  host/src/context.cpp
+  host/src/pipeline.cpp
+  host/src/registry.cpp
+  host/src/io.cpp
+  host/src/io_flow.cpp
+  host/src/synth.cpp
+  backends/reference/reference_backend.cpp
+  backends/reference/morph.cpp
+  backends/reference/select.cpp
+  backends/reference/fit.cpp
+  backends/reference/horn_schunck.cpp
+)
+add_library(daa::daa ALIAS daa_core)
+set_target_properties(daa_core PROPERTIES OUTPUT_NAME daa VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                      CXX_VISIBILITY_PRESET default)
+target_include_directories(daa_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/host/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(daa_core PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
+target_link_libraries(daa_core PRIVATE daa_warnings ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
+                      Threads::Threads)
+
+# ---------------------------------------------------------------- accelerated backends
+# Each backend folder adds its sources to daa_core, defines DAA_WITH_<NAME>=1 on it and
+# exposes option DAA_WITH_<NAME> (ON when its dependencies are found).
+foreach(backend opencl vulkan halide)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/backends/${backend}/CMakeLists.txt)
+    add_subdirectory(backends/${backend})
+  endif()
+endforeach()
+
+# ---------------------------------------------------------------- the daa tool
+add_executable(daa_tool
+  host/cli/main.cpp
+  host/cli/cli_util.cpp
+  host/cli/cmd_info.cpp
+  host/cli/cmd_morph.cpp
+  host/cli/cmd_candidates.cpp
+  host/cli/cmd_fit.cpp
+  host/cli/cmd_flow.cpp
+  host/cli/cmd_synth.cpp
+  host/cli/cmd_demo.cpp
+)
+set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
+target_link_libraries(daa_tool PRIVATE daa_core daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+
+# ---------------------------------------------------------------- install and package
+include(cmake/install.cmake)
+
+if(DAA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,138 @@
+// backends/backend.h - the internal interface every backend implements.
+//
+// The host (host/src) validates every argument once; a backend receives only valid work on
+// buffers it allocated itself. Nothing here is part of the public API.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "daa/context.h"
+#include "daa/error.h"
+#include "daa/image.h"
+#include "daa/kernels.h"
+
+namespace daa::detail {
+
+/// A device-resident image. Backends derive from it to hold their handles.
+struct Buffer {
+  PixelType type = PixelType::u8;
+  int width = 0;
+  int height = 0;
+  virtual ~Buffer() = default;
+  std::size_t bytes() const {
+    return pixel_size(type) * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  }
+};
+
+/// K2 as a backend sees it: thresholds already converted to the map's own units so that
+/// every backend compares exactly the same way. A pixel passes iff R > threshold_int
+/// (u8/u16 maps) or R > threshold_f32 (f32 maps); both tests equal f(R) > T exactly.
+struct SelectArgs {
+  std::int64_t threshold_int = 0;
+  float threshold_f32 = 0.0f;
+  int radius = 1;
+  int max_count = 1;
+};
+
+/// A K2 result before the host normalises the response: R in the map's units.
+struct RawCandidate {
+  int x = 0;
+  int y = 0;
+  double response = 0.0;
+};
+
+/// Host-side K3 templates: the 1-D Gaussians exp(-t^2 / (2 sigma_k^2)) for t in [-2r, 2r],
+/// row k at offset k * (4r + 1). Backends upload them once per plan.
+struct FitTemplates {
+  FitParams params;
+  std::vector<double> sigmas;  ///< the grid, sigma_count values
+  std::vector<double> g;       ///< sigma_count x (4r + 1)
+  int span() const { return 4 * params.r + 1; }
+};
+
+/// K4 as a backend sees it; u and v already hold the initial flow.
+struct FlowArgs {
+  FlowParams params;
+  Buffer* magnitude = nullptr;  ///< f32, when asked for
+  Buffer* mask = nullptr;       ///< u8, when asked for
+};
+
+/// Capability limits the host checks before it calls a backend.
+struct Limits {
+  std::size_t max_buffer_bytes = SIZE_MAX;  ///< largest single buffer
+};
+
+/// A frame pipeline's backend state. The default one (make_default_pipeline) composes the
+/// backend's kernels; device backends override it to keep everything on the device.
+class PipelineImpl {
+ public:
+  virtual ~PipelineImpl() = default;
+  virtual FrameResult run(ConstImageView frame, const Buffer* mask) = 0;
+  virtual std::size_t device_bytes_beyond_input() const = 0;
+  PipelineConfig config;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+
+  virtual std::string name() const = 0;
+  virtual DeviceInfo device() const = 0;
+  virtual Limits limits() const { return {}; }
+  /// False once the device is lost.
+  virtual bool usable() const { return true; }
+
+  virtual std::unique_ptr<Buffer> allocate(PixelType type, int width, int height) = 0;
+  virtual void upload(ConstImageView src, Buffer& dst) = 0;
+  virtual void download(const Buffer& src, ImageView dst) = 0;
+
+  /// K1: bright/dark have in's type and size.
+  virtual void morph(const Buffer& in, Buffer& bright, Buffer& dark, const MorphParams& p) = 0;
+  /// K2: SPEC order, at most max_count. mask is u8 of R's size or null.
+  virtual std::vector<RawCandidate> select(const Buffer& response, const Buffer* mask,
+                                           const SelectArgs& args) = 0;
+  /// K3 plan: backends may upload the templates here; the default keeps them on the host.
+  virtual std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const FitTemplates> t) {
+    return t;
+  }
+  /// K3: one fit per point, points inside the frame.
+  virtual std::vector<Fit> fit(const Buffer& frame, std::span<const Point> at,
+                               const FitTemplates& templates, const void* plan) = 0;
+  /// K4: u, v (f32) hold the initial flow on entry and the result on return.
+  virtual void horn_schunck(const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v,
+                            const FlowArgs& args) = 0;
+
+  /// A pipeline for `config`; the default composes the kernels above.
+  virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);
+};
+
+/// The pipeline every backend gets unless it overrides make_pipeline: K1 into two maps,
+/// K2 on each, K3 on the frame, all through the backend's own calls and buffers.
+std::unique_ptr<PipelineImpl> make_default_pipeline(Backend& backend, const PipelineConfig& config);
+
+/// Builds the templates of a (valid) parameter set.
+std::shared_ptr<const FitTemplates> make_fit_templates(const FitParams& params);
+
+/// Converts a K2 threshold in f(R) units to the map's own units (see SelectArgs).
+SelectArgs make_select_args(PixelType type, const SelectParams& params);
+
+/// One row of the backend registry (DESIGN.md): name, can it run here (and why not), open.
+struct BackendEntry {
+  std::string name;
+  int priority = 0;  ///< "auto" picks the available backend with the highest priority
+  /// Returns the devices; throws daa::Error(unsupported) with the reason when unavailable.
+  std::function<std::vector<DeviceInfo>()> probe;
+  /// Opens the backend on the device `selector` names ("" = default, "N" or a substring).
+  std::function<std::unique_ptr<Backend>(const std::string& selector)> open;
+};
+
+/// The one table of backends built into this library.
+const std::vector<BackendEntry>& registry();
+
+}  // namespace daa::detail

@@ -1,0 +1,99 @@
+// backends/reference/reference_backend.cpp - buffers in host memory, kernels from this folder.
+#include <algorithm>
+#include <cmath>
+
+#include "reference.h"
+
+namespace daa::reference {
+namespace {
+
+struct HostBuffer final : detail::Buffer {
+  std::vector<unsigned char> bytes;
+  ConstImageView view() const { return ConstImageView(bytes.data(), type, width, height, width); }
+  ImageView view() { return ImageView(bytes.data(), type, width, height, width); }
+};
+
+const HostBuffer& host(const detail::Buffer& b) { return static_cast<const HostBuffer&>(b); }
+HostBuffer& host(detail::Buffer& b) { return static_cast<HostBuffer&>(b); }
+
+class ReferenceBackend final : public detail::Backend {
+ public:
+  std::string name() const override { return "reference"; }
+  DeviceInfo device() const override { return {"host cpu (scalar reference)", "", DAA_VERSION_STRING, "cpu"}; }
+
+  std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
+    auto b = std::make_unique<HostBuffer>();
+    b->type = type;
+    b->width = width;
+    b->height = height;
+    b->bytes.resize(b->Buffer::bytes());
+    return b;
+  }
+  void upload(ConstImageView src, detail::Buffer& dst) override { copy_image(src, host(dst).view()); }
+  void download(const detail::Buffer& src, ImageView dst) override { copy_image(host(src).view(), dst); }
+
+  void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
+    reference::morph(host(in).view(), host(bright).view(), host(dark).view(), p.w);
+  }
+
+  std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
+                                           const detail::SelectArgs& args) override {
+    ConstImageView m;
+    if (mask) m = host(*mask).view();
+    return reference::select(host(response).view(), mask ? &m : nullptr, args);
+  }
+
+  std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
+                       const void*) override {
+    std::vector<Fit> out;
+    out.reserve(at.size());
+    for (const Point& p : at) out.push_back(reference::fit(host(frame).view(), p, t));
+    return out;
+  }
+
+  void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
+                    const detail::FlowArgs& args) override {
+    reference::horn_schunck(host(i1).view(), host(i2).view(), host(u).view(), host(v).view(), args.params);
+    const auto& uu = host(u);
+    const auto& vv = host(v);
+    const std::size_t n = static_cast<std::size_t>(u.width) * u.height;
+    const float* pu = reinterpret_cast<const float*>(uu.bytes.data());
+    const float* pv = reinterpret_cast<const float*>(vv.bytes.data());
+    for (std::size_t i = 0; i < n; ++i) {
+      const float m2 = pu[i] * pu[i] + pv[i] * pv[i];
+      if (args.magnitude) reinterpret_cast<float*>(host(*args.magnitude).bytes.data())[i] = m2;
+      if (args.mask) host(*args.mask).bytes[i] = m2 > args.params.tau ? 255 : 0;
+    }
+  }
+};
+
+}  // namespace
+
+double intensity(ConstImageView image, int x, int y) {
+  switch (image.type) {
+    case PixelType::u8: return image.row<std::uint8_t>(y)[x] / 255.0;
+    case PixelType::u16: return image.row<std::uint16_t>(y)[x] / 65535.0;
+    case PixelType::f32: return image.row<float>(y)[x];
+  }
+  return 0.0;
+}
+
+double intensity_clamped(ConstImageView image, int x, int y) {
+  return intensity(image, std::clamp(x, 0, image.width - 1), std::clamp(y, 0, image.height - 1));
+}
+
+detail::BackendEntry registry_entry() {
+  detail::BackendEntry e;
+  e.name = "reference";
+  e.priority = 0;
+  e.probe = [] { return std::vector<DeviceInfo>{ReferenceBackend().device()}; };
+  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
+    if (!selector.empty() && selector != "0" && selector != "cpu")
+      throw Error(ErrorCategory::invalid_argument,
+                  "device = '" + selector + "' is unknown for backend 'reference' (its one device is 0, 'cpu')");
+    return std::make_unique<ReferenceBackend>();
+  };
+  return e;
+}
+
+}  // namespace daa::reference

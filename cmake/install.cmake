@@ -1,0 +1,23 @@
+# Installs headers, the library, the daa tool, a CMake package (find_package(daa) gives
+# daa::daa) and a pkg-config file.
+include(CMakePackageConfigHelpers)
+
+install(TARGETS daa_core EXPORT daaTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS daa_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY host/include/daa DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT daaTargets NAMESPACE daa:: FILE daaTargets.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
+set_target_properties(daa_core PROPERTIES EXPORT_NAME daa)
+
+configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/daaConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/daaConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/daaConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
+
+configure_file(${CMAKE_CURRENT_LIST_DIR}/daa.pc.in ${CMAKE_CURRENT_BINARY_DIR}/daa.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daa.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

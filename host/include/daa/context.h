@@ -1,0 +1,235 @@
+// daa/context.h - contexts, device-resident images, kernel calls, plans and streams.
+#pragma once
+
+#include <future>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "daa/image.h"
+#include "daa/kernels.h"
+
+namespace daa {
+
+class Image;
+
+namespace detail {
+class Backend;
+struct Buffer;
+struct ContextState;
+class PipelineImpl;
+/// Internal: the backend buffer behind an image (for backends, tests and tools).
+Buffer& buffer_of(const Image& image);
+}  // namespace detail
+
+/// One device a backend can run on.
+struct DeviceInfo {
+  std::string name;    ///< e.g. "cpu (scalar reference)", "pthread-AMD EPYC ..."
+  std::string vendor;
+  std::string driver;  ///< driver or runtime version
+  std::string type;    ///< "cpu", "gpu", "dsp", ...
+};
+
+/// One entry of the backend registry, as seen on this machine.
+struct BackendInfo {
+  std::string name;    ///< "reference", "opencl", "vulkan", "halide", ...
+  bool available = false;
+  std::string reason;  ///< why it cannot run here (empty when available)
+  std::vector<DeviceInfo> devices;
+};
+
+/// Every backend this build knows, with whether it can run here and why not.
+std::vector<BackendInfo> list_backends();
+
+/// The library version, "MAJOR.MINOR.PATCH".
+const char* version();
+
+/// A device-resident image owned by one Context. Cheap to copy (shared handle). Passing it
+/// to another context is an error.
+class Image {
+ public:
+  Image() = default;
+  PixelType type() const;
+  int width() const;
+  int height() const;
+  bool valid() const { return buffer_ != nullptr; }
+
+ private:
+  friend class Context;
+  friend class FramePipeline;
+  friend detail::Buffer& detail::buffer_of(const Image& image);
+  std::shared_ptr<detail::Buffer> buffer_;
+  std::shared_ptr<detail::ContextState> owner_;
+};
+
+/// K1 outputs: the bright-on-dark map M+ and the dark-on-bright map M-.
+struct MorphMaps {
+  Image bright;
+  Image dark;
+};
+
+/// K4 outputs (magnitude and mask only when asked for).
+struct FlowResult {
+  Image u;
+  Image v;
+  Image magnitude;  ///< f32 |w|^2, when FlowParams::want_magnitude
+  Image mask;       ///< u8 0/255, when FlowParams::want_mask
+};
+
+/// Configuration of a K1 -> K2 -> K3 frame pipeline, fixed when the plan is made.
+struct PipelineConfig {
+  int width = 0;
+  int height = 0;
+  PixelType type = PixelType::u8;
+  MorphParams morph;
+  bool bright = true;  ///< select on M+
+  bool dark = true;    ///< select on M-
+  SelectParams select;
+  FitParams fit;
+};
+
+/// Per-stage wall-clock times of one frame, in milliseconds.
+struct StageTimes {
+  double upload_ms = 0, morph_ms = 0, select_ms = 0, fit_ms = 0, total_ms = 0;
+};
+
+/// What a frame pipeline returns: only candidates and their fits, never full maps.
+struct FrameResult {
+  std::vector<Candidate> candidates;  ///< bright ones first, then dark, each in K2 order
+  std::vector<Fit> fits;              ///< fits[i] belongs to candidates[i]
+  StageTimes times;
+};
+
+class FrameStream;
+
+/// A K1 -> K2 -> K3 plan for one frame size: buffers and templates are made once; run()
+/// only submits work. Move-only; belongs to the context that made it.
+class FramePipeline {
+ public:
+  FramePipeline();
+  FramePipeline(FramePipeline&&) noexcept;
+  FramePipeline& operator=(FramePipeline&&) noexcept;
+  ~FramePipeline();
+
+  const PipelineConfig& config() const;
+  /// Runs one frame (size and type as configured). `mask`, if given, is a u8 image of the
+  /// frame's size on the same context; pixels where it is 0 are never candidates.
+  FrameResult run(ConstImageView frame, const Image* mask = nullptr);
+  /// Device bytes the pipeline holds beyond its input frame (for the memory budget).
+  std::size_t device_bytes_beyond_input() const;
+
+ private:
+  friend class Context;
+  friend class FrameStream;
+  std::unique_ptr<detail::PipelineImpl> impl_;
+  std::shared_ptr<detail::ContextState> owner_;
+};
+
+/// An in-order stream of frames through one pipeline. submit() takes a copy of nothing: the
+/// caller keeps `frame` alive and unchanged until its future is ready. Backends that can
+/// overlap upload and compute do so; others complete each frame inside submit().
+class FrameStream {
+ public:
+  explicit FrameStream(FramePipeline& pipeline, const Image* mask = nullptr);
+  ~FrameStream();
+  FrameStream(const FrameStream&) = delete;
+  FrameStream& operator=(const FrameStream&) = delete;
+
+  /// Queues one frame; the future delivers its result (or its daa::Error).
+  std::future<FrameResult> submit(ConstImageView frame);
+  /// Waits until every submitted frame has completed.
+  void finish();
+
+ private:
+  FramePipeline& pipeline_;
+  const Image* mask_;
+  std::vector<std::future<FrameResult>> pending_;
+};
+
+/// Precomputed K3 templates for one parameter set (SPEC: once per grid, never per candidate).
+class FitPlan {
+ public:
+  FitPlan() = default;
+  const FitParams& params() const { return params_; }
+
+ private:
+  friend class Context;
+  FitParams params_;
+  std::shared_ptr<const void> impl_;
+  std::shared_ptr<detail::ContextState> owner_;
+};
+
+/// A context: one backend on one device. Use from one thread at a time; open one context
+/// per camera or device to run in parallel.
+class Context {
+ public:
+  /// Opens a backend by name: "reference", "opencl", "opencl:1", "vulkan:llvmpipe", ...
+  /// "auto" (or "") picks $DAA_BACKEND when set, else the fastest available backend.
+  static Context open(std::string_view spec = "auto");
+
+  Context(Context&&) noexcept;
+  Context& operator=(Context&&) noexcept;
+  ~Context();
+
+  /// The backend's registry name, e.g. "reference".
+  std::string backend_name() const;
+  /// The device this context runs on.
+  DeviceInfo device() const;
+  /// False once the device has been lost; every later call then throws ErrorCategory::device.
+  bool usable() const;
+
+  // ---- device-resident images
+  /// A new uninitialised device image.
+  Image create_image(PixelType type, int width, int height);
+  /// Copies host pixels to a new device image (f32 pixels must be finite).
+  Image upload(ConstImageView src);
+  /// Copies host pixels into an existing device image of the same type and size.
+  void upload(ConstImageView src, Image& dst);
+  /// Copies a device image into caller memory of the same type and size.
+  void download(const Image& src, ImageView dst);
+  /// Copies a device image into a new host image.
+  HostImage download(const Image& src);
+
+  // ---- K1
+  /// M+ and M- of `in`, each of the input's pixel type.
+  MorphMaps morph(const Image& in, const MorphParams& params = {});
+  /// Same into existing images (same type and size as `in`).
+  void morph(const Image& in, Image& bright, Image& dark, const MorphParams& params = {});
+
+  // ---- K2
+  /// Candidates of one response map in SPEC order, at most params.max_count. `mask`, if
+  /// given, is a u8 image of the map's size.
+  std::vector<Candidate> select(const Image& response, Polarity polarity,
+                                const SelectParams& params = {}, const Image* mask = nullptr);
+
+  // ---- K3
+  /// Templates for `params`, made once and reused for every call.
+  FitPlan make_fit_plan(const FitParams& params = {});
+  /// Fits one window around each position (positions must lie inside the frame).
+  std::vector<Fit> fit(const Image& frame, std::span<const Point> at, const FitPlan& plan);
+  std::vector<Fit> fit(const Image& frame, std::span<const Point> at, const FitParams& params = {});
+  std::vector<Fit> fit(const Image& frame, std::span<const Candidate> at, const FitPlan& plan);
+
+  // ---- K4
+  /// Horn-Schunck flow from i1 to i2 (same size and type). `init_u`/`init_v`, if given, are
+  /// f32 images of that size holding the initial flow (default zero).
+  FlowResult horn_schunck(const Image& i1, const Image& i2, const FlowParams& params = {},
+                          const Image* init_u = nullptr, const Image* init_v = nullptr);
+
+  // ---- plans
+  /// A K1 -> K2 -> K3 pipeline for one frame size.
+  FramePipeline make_pipeline(const PipelineConfig& config);
+
+  /// Internal: the backend behind this context (for the library's own tools and tests).
+  detail::Backend& backend();
+
+ private:
+  Context() = default;
+  std::shared_ptr<detail::ContextState> state_;
+  void check_owner(const Image& image, const char* argument) const;
+};
+
+}  // namespace daa

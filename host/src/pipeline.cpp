@@ -1,0 +1,152 @@
+// host/src/pipeline.cpp - the K1 -> K2 -> K3 frame pipeline and the frame stream.
+#include <chrono>
+
+#include "context_state.h"
+#include "daa/context.h"
+#include "validate.h"
+
+namespace daa {
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// The pipeline every backend gets unless it overrides make_pipeline: buffers made once,
+/// each frame runs through the backend's own kernels without leaving the device except
+/// for the candidate list.
+class DefaultPipeline final : public detail::PipelineImpl {
+ public:
+  DefaultPipeline(detail::Backend& backend, const PipelineConfig& cfg) : backend_(backend) {
+    config = cfg;
+    frame_ = backend.allocate(cfg.type, cfg.width, cfg.height);
+    bright_ = backend.allocate(cfg.type, cfg.width, cfg.height);
+    dark_ = backend.allocate(cfg.type, cfg.width, cfg.height);
+    templates_ = detail::make_fit_templates(cfg.fit);
+    fit_plan_ = backend.make_fit_plan(templates_);
+    select_args_ = detail::make_select_args(cfg.type, cfg.select);
+  }
+
+  FrameResult run(ConstImageView frame, const detail::Buffer* mask) override {
+    using clock = std::chrono::steady_clock;
+    FrameResult out;
+    const auto t0 = clock::now();
+    backend_.upload(frame, *frame_);
+    out.times.upload_ms = ms_since(t0);
+    auto t = clock::now();
+    backend_.morph(*frame_, *bright_, *dark_, config.morph);
+    out.times.morph_ms = ms_since(t);
+    t = clock::now();
+    const double scale = pixel_scale(config.type);
+    for (Polarity pol : {Polarity::bright, Polarity::dark}) {
+      if ((pol == Polarity::bright && !config.bright) || (pol == Polarity::dark && !config.dark)) continue;
+      const auto raw = backend_.select(pol == Polarity::bright ? *bright_ : *dark_, mask, select_args_);
+      for (const auto& c : raw) out.candidates.push_back(Candidate{c.x, c.y, c.response / scale, pol});
+    }
+    out.times.select_ms = ms_since(t);
+    t = clock::now();
+    std::vector<Point> points;
+    points.reserve(out.candidates.size());
+    for (const auto& c : out.candidates) points.push_back(Point{c.x, c.y});
+    if (!points.empty()) out.fits = backend_.fit(*frame_, points, *templates_, fit_plan_.get());
+    out.times.fit_ms = ms_since(t);
+    out.times.total_ms = ms_since(t0);
+    return out;
+  }
+
+  std::size_t device_bytes_beyond_input() const override { return bright_->bytes() + dark_->bytes(); }
+
+ private:
+  detail::Backend& backend_;
+  std::unique_ptr<detail::Buffer> frame_, bright_, dark_;
+  std::shared_ptr<const detail::FitTemplates> templates_;
+  std::shared_ptr<const void> fit_plan_;
+  detail::SelectArgs select_args_;
+};
+}  // namespace
+
+namespace detail {
+std::unique_ptr<PipelineImpl> make_default_pipeline(Backend& backend, const PipelineConfig& config) {
+  return std::make_unique<DefaultPipeline>(backend, config);
+}
+std::unique_ptr<PipelineImpl> Backend::make_pipeline(const PipelineConfig& config) {
+  return make_default_pipeline(*this, config);
+}
+}  // namespace detail
+
+FramePipeline::FramePipeline() = default;
+FramePipeline::FramePipeline(FramePipeline&&) noexcept = default;
+FramePipeline& FramePipeline::operator=(FramePipeline&&) noexcept = default;
+FramePipeline::~FramePipeline() = default;
+
+const PipelineConfig& FramePipeline::config() const {
+  if (!impl_) detail::fail("pipeline is empty (make it with Context::make_pipeline)");
+  return impl_->config;
+}
+
+FrameResult FramePipeline::run(ConstImageView frame, const Image* mask) {
+  const PipelineConfig& cfg = config();
+  detail::check_view("frame", frame);
+  if (frame.type != cfg.type || frame.width != cfg.width || frame.height != cfg.height)
+    detail::fail("frame is " + detail::describe(frame) + ", the pipeline was planned for " + to_string(cfg.type) +
+                 " " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
+  detail::check_finite("frame", frame);
+  if (mask) {
+    if (!mask->valid()) detail::fail("mask is an empty image");
+    if (mask->owner_ != owner_) detail::fail("mask belongs to another context");
+    if (mask->type() != PixelType::u8 || mask->width() != cfg.width || mask->height() != cfg.height)
+      detail::fail("mask is " + std::string(to_string(mask->type())) + " " + std::to_string(mask->width()) + "x" +
+                   std::to_string(mask->height()) + ", must be u8 " + std::to_string(cfg.width) + "x" +
+                   std::to_string(cfg.height));
+  }
+  if (!owner_->backend->usable())
+    throw Error(ErrorCategory::device, "context '" + owner_->name + "' has lost its device; open a new context");
+  return impl_->run(frame, mask ? mask->buffer_.get() : nullptr);
+}
+
+std::size_t FramePipeline::device_bytes_beyond_input() const {
+  config();
+  return impl_->device_bytes_beyond_input();
+}
+
+FramePipeline Context::make_pipeline(const PipelineConfig& config) {
+  detail::check_size("config.width", config.width, "config.height", config.height);
+  if (config.type != PixelType::u8 && config.type != PixelType::u16 && config.type != PixelType::f32)
+    detail::fail("config.type = " + std::to_string(static_cast<int>(config.type)) + " is not a pixel type");
+  detail::check_params(config.morph);
+  detail::check_params(config.select);
+  detail::check_params(config.fit);
+  if (!config.bright && !config.dark) detail::fail("config: at least one of bright and dark must be selected");
+  FramePipeline p;
+  p.impl_ = state_->backend->make_pipeline(config);
+  p.owner_ = state_;
+  return p;
+}
+
+FrameStream::FrameStream(FramePipeline& pipeline, const Image* mask) : pipeline_(pipeline), mask_(mask) {
+  pipeline_.config();
+}
+
+FrameStream::~FrameStream() {
+  try {
+    finish();
+  } catch (...) {
+    // Results nobody collected are dropped with the stream; their errors too.
+  }
+}
+
+std::future<FrameResult> FrameStream::submit(ConstImageView frame) {
+  // This backend-neutral stream completes each frame in submit(): a deferred future would
+  // read the caller's frame after submit returns, which the contract does not promise.
+  std::promise<FrameResult> promise;
+  try {
+    promise.set_value(pipeline_.run(frame, mask_));
+  } catch (...) {
+    promise.set_exception(std::current_exception());
+  }
+  return promise.get_future();
+}
+
+void FrameStream::finish() { pending_.clear(); }
+
+}  // namespace daa

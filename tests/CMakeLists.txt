@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# The kernel suites: each runs on the reference and every backend built (harness.h).
+# Every tests/test_*.cpp is part of it.
+file(GLOB DAA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(daa_tests harness.cpp ${DAA_TEST_SOURCES})
+target_include_directories(daa_tests PRIVATE ${CMAKE_SOURCE_DIR})
+target_compile_definitions(daa_tests PRIVATE DAA_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+target_link_libraries(daa_tests PRIVATE daa_core daa_warnings GTest::gtest GTest::gtest_main ${OpenCV_LIBS}
+                      Eigen3::Eigen nlohmann_json::nlohmann_json)
+gtest_discover_tests(daa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+
+# CLI tests: each tests/cli/*.sh runs against the built daa tool.
+file(GLOB DAA_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+foreach(script ${DAA_CLI_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:daa_tool> ${CMAKE_SOURCE_DIR}/../shared/data)
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
+endforeach()

@@ -1,0 +1,158 @@
+// Host API: backend registry, contexts, images, and the errors bad input must give.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "harness.h"
+
+namespace daa {
+namespace {
+
+template <class F>
+void expect_error(F&& f, ErrorCategory category, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no daa::Error thrown (expected one mentioning '" << needle << "')";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), category) << e.what();
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << "message: " << e.what();
+  }
+}
+
+TEST(Registry, ListsReferenceAvailable) {
+  const auto backends = list_backends();
+  ASSERT_FALSE(backends.empty());
+  EXPECT_EQ(backends[0].name, "reference");
+  EXPECT_TRUE(backends[0].available);
+  EXPECT_FALSE(backends[0].devices.empty());
+  for (const auto& b : backends) {
+    if (!b.available) {
+      EXPECT_FALSE(b.reason.empty()) << b.name << " unavailable without a reason";
+    }
+  }
+}
+
+TEST(Registry, OpenByNameAndErrors) {
+  Context ctx = Context::open("reference");
+  EXPECT_EQ(ctx.backend_name(), "reference");
+  expect_error([] { Context::open("no-such-backend"); }, ErrorCategory::invalid_argument, "no-such-backend");
+  expect_error([] { Context::open("reference:7"); }, ErrorCategory::invalid_argument, "'7'");
+}
+
+TEST(Registry, AutoHonoursEnvironment) {
+  ::setenv("DAA_BACKEND", "reference", 1);
+  EXPECT_EQ(Context::open("auto").backend_name(), "reference");
+  EXPECT_EQ(Context::open().backend_name(), "reference");
+  ::setenv("DAA_BACKEND", "nonexistent", 1);
+  expect_error([] { Context::open(); }, ErrorCategory::invalid_argument, "nonexistent");
+  ::unsetenv("DAA_BACKEND");
+  EXPECT_NO_THROW(Context::open("auto"));
+}
+
+TEST(Images, UploadDownloadWithStride) {
+  Context ctx = Context::open("reference");
+  std::vector<std::uint16_t> host(7 * 5, 0);
+  for (int y = 0; y < 5; ++y)
+    for (int x = 0; x < 4; ++x) host[y * 7 + x] = static_cast<std::uint16_t>(100 * y + x);
+  const Image img = ctx.upload(ConstImageView(host.data(), PixelType::u16, 4, 5, 7));
+  EXPECT_EQ(img.width(), 4);
+  EXPECT_EQ(img.height(), 5);
+  std::vector<std::uint16_t> back(9 * 5, 0xFFFF);
+  ctx.download(img, ImageView(back.data(), PixelType::u16, 4, 5, 9));
+  for (int y = 0; y < 5; ++y) {
+    for (int x = 0; x < 4; ++x) EXPECT_EQ(back[y * 9 + x], 100 * y + x);
+    for (int x = 4; x < 9; ++x) EXPECT_EQ(back[y * 9 + x], 0xFFFF) << "download wrote past the row";
+  }
+}
+
+TEST(Images, BadViewsAreNamed) {
+  Context ctx = Context::open("reference");
+  std::vector<float> data(16, 0.0f);
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), PixelType::f32, 0, 4)); }, ErrorCategory::invalid_argument,
+               "src.width = 0");
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), PixelType::f32, 4, -2)); }, ErrorCategory::invalid_argument,
+               "src.height = -2");
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), PixelType::f32, 4, 4, 3)); },
+               ErrorCategory::invalid_argument, "stride = 3");
+  expect_error([&] { ctx.upload(ConstImageView(nullptr, PixelType::f32, 4, 4)); }, ErrorCategory::invalid_argument,
+               "data is null");
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), static_cast<PixelType>(9), 4, 4)); },
+               ErrorCategory::invalid_argument, "type = 9");
+  data[6] = std::nanf("");
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), PixelType::f32, 4, 4)); }, ErrorCategory::invalid_argument,
+               "(2, 1)");
+  data[6] = INFINITY;
+  expect_error([&] { ctx.upload(ConstImageView(data.data(), PixelType::f32, 4, 4)); }, ErrorCategory::invalid_argument,
+               "not finite");
+}
+
+TEST(Images, AnotherContextsImageIsRejected) {
+  Context a = Context::open("reference"), b = Context::open("reference");
+  HostImage h(PixelType::u8, 8, 8);
+  const Image img = a.upload(h);
+  expect_error([&] { b.morph(img); }, ErrorCategory::invalid_argument, "another context");
+  expect_error([&] { b.download(img); }, ErrorCategory::invalid_argument, "another context");
+  expect_error([&] { a.morph(Image{}); }, ErrorCategory::invalid_argument, "empty image");
+}
+
+TEST(Params, OutOfRangeArgumentsAreNamed) {
+  Context ctx = Context::open("reference");
+  HostImage h(PixelType::u8, 16, 16);
+  const Image img = ctx.upload(h);
+  expect_error([&] { ctx.morph(img, MorphParams{0}); }, ErrorCategory::invalid_argument, "w = 0 is outside [1, 64]");
+  expect_error([&] { ctx.morph(img, MorphParams{65}); }, ErrorCategory::invalid_argument, "w = 65");
+  SelectParams sp;
+  sp.radius = 0;
+  expect_error([&] { ctx.select(img, Polarity::bright, sp); }, ErrorCategory::invalid_argument, "radius = 0");
+  sp = {};
+  sp.threshold = NAN;
+  expect_error([&] { ctx.select(img, Polarity::bright, sp); }, ErrorCategory::invalid_argument, "threshold");
+  HostImage wrong(PixelType::u8, 15, 16);
+  const Image wrong_mask = ctx.upload(wrong);
+  expect_error([&] { ctx.select(img, Polarity::bright, {}, &wrong_mask); }, ErrorCategory::invalid_argument, "mask");
+
+  FitParams fp;
+  fp.r = 33;
+  expect_error([&] { ctx.make_fit_plan(fp); }, ErrorCategory::invalid_argument, "r = 33 is outside [1, 32]");
+  fp = {};
+  fp.sigma_step = 0;
+  expect_error([&] { ctx.make_fit_plan(fp); }, ErrorCategory::invalid_argument, "sigma_step");
+  fp = {};
+  fp.sigma_count = 0;
+  expect_error([&] { ctx.make_fit_plan(fp); }, ErrorCategory::invalid_argument, "sigma_count = 0");
+  std::vector<Point> outside{{3, 3}, {16, 2}};
+  expect_error([&] { ctx.fit(img, outside); }, ErrorCategory::invalid_argument, "at[1] = (16, 2) is outside");
+
+  FlowParams flow;
+  flow.alpha = 0;
+  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument, "alpha = 0");
+  flow = {};
+  flow.alpha = INFINITY;
+  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument, "alpha = inf");
+  flow = {};
+  flow.iterations = -1;
+  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument, "iterations = -1");
+  flow = {};
+  flow.variant = FlowVariant::sor;
+  flow.omega = 2.0;
+  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument, "omega = 2 is outside (0, 2)");
+  const Image other = ctx.upload(wrong);
+  expect_error([&] { ctx.horn_schunck(img, other, {}); }, ErrorCategory::invalid_argument, "i2 is u8 15x16");
+  expect_error([] { parse_flow_variant("red_black"); }, ErrorCategory::invalid_argument, "red_black");
+}
+
+TEST(Pipeline, RejectsWrongFrames) {
+  Context ctx = Context::open("reference");
+  PipelineConfig cfg;
+  cfg.width = 32;
+  cfg.height = 24;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  HostImage wrong(PixelType::u8, 31, 24);
+  expect_error([&] { pipe.run(wrong); }, ErrorCategory::invalid_argument, "planned for u8 32x24");
+  cfg.bright = cfg.dark = false;
+  expect_error([&] { ctx.make_pipeline(cfg); }, ErrorCategory::invalid_argument, "bright and dark");
+  expect_error([] { FramePipeline().run(HostImage(PixelType::u8, 2, 2)); }, ErrorCategory::invalid_argument, "empty");
+}
+
+}  // namespace
+}  // namespace daa
