@@ -64,17 +64,9 @@ foreach(backend opencl vulkan halide)
 endforeach()
 
 # ---------------------------------------------------------------- the daa tool
-add_executable(daa_tool
-  host/cli/main.cpp
-  host/cli/cli_util.cpp
-  host/cli/cmd_info.cpp
-  host/cli/cmd_morph.cpp
-  host/cli/cmd_candidates.cpp
-  host/cli/cmd_fit.cpp
-  host/cli/cmd_flow.cpp
-  host/cli/cmd_synth.cpp
-  host/cli/cmd_demo.cpp
-)
+# Every host/cli/*.cpp is part of the tool (one file per command).
+file(GLOB DAA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/host/cli/*.cpp)
+add_executable(daa_tool ${DAA_CLI_SOURCES})
 set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(daa_tool PRIVATE daa_core daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)

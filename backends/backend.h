@@ -78,9 +78,26 @@ class PipelineImpl {
   PipelineConfig config;
 };
 
+/// Device memory the backend holds through its buffers and plans, for the memory budget
+/// (DESIGN: nothing grows from frame to frame; the benchmark reports the peak per frame size).
+struct MemoryCounter {
+  std::size_t current = 0;
+  std::size_t peak = 0;
+  void add(std::size_t bytes) {
+    current += bytes;
+    if (current > peak) peak = current;
+  }
+  void remove(std::size_t bytes) { current -= bytes < current ? bytes : current; }
+};
+
 class Backend {
  public:
   virtual ~Backend() = default;
+
+  /// Device bytes allocated now and at most since the last reset_peak. Backends call
+  /// memory_.add / memory_.remove for every device allocation they make.
+  MemoryStats memory() const { return {memory_.current, memory_.peak}; }
+  void reset_peak_memory() { memory_.peak = memory_.current; }
 
   virtual std::string name() const = 0;
   virtual DeviceInfo device() const = 0;
@@ -110,6 +127,9 @@ class Backend {
 
   /// A pipeline for `config`; the default composes the kernels above.
   virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);
+
+ protected:
+  MemoryCounter memory_;
 };
 
 /// The pipeline every backend gets unless it overrides make_pipeline: K1 into two maps,

@@ -156,3 +156,40 @@ TEST(Pipeline, RejectsWrongFrames) {
 
 }  // namespace
 }  // namespace daa
+
+namespace daa {
+namespace {
+
+TEST(Memory, CountsImagesAndReturnsToZero) {
+  Context ctx = Context::open("reference");
+  EXPECT_EQ(ctx.memory_stats().current, 0u);
+  {
+    const Image a = ctx.create_image(PixelType::f32, 100, 10);
+    EXPECT_EQ(ctx.memory_stats().current, 4000u);
+    const Image b = ctx.create_image(PixelType::u8, 100, 10);
+    EXPECT_EQ(ctx.memory_stats().current, 5000u);
+  }
+  EXPECT_EQ(ctx.memory_stats().current, 0u);
+  EXPECT_EQ(ctx.memory_stats().peak, 5000u);
+  ctx.reset_peak_memory();
+  EXPECT_EQ(ctx.memory_stats().peak, 0u);
+}
+
+// The K1 -> K2 -> K3 pipeline holds at most 3 bytes per pixel beyond the input for u8,
+// and nothing grows from frame to frame.
+TEST(Memory, PipelineBudgetAndNoGrowth) {
+  Context ctx = Context::open("reference");
+  PipelineConfig cfg;
+  cfg.width = 301;
+  cfg.height = 203;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  EXPECT_LE(pipe.device_bytes_beyond_input(), 3u * 301 * 203);
+  HostImage frame(PixelType::u8, 301, 203);
+  pipe.run(frame);
+  const std::size_t after_first = ctx.memory_stats().current;
+  for (int i = 0; i < 5; ++i) pipe.run(frame);
+  EXPECT_EQ(ctx.memory_stats().current, after_first);
+}
+
+}  // namespace
+}  // namespace daa

@@ -8,6 +8,9 @@ namespace daa::reference {
 namespace {
 
 struct HostBuffer final : detail::Buffer {
+  explicit HostBuffer(detail::MemoryCounter& counter) : counter(counter) {}
+  ~HostBuffer() override { counter.remove(bytes.size()); }
+  detail::MemoryCounter& counter;
   std::vector<unsigned char> bytes;
   ConstImageView view() const { return ConstImageView(bytes.data(), type, width, height, width); }
   ImageView view() { return ImageView(bytes.data(), type, width, height, width); }
@@ -22,11 +25,12 @@ class ReferenceBackend final : public detail::Backend {
   DeviceInfo device() const override { return {"host cpu (scalar reference)", "", DAA_VERSION_STRING, "cpu"}; }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
-    auto b = std::make_unique<HostBuffer>();
+    auto b = std::make_unique<HostBuffer>(memory_);
     b->type = type;
     b->width = width;
     b->height = height;
     b->bytes.resize(b->Buffer::bytes());
+    memory_.add(b->bytes.size());
     return b;
   }
   void upload(ConstImageView src, detail::Buffer& dst) override { copy_image(src, host(dst).view()); }

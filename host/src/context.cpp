@@ -88,6 +88,8 @@ std::string Context::backend_name() const { return state_->name; }
 DeviceInfo Context::device() const { return state_->backend->device(); }
 bool Context::usable() const { return state_->backend->usable(); }
 detail::Backend& Context::backend() { return *state_->backend; }
+MemoryStats Context::memory_stats() const { return state_->backend->memory(); }
+void Context::reset_peak_memory() { state_->backend->reset_peak_memory(); }
 
 void Context::check_owner(const Image& image, const char* argument) const {
   if (!image.valid()) fail(std::string(argument) + " is an empty image");

@@ -41,6 +41,12 @@ struct BackendInfo {
   std::vector<DeviceInfo> devices;
 };
 
+/// Device memory held by a context's images and plans, in bytes.
+struct MemoryStats {
+  std::size_t current = 0;  ///< held now
+  std::size_t peak = 0;     ///< most held at once since the context opened (or the last reset)
+};
+
 /// Every backend this build knows, with whether it can run here and why not.
 std::vector<BackendInfo> list_backends();
 
@@ -180,6 +186,10 @@ class Context {
   DeviceInfo device() const;
   /// False once the device has been lost; every later call then throws ErrorCategory::device.
   bool usable() const;
+  /// Device bytes held now and at peak (for memory budgets and the benchmark).
+  MemoryStats memory_stats() const;
+  /// Starts a new peak measurement from the current level.
+  void reset_peak_memory();
 
   // ---- device-resident images
   /// A new uninitialised device image.
