@@ -14,6 +14,8 @@ option(DAA_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(DAA_BUILD_TESTS "Build the test suite" ON)
 
 include(GNUInstallDirs)
+# The installed tool finds the installed library wherever the prefix is moved.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)

@@ -19,5 +19,7 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/daaConfigVersion.cm
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/daaConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
 
+# The .pc file finds its prefix relative to itself, so an install with --prefix works.
+file(RELATIVE_PATH DAA_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
 configure_file(${CMAKE_CURRENT_LIST_DIR}/daa.pc.in ${CMAKE_CURRENT_BINARY_DIR}/daa.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daa.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

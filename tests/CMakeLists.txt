@@ -18,3 +18,9 @@ foreach(script ${DAA_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:daa_tool> ${CMAKE_SOURCE_DIR}/../shared/data)
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# `cmake --install` gives headers, library, tool, CMake package and pkg-config file: a tiny
+# consumer is built against the installed tree both ways.
+add_test(NAME install.consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-check)
+set_tests_properties(install.consumer PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
