@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <span>
 #include <string>
@@ -74,6 +75,19 @@ class PipelineImpl {
  public:
   virtual ~PipelineImpl() = default;
   virtual FrameResult run(ConstImageView frame, const Buffer* mask) = 0;
+  /// Queues a frame for FrameStream. The default completes it at once; a backend that can
+  /// overlap frame N+1's upload with frame N's compute overrides it (results in order).
+  virtual std::future<FrameResult> submit(ConstImageView frame, const Buffer* mask) {
+    std::promise<FrameResult> promise;
+    try {
+      promise.set_value(run(frame, mask));
+    } catch (...) {
+      promise.set_exception(std::current_exception());
+    }
+    return promise.get_future();
+  }
+  /// Blocks until every submitted frame has completed.
+  virtual void finish() {}
   virtual std::size_t device_bytes_beyond_input() const = 0;
   PipelineConfig config;
 };

@@ -193,3 +193,32 @@ TEST(Memory, PipelineBudgetAndNoGrowth) {
 
 }  // namespace
 }  // namespace daa
+
+namespace daa {
+namespace {
+
+// A stream returns every frame's result, in order, equal to running the frames one by one.
+TEST(Pipeline, StreamMatchesRunInOrder) {
+  Context ctx = Context::open("reference");
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed));
+  std::mt19937_64 rng(seed);
+  PipelineConfig cfg;
+  cfg.width = 97;
+  cfg.height = 61;
+  cfg.select.threshold = 0.05;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  std::vector<HostImage> frames;
+  for (int i = 0; i < 4; ++i) frames.push_back(test::spotty_image(PixelType::u8, 97, 61, rng));
+  std::vector<std::vector<Candidate>> expected;
+  for (const auto& f : frames) expected.push_back(pipe.run(f).candidates);
+  FrameStream stream(pipe);
+  std::vector<std::future<FrameResult>> futures;
+  for (const auto& f : frames) futures.push_back(stream.submit(f));
+  stream.finish();
+  for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(futures[i].get().candidates, expected[i]) << "frame " << i;
+  EXPECT_THROW(stream.submit(HostImage(PixelType::u8, 3, 3)), Error);
+}
+
+}  // namespace
+}  // namespace daa

@@ -84,7 +84,7 @@ const PipelineConfig& FramePipeline::config() const {
   return impl_->config;
 }
 
-FrameResult FramePipeline::run(ConstImageView frame, const Image* mask) {
+const detail::Buffer* FramePipeline::check_frame(ConstImageView frame, const Image* mask) const {
   const PipelineConfig& cfg = config();
   detail::check_view("frame", frame);
   if (frame.type != cfg.type || frame.width != cfg.width || frame.height != cfg.height)
@@ -101,7 +101,12 @@ FrameResult FramePipeline::run(ConstImageView frame, const Image* mask) {
   }
   if (!owner_->backend->usable())
     throw Error(ErrorCategory::device, "context '" + owner_->name + "' has lost its device; open a new context");
-  return impl_->run(frame, mask ? mask->buffer_.get() : nullptr);
+  return mask ? mask->buffer_.get() : nullptr;
+}
+
+FrameResult FramePipeline::run(ConstImageView frame, const Image* mask) {
+  const detail::Buffer* m = check_frame(frame, mask);
+  return impl_->run(frame, m);
 }
 
 std::size_t FramePipeline::device_bytes_beyond_input() const {
@@ -136,17 +141,12 @@ FrameStream::~FrameStream() {
 }
 
 std::future<FrameResult> FrameStream::submit(ConstImageView frame) {
-  // This backend-neutral stream completes each frame in submit(): a deferred future would
-  // read the caller's frame after submit returns, which the contract does not promise.
-  std::promise<FrameResult> promise;
-  try {
-    promise.set_value(pipeline_.run(frame, mask_));
-  } catch (...) {
-    promise.set_exception(std::current_exception());
-  }
-  return promise.get_future();
+  // Bad input is reported at once; what the device does with the frame arrives through
+  // the future, in submission order.
+  const detail::Buffer* m = pipeline_.check_frame(frame, mask_);
+  return pipeline_.impl_->submit(frame, m);
 }
 
-void FrameStream::finish() { pending_.clear(); }
+void FrameStream::finish() { pipeline_.impl_->finish(); }
 
 }  // namespace daa

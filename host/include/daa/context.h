@@ -130,6 +130,7 @@ class FramePipeline {
  private:
   friend class Context;
   friend class FrameStream;
+  const detail::Buffer* check_frame(ConstImageView frame, const Image* mask) const;
   std::unique_ptr<detail::PipelineImpl> impl_;
   std::shared_ptr<detail::ContextState> owner_;
 };
@@ -152,7 +153,6 @@ class FrameStream {
  private:
   FramePipeline& pipeline_;
   const Image* mask_;
-  std::vector<std::future<FrameResult>> pending_;
 };
 
 /// Precomputed K3 templates for one parameter set (SPEC: once per grid, never per candidate).
