@@ -188,8 +188,8 @@ class Background {
         haze_depth_(0.03 * c.height + 1.0),
         // Clouds: wide, flat cells (512 x 192 px down to 32 x 12), so they read as a layer.
         clouds_(hash(c.seed, kClouds), 512.0, 192.0, 5),
-        // Ground: fields and texture, squashed vertically (perspective), down to 6 x 2 px.
-        ground_(hash(c.seed, kGround), 96.0, 32.0, 5) {}
+        // Ground: fields and texture, squashed vertically (perspective), down to 8 x 3 px.
+        ground_(hash(c.seed, kGround), 128.0, 48.0, 5) {}
 
   /// Horizon row of world column xw.
   double horizon_world(double xw) const { return horizon0_ + cfg_.horizon_tilt * (xw - centre_.x); }
@@ -290,10 +290,14 @@ struct WingShape {
     fuselage_rx = std::max(0.5, 0.3 * half_span);
     fuselage_ry = std::max(0.7, 0.45 * half_span);
   }
-  bool inside(double u, double v) const {
-    if (std::abs(u) <= half_span && std::abs(v) <= half_thickness) return true;
+  /// Contrast of the silhouette at (u, v): 1 on the fuselage, kWingContrast on the wing
+  /// only (thin wings pass some light, and it keeps the darkest or brightest pixel at the
+  /// fuselage, where the truth puts the target), 0 outside.
+  static constexpr double kWingContrast = 0.55;
+  double contrast(double u, double v) const {
     const double a = u / fuselage_rx, b = v / fuselage_ry;
-    return a * a + b * b <= 1.0;
+    if (a * a + b * b <= 1.0) return 1.0;
+    return std::abs(u) <= half_span && std::abs(v) <= half_thickness ? kWingContrast : 0.0;
   }
   double extent() const { return std::max(half_span, fuselage_ry) + 1.5; }
 };
@@ -314,8 +318,8 @@ void draw_target(std::vector<float>& img, int W, int H, const SynthTarget& t, do
       }
     return;
   }
-  // Wing: coverage by 5 x 5 supersampling (anti-aliased), scaled so the most covered
-  // pixel deviates by exactly amp (the SBR is peak over background).
+  // Wing: contrast-weighted coverage by 5 x 5 supersampling (anti-aliased), scaled so the
+  // strongest pixel deviates by exactly amp (the SBR is peak over background).
   const WingShape s(t.sigma);
   const int R = static_cast<int>(std::ceil(s.extent()));
   const int bx = static_cast<int>(std::floor(x)) - R, by = static_cast<int>(std::floor(y)) - R, n = 2 * R + 2;
@@ -325,13 +329,13 @@ void draw_target(std::vector<float>& img, int W, int H, const SynthTarget& t, do
   double peak = 0.0;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
-      int hits = 0;
+      double sum = 0;
       for (int sj = 0; sj < kSub; ++sj)
         for (int si = 0; si < kSub; ++si) {
           const double dx = bx + i + (si + 0.5) / kSub - 0.5 - x, dy = by + j + (sj + 0.5) / kSub - 0.5 - y;
-          hits += s.inside(ca * dx + sa * dy, -sa * dx + ca * dy) ? 1 : 0;
+          sum += s.contrast(ca * dx + sa * dy, -sa * dx + ca * dy);
         }
-      cov[static_cast<std::size_t>(j) * n + i] = hits / double(kSub * kSub);
+      cov[static_cast<std::size_t>(j) * n + i] = sum / (kSub * kSub);
       peak = std::max(peak, cov[static_cast<std::size_t>(j) * n + i]);
     }
   if (peak <= 0.0) return;
