@@ -38,6 +38,8 @@ const std::string kDemoUsage =
     "the --top strongest with their K3 fit) and which planted targets were found (a candidate\n"
     "of the same polarity within 3 px), then writes an annotated PNG: candidates circled\n"
     "(yellow bright, cyan dark), planted targets in red squares, dead pixels in magenta.\n"
+    "The scene is frame 0 of 'daa synth --width W --height H --seed S --targets K\n"
+    "--horizon-tilt 0.01' (its truth.json lists the targets).\n"
     "\n"
     "  --backend B      reference, ..., auto (default auto; DAA_BACKEND sets it)\n"
     "  --width, --height frame size (default 4096 x 3000; up to 16 MP)\n"
