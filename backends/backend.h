@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <span>
 #include <string>
@@ -74,13 +75,43 @@ class PipelineImpl {
  public:
   virtual ~PipelineImpl() = default;
   virtual FrameResult run(ConstImageView frame, const Buffer* mask) = 0;
+  /// Queues a frame for FrameStream. The default completes it at once; a backend that can
+  /// overlap frame N+1's upload with frame N's compute overrides it (results in order).
+  virtual std::future<FrameResult> submit(ConstImageView frame, const Buffer* mask) {
+    std::promise<FrameResult> promise;
+    try {
+      promise.set_value(run(frame, mask));
+    } catch (...) {
+      promise.set_exception(std::current_exception());
+    }
+    return promise.get_future();
+  }
+  /// Blocks until every submitted frame has completed.
+  virtual void finish() {}
   virtual std::size_t device_bytes_beyond_input() const = 0;
   PipelineConfig config;
+};
+
+/// Device memory the backend holds through its buffers and plans, for the memory budget
+/// (DESIGN: nothing grows from frame to frame; the benchmark reports the peak per frame size).
+struct MemoryCounter {
+  std::size_t current = 0;
+  std::size_t peak = 0;
+  void add(std::size_t bytes) {
+    current += bytes;
+    if (current > peak) peak = current;
+  }
+  void remove(std::size_t bytes) { current -= bytes < current ? bytes : current; }
 };
 
 class Backend {
  public:
   virtual ~Backend() = default;
+
+  /// Device bytes allocated now and at most since the last reset_peak. Backends call
+  /// memory_.add / memory_.remove for every device allocation they make.
+  MemoryStats memory() const { return {memory_.current, memory_.peak}; }
+  void reset_peak_memory() { memory_.peak = memory_.current; }
 
   virtual std::string name() const = 0;
   virtual DeviceInfo device() const = 0;
@@ -110,6 +141,9 @@ class Backend {
 
   /// A pipeline for `config`; the default composes the kernels above.
   virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);
+
+ protected:
+  MemoryCounter memory_;
 };
 
 /// The pipeline every backend gets unless it overrides make_pipeline: K1 into two maps,

@@ -156,3 +156,69 @@ TEST(Pipeline, RejectsWrongFrames) {
 
 }  // namespace
 }  // namespace daa
+
+namespace daa {
+namespace {
+
+TEST(Memory, CountsImagesAndReturnsToZero) {
+  Context ctx = Context::open("reference");
+  EXPECT_EQ(ctx.memory_stats().current, 0u);
+  {
+    const Image a = ctx.create_image(PixelType::f32, 100, 10);
+    EXPECT_EQ(ctx.memory_stats().current, 4000u);
+    const Image b = ctx.create_image(PixelType::u8, 100, 10);
+    EXPECT_EQ(ctx.memory_stats().current, 5000u);
+  }
+  EXPECT_EQ(ctx.memory_stats().current, 0u);
+  EXPECT_EQ(ctx.memory_stats().peak, 5000u);
+  ctx.reset_peak_memory();
+  EXPECT_EQ(ctx.memory_stats().peak, 0u);
+}
+
+// The K1 -> K2 -> K3 pipeline holds at most 3 bytes per pixel beyond the input for u8,
+// and nothing grows from frame to frame.
+TEST(Memory, PipelineBudgetAndNoGrowth) {
+  Context ctx = Context::open("reference");
+  PipelineConfig cfg;
+  cfg.width = 301;
+  cfg.height = 203;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  EXPECT_LE(pipe.device_bytes_beyond_input(), 3u * 301 * 203);
+  HostImage frame(PixelType::u8, 301, 203);
+  pipe.run(frame);
+  const std::size_t after_first = ctx.memory_stats().current;
+  for (int i = 0; i < 5; ++i) pipe.run(frame);
+  EXPECT_EQ(ctx.memory_stats().current, after_first);
+}
+
+}  // namespace
+}  // namespace daa
+
+namespace daa {
+namespace {
+
+// A stream returns every frame's result, in order, equal to running the frames one by one.
+TEST(Pipeline, StreamMatchesRunInOrder) {
+  Context ctx = Context::open("reference");
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed));
+  std::mt19937_64 rng(seed);
+  PipelineConfig cfg;
+  cfg.width = 97;
+  cfg.height = 61;
+  cfg.select.threshold = 0.05;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  std::vector<HostImage> frames;
+  for (int i = 0; i < 4; ++i) frames.push_back(test::spotty_image(PixelType::u8, 97, 61, rng));
+  std::vector<std::vector<Candidate>> expected;
+  for (const auto& f : frames) expected.push_back(pipe.run(f).candidates);
+  FrameStream stream(pipe);
+  std::vector<std::future<FrameResult>> futures;
+  for (const auto& f : frames) futures.push_back(stream.submit(f));
+  stream.finish();
+  for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(futures[i].get().candidates, expected[i]) << "frame " << i;
+  EXPECT_THROW(stream.submit(HostImage(PixelType::u8, 3, 3)), Error);
+}
+
+}  // namespace
+}  // namespace daa

@@ -41,6 +41,12 @@ struct BackendInfo {
   std::vector<DeviceInfo> devices;
 };
 
+/// Device memory held by a context's images and plans, in bytes.
+struct MemoryStats {
+  std::size_t current = 0;  ///< held now
+  std::size_t peak = 0;     ///< most held at once since the context opened (or the last reset)
+};
+
 /// Every backend this build knows, with whether it can run here and why not.
 std::vector<BackendInfo> list_backends();
 
@@ -124,6 +130,7 @@ class FramePipeline {
  private:
   friend class Context;
   friend class FrameStream;
+  const detail::Buffer* check_frame(ConstImageView frame, const Image* mask) const;
   std::unique_ptr<detail::PipelineImpl> impl_;
   std::shared_ptr<detail::ContextState> owner_;
 };
@@ -146,7 +153,6 @@ class FrameStream {
  private:
   FramePipeline& pipeline_;
   const Image* mask_;
-  std::vector<std::future<FrameResult>> pending_;
 };
 
 /// Precomputed K3 templates for one parameter set (SPEC: once per grid, never per candidate).
@@ -180,6 +186,10 @@ class Context {
   DeviceInfo device() const;
   /// False once the device has been lost; every later call then throws ErrorCategory::device.
   bool usable() const;
+  /// Device bytes held now and at peak (for memory budgets and the benchmark).
+  MemoryStats memory_stats() const;
+  /// Starts a new peak measurement from the current level.
+  void reset_peak_memory();
 
   // ---- device-resident images
   /// A new uninitialised device image.
