@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -228,7 +229,7 @@ Flow random_flow(int w, int h, std::mt19937_64& rng) {
 
 /// A smooth, textured pattern (three plane waves in different directions: no aperture problem).
 double pattern(double x, double y) {
-  const double k = 2.0 * M_PI;
+  const double k = 2.0 * std::numbers::pi;
   return 0.5 + 0.12 * std::sin(k * (x / 17.0 + y / 29.0)) + 0.12 * std::cos(k * (x / 23.0 - y / 13.0)) +
          0.08 * std::sin(k * (x / 11.0 + 0.3));
 }
@@ -238,12 +239,17 @@ double pattern(double x, double y) {
 // (a) I2(x) = I1(x - d): the flow from I1 to I2 is d everywhere. Horn-Schunck recovers it up
 // to the linearisation of brightness constancy (error O(|d|^2 |I''| / |I'|)) and the
 // derivative stencil; away from the replicate border the mean end-point error is measured
-// at 0.0055 px for |d| = 0.39 px (1.4%), bounded at 0.02 px (5%).
+// at 0.0055-0.007 px for |d| = 0.4 px in random directions (1.4-1.7%), bounded at
+// 0.02 px (5%).
 TEST(FlowReference, SubPixelShiftGivesThatFlow) {
-  const double du = 0.31, dv = -0.24;
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * std::numbers::pi), phase(0.0, 50.0);
+  const double a = angle(rng), du = 0.4 * std::cos(a), dv = 0.4 * std::sin(a), px = phase(rng), py = phase(rng);
+  SCOPED_TRACE(test::trace("reference", seed, "f32 96x80 shift " + std::to_string(du) + "," + std::to_string(dv)));
   const int w = 96, h = 80, border = 10;
-  const HostImage i1 = f32_image(w, h, [](int x, int y) { return pattern(x, y); });
-  const HostImage i2 = f32_image(w, h, [&](int x, int y) { return pattern(x - du, y - dv); });
+  const HostImage i1 = f32_image(w, h, [&](int x, int y) { return pattern(x + px, y + py); });
+  const HostImage i2 = f32_image(w, h, [&](int x, int y) { return pattern(x + px - du, y + py - dv); });
   for (FlowVariant var : {FlowVariant::gauss_seidel, FlowVariant::sor}) {
     SCOPED_TRACE(to_string(var));
     const Flow f = reference_flow(i1, i2, params(var, 300, 0.02, 1.8));

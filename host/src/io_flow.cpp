@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -213,7 +214,7 @@ void write_flow_png(const std::string& path, const FlowField& flow, double max_m
       const double u = fu / scale, v = fv / scale;
       const double rad = std::hypot(u, v);
       // Angle to a fractional wheel index; flow pointing left (-x) is red, as in the paper.
-      const double a = std::atan2(-v, -u) / M_PI;  // (-1, 1]
+      const double a = std::atan2(-v, -u) / std::numbers::pi;  // (-1, 1]
       const double fk = (a + 1.0) / 2.0 * (n - 1);
       const int k0 = std::clamp(static_cast<int>(std::floor(fk)), 0, n - 1);
       const int k1 = (k0 + 1) % n;
