@@ -315,7 +315,7 @@ TEST(Synth, BackgroundFlowExplainsSubPixelShiftAndRotation) {
   c.height = 240;
   c.type = PixelType::f32;
   c.seed = seed;
-  c.frames = 2;
+  c.frames = 3;
   c.clouds = 1.0;
   c.noise = 0;
   c.dead_pixels = 0;
@@ -325,25 +325,29 @@ TEST(Synth, BackgroundFlowExplainsSubPixelShiftAndRotation) {
   c.camera_rotation = 0.004;
   const SynthScene s = synthesize(c);
   // Sky only (clouds at full cover): the ground's finest texture is near the sampling limit,
-  // where bilinear interpolation says little about the flow.
-  double err = 0, err_zero = 0, err_off = 0;
-  int n = 0;
-  for (int y = 8; y < c.height - 8; ++y)
-    for (int x = 8; x < c.width - 8; ++x) {
-      if (s.horizon_row(x) - y < 8) continue;
-      double u, v;
-      s.background_flow(x, y, u, v);
-      const double ref = px(s.frames[0], x, y);
-      err += std::abs(bilinear(s.frames[1], x + u, y + v) - ref);
-      err_zero += std::abs(px(s.frames[1], x, y) - ref);
-      err_off += std::abs(bilinear(s.frames[1], x + u + 0.5, y + v) - ref);
-      ++n;
-    }
-  err /= n, err_zero /= n, err_off /= n;
-  std::printf("mean |error| on the sky: true flow %.2e, no flow %.2e, flow + 0.5 px %.2e\n", err, err_zero, err_off);
-  EXPECT_LT(err, 0.25 * err_zero);
-  EXPECT_LT(err, 0.25 * err_off);
-  EXPECT_LT(err, 2e-4);  // measured about 3e-5
+  // where bilinear interpolation says little about the flow. Frames 0 -> 1 and 1 -> 2 (the
+  // same field: the camera's pose composes).
+  for (int k = 0; k + 1 < c.frames; ++k) {
+    double err = 0, err_zero = 0, err_off = 0;
+    int n = 0;
+    for (int y = 8; y < c.height - 8; ++y)
+      for (int x = 8; x < c.width - 8; ++x) {
+        if (s.horizon_row(x, k) - y < 8) continue;
+        double u, v;
+        s.background_flow(x, y, u, v);
+        const double ref = px(s.frames[k], x, y);
+        err += std::abs(bilinear(s.frames[k + 1], x + u, y + v) - ref);
+        err_zero += std::abs(px(s.frames[k + 1], x, y) - ref);
+        err_off += std::abs(bilinear(s.frames[k + 1], x + u + 0.5, y + v) - ref);
+        ++n;
+      }
+    err /= n, err_zero /= n, err_off /= n;
+    std::printf("frame %d -> %d, mean |error| on the sky: true flow %.2e, no flow %.2e, flow + 0.5 px %.2e\n", k,
+                k + 1, err, err_zero, err_off);
+    EXPECT_LT(err, 0.25 * err_zero);
+    EXPECT_LT(err, 0.25 * err_off);
+    EXPECT_LT(err, 2e-4);  // measured about 3e-5
+  }
   // The flow is the similarity transform about the centre: check one point by hand.
   double u, v;
   s.background_flow(0, 0, u, v);

@@ -149,12 +149,18 @@ struct Pose {
 };
 
 Pose pose_of(const SynthConfig& c, int k) {
-  // offset D_k = sum_{j<k} R(j r) d (each frame's shift is applied after the rotations so far).
+  // Offset D_k = sum_{j<k} R(j r) d (each frame's shift comes after the rotations so far).
+  // As complex numbers the sum is e^{i (k-1) r / 2} sin(k r / 2) / sin(r / 2) d: closed form,
+  // so a long sequence costs nothing per frame, and exactly k d without rotation.
   Pose p;
-  for (int j = 0; j < k; ++j) {
-    const double a = j * c.camera_rotation;
-    p.ox += std::cos(a) * c.camera_dx - std::sin(a) * c.camera_dy;
-    p.oy += std::sin(a) * c.camera_dx + std::cos(a) * c.camera_dy;
+  if (c.camera_rotation == 0.0) {
+    p.ox = k * c.camera_dx;
+    p.oy = k * c.camera_dy;
+  } else {
+    const double m = std::sin(k * c.camera_rotation / 2) / std::sin(c.camera_rotation / 2);
+    const double phi = (k - 1) * c.camera_rotation / 2;
+    p.ox = m * (std::cos(phi) * c.camera_dx - std::sin(phi) * c.camera_dy);
+    p.oy = m * (std::sin(phi) * c.camera_dx + std::cos(phi) * c.camera_dy);
   }
   p.angle = k * c.camera_rotation;
   p.cos_a = std::cos(p.angle);
