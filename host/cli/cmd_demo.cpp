@@ -21,8 +21,8 @@ namespace {
 // Defaults that find the planted targets of the default scene and little else. A target
 // of SBR 1.12 to 1.35 deviates by (SBR - 1) b = 0.066 to 0.3 from a sky of b = 0.55 to 0.85,
 // and its K1 response is 0.06 or more (the weakest of seeds 1-9 gave 0.063); sensor noise
-// (sigma 0.004) tops out near 0.02 in M+/M- on 12 MP (threshold 0.015 lets in hundreds of
-// noise pixels, 0.02 a few), cloud edges lower still. Dead pixels are real candidates too.
+// (sigma 0.004) tops out near 0.02 in M+/M- (on a 3 MP frame threshold 0.02 let in 8 noise
+// pixels, 0.015 over 180), cloud edges lower still. Dead pixels are real candidates too.
 constexpr double kThreshold = 0.03;
 constexpr int kRadius = 7;
 constexpr int kMax = 100;
