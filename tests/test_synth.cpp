@@ -235,6 +235,48 @@ TEST(Synth, MeasuredSbrOfIsolatedTargetsIsTheRequestedOne) {
   }
 }
 
+TEST(Synth, K3MeasuresTheRequestedSbrAndSigma) {
+  // The same check through K3 (SPEC eq. 3 on the reference fit): noise-free blobs on pixel
+  // centres with sigma on the fit's grid. Over a 15 x 15 window the sky is a line plus a
+  // curvature of ~1e-4 of b; the line is odd about the centre, so least squares on the
+  // even model b + s T ignores it, and the curvature moves SBR by ~1e-4. |error| <= 2e-3.
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(where(seed, "f32 400x300, reference K3"));
+  SynthConfig c;
+  c.width = 400;
+  c.height = 300;
+  c.type = PixelType::f32;
+  c.seed = seed;
+  c.clouds = 0;
+  c.noise = 0;
+  c.dead_pixels = 0;
+  const double sigmas[] = {1.0, 1.5, 2.0};
+  const double sbrs[] = {1.12, 1.2, 1.3};
+  std::vector<Point> at;
+  for (int i = 0; i < 6; ++i) {
+    SynthTarget t;
+    t.polarity = i % 2 ? Polarity::bright : Polarity::dark;
+    t.x = 30 + 60 * i;
+    t.y = 40 + 30 * (i % 3);
+    t.sigma = sigmas[i % 3];
+    t.sbr = sbrs[(i / 2) % 3];
+    c.target_list.push_back(t);
+    at.push_back(Point{static_cast<int>(t.x), static_cast<int>(t.y)});
+  }
+  const SynthScene s = synthesize(c);
+  Context ctx = Context::open("reference");
+  const auto fits = ctx.fit(ctx.upload(s.frames[0]), at);
+  ASSERT_EQ(fits.size(), at.size());
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const SynthTarget& t = s.targets[i];
+    SCOPED_TRACE("target " + std::to_string(i) + " sigma " + std::to_string(t.sigma) + " sbr " + std::to_string(t.sbr));
+    EXPECT_EQ(fits[i].descriptor[2], t.sigma);
+    EXPECT_EQ(fits[i].descriptor[3], t.sigma);
+    EXPECT_NEAR(fits[i].descriptor[4], t.sbr, 2e-3);
+    EXPECT_NEAR(fits[i].descriptor[0], s.truth[i].background, 2e-3);
+  }
+}
+
 TEST(Synth, DeadPixelsWhereTheTruthSaysInEveryFrame) {
   const std::uint64_t seed = test::fresh_seed();
   for (PixelType t : test::kAllTypes) {
