@@ -6,6 +6,7 @@
 // of <= 225 terms of size <= 1) is far below every tolerance stated here; the tolerances
 // below come from the input's quantisation, the float32 arithmetic of a backend, or the model
 // error of an off-grid truth, and each says which.
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -53,7 +54,7 @@ double load(const HostImage& img, int x, int y) {
 HostImage render(PixelType type, int w, int h, double b, double s, double sx, double sy, double xc, double yc,
                  double noise = 0.0, std::mt19937_64* rng = nullptr) {
   HostImage img(type, w, h);
-  std::normal_distribution<double> n(0.0, noise > 0 ? noise : 1.0);
+  std::normal_distribution<double> n(0.0, 1.0);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) store(img, x, y, b + s * tmpl(x - xc, y - yc, sx, sy) + (noise > 0 ? noise * n(*rng) : 0.0));
   return img;
@@ -284,17 +285,16 @@ TEST(FitReference, OffGridAndNoisyNearTruth) {
     EXPECT_LE(std::abs(15 + g.u0 - t.xc), 1.0);
     EXPECT_LE(std::abs(15 + g.v0 - t.yc), 1.0);
     // The model centre sits on the brightest pixel, up to 0.5 px (per axis) off the true
-    // centre; that misfit, not the noise (0.003 rms, ~2e-4 on b over 225 px), dominates.
-    // Worst over 5000 draws (seed 7): grid sigma 0.26 px (half the 0.25 grid step is 0.125
-    // of it, the rest is the widening that the centre offset causes), grid b 0.009 (0.0105
-    // seen on another seed), refined sigma 0.16 px, refined b 0.0047. Bounds: 0.35 px and 0.02
-    // on the grid, 0.25 px and 0.01 refined.
-    EXPECT_LE(std::abs(g.descriptor[2] - t.sx), 0.35);
-    EXPECT_LE(std::abs(g.descriptor[3] - t.sy), 0.35);
+    // centre; that misfit and the noise (0.003 rms against peaks of 0.2-0.45, which leaves
+    // wide sigmas poorly determined) make the error. Worst over 5000 draws (seed 7,
+    // DISABLED_FitMeasure): grid sigma 0.44 px, grid b 0.0093, refined sigma 0.34 px, refined
+    // b 0.0065. Bounds: 0.6 px and 0.02 on the grid, 0.5 px and 0.012 refined.
+    EXPECT_LE(std::abs(g.descriptor[2] - t.sx), 0.6);
+    EXPECT_LE(std::abs(g.descriptor[3] - t.sy), 0.6);
     EXPECT_LE(std::abs(g.descriptor[0] - t.b), 0.02);
-    EXPECT_LE(std::abs(f.descriptor[2] - t.sx), 0.25);
-    EXPECT_LE(std::abs(f.descriptor[3] - t.sy), 0.25);
-    EXPECT_LE(std::abs(f.descriptor[0] - t.b), 0.01);
+    EXPECT_LE(std::abs(f.descriptor[2] - t.sx), 0.5);
+    EXPECT_LE(std::abs(f.descriptor[3] - t.sy), 0.5);
+    EXPECT_LE(std::abs(f.descriptor[0] - t.b), 0.012);
     EXPECT_LE(f.sse, g.sse);
   }
   // With the centre on a pixel the refined fit recovers sigma to noise level.
@@ -305,13 +305,13 @@ TEST(FitReference, OffGridAndNoisyNearTruth) {
     const Fit f = ref_fit(img, {15, 15}, refined);
     SCOPED_TRACE(test::trace("reference", seed, "on-pixel truth sx " + std::to_string(sx) + " sy " +
                                                     std::to_string(sy) + "; " + describe(f)));
-    // Only the noise (0.002 rms) is left: worst over 3000 draws 4.3e-5 relative on sigma
-    // and s, 2e-6 on b. Bounds 1e-3 relative and 2e-5 (the truth is no grid cell, so this
-    // also shows the refinement leaves the grid).
-    EXPECT_LE(std::abs(f.descriptor[2] - sx), 1e-3 * sx);
-    EXPECT_LE(std::abs(f.descriptor[3] - sy), 1e-3 * sy);
-    EXPECT_LE(std::abs(f.descriptor[1] - s), 1e-3 * s);
-    EXPECT_LE(std::abs(f.descriptor[0] - b), 2e-5);
+    // Only the noise (0.002 rms against a 0.3 peak) is left: worst over 3000 draws 2.2%
+    // relative on sigma and s, 1.0e-3 on b. Bounds 5% and 0.003 (the truth is no grid cell,
+    // so this also shows the refinement leaves the grid: the grid alone is off by <= 0.125 px).
+    EXPECT_LE(std::abs(f.descriptor[2] - sx), 0.05 * sx);
+    EXPECT_LE(std::abs(f.descriptor[3] - sy), 0.05 * sy);
+    EXPECT_LE(std::abs(f.descriptor[1] - s), 0.05 * s);
+    EXPECT_LE(std::abs(f.descriptor[0] - b), 0.003);
   }
 }
 
@@ -379,6 +379,63 @@ TEST(FitReference, RefinementMatchesEigenLevenbergMarquardt) {
     EXPECT_LE(f.sse, g.sse);
     // The reported SSE is the residual sum of the reported parameters.
     EXPECT_NEAR(f.sse, sse_of(w, f.u0, f.v0, model_of(f)), 1e-12 * (1 + f.sse));
+  }
+}
+
+// SPEC's LM loop written again on Eigen's dynamic types and the functor above (its own
+// Jacobian and residuals): Marquardt damping diag(J^T J) (zero entries raised to 1e-12 of
+// the largest), lambda0 = 1e-3, x10 on reject, /10 on accept, every trial counts as a step,
+// sigma clamped before the trial's SSE; see fit.cpp.
+Eigen::VectorXd spec_lm(const EigenModel& model, Eigen::VectorXd x, int steps, double lo, double hi) {
+  Eigen::VectorXd f(model.values());
+  Eigen::MatrixXd j(model.values(), 4);
+  model(x, f);
+  double sse = f.squaredNorm(), lambda = 1e-3;
+  for (int i = 0; i < steps; ++i) {
+    model.df(x, j);
+    const Eigen::MatrixXd jtj = j.transpose() * j;
+    Eigen::VectorXd d = jtj.diagonal();
+    d = d.cwiseMax(1e-12 * d.maxCoeff());
+    const Eigen::VectorXd step = (jtj + lambda * Eigen::MatrixXd(d.asDiagonal())).fullPivLu().solve(-j.transpose() * f);
+    Eigen::VectorXd trial = x + step;
+    trial[0] = std::clamp(trial[0], lo, hi);
+    trial[1] = std::clamp(trial[1], lo, hi);
+    Eigen::VectorXd ft(model.values());
+    model(trial, ft);
+    if (ft.squaredNorm() < sse) {
+      x = trial, f = ft, sse = ft.squaredNorm(), lambda = std::max(lambda / 10, 1e-20);
+    } else {
+      lambda = std::min(lambda * 10, 1e20);
+    }
+  }
+  return x;
+}
+
+TEST(FitReference, RefinementStepsFollowSpec) {
+  // Step by step (m = 1, 2, 3, 6, 12), not only the converged point: checks the analytic
+  // Jacobian, the damping form, lambda0 and its schedule. Both are float64 and do the same
+  // arithmetic in a different order; J^T J of a wide Gaussian is ill-conditioned (s and sigma
+  // trade off, condition ~1e8), so 1e-16 rounding becomes ~1e-8 in a step (seen: 5e-9):
+  // 1e-7 relative. A wrong Jacobian term or lambda schedule moves a step by >> 1e-5.
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (int trial = 0; trial < 12; ++trial) {
+    // Half are pure noise windows, where many trials are rejected (the x10 branch).
+    const HostImage img = trial % 2 ? off_grid(rng, 0.003).first : test::random_image(PixelType::f32, 31, 31, rng);
+    const Fit g = ref_fit(img, {15, 15}, params(7));
+    const Window w = window(img, {15, 15}, 7);
+    const EigenModel model{&w, g.u0, g.v0};
+    Eigen::VectorXd x0(4);
+    x0 << g.descriptor[2], g.descriptor[3], g.descriptor[0], g.descriptor[1];
+    for (int m : {1, 2, 3, 6, 12}) {
+      const Fit f = ref_fit(img, {15, 15}, params(7, m));
+      const Eigen::VectorXd x = spec_lm(model, x0, m, 0.25, 8.0);
+      SCOPED_TRACE(test::trace("reference", seed, "m " + std::to_string(m) + " " + describe(f)));
+      EXPECT_NEAR(f.descriptor[2], x[0], 1e-7 * x[0]);
+      EXPECT_NEAR(f.descriptor[3], x[1], 1e-7 * x[1]);
+      EXPECT_NEAR(f.descriptor[0], x[2], 1e-7 * std::abs(x[2]));
+      EXPECT_NEAR(f.descriptor[1], x[3], 1e-7 * std::abs(x[3]));
+    }
   }
 }
 
@@ -540,10 +597,12 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   const double bd = std::max(std::abs(e[0]), kEps);
   EXPECT_NEAR(g[4], e[4], 1e-4 * scale / bd * (1 + e[4]));
   // s_Y = log(max(S, eps) / max(|b|, eps)): each residual moves by <= 2e-4 * scale (b and the
-  // peak), a region sum by <= n * 2e-4 * scale, so log moves by that over max(S, eps), plus
+  // peak), a region sum (a quadrant has r^2 pixels, C (2 floor(r/2) + 1)^2; `region` is the
+  // larger) by <= region * 2e-4 * scale, so log moves by that over max(S, eps), plus
   // 1e-4 * scale / |b| from the denominator. A sum at rounding level is honestly noise.
   const Window dummy = w;
   const int h = p.r / 2;
+  const int region = std::max(p.r * p.r, (2 * h + 1) * (2 * h + 1));
   double sp[5] = {}, sn[5] = {};
   for (int v = -p.r; v <= p.r; ++v)
     for (int u = -p.r; u <= p.r; ++u) {
@@ -558,9 +617,51 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   const double sums[14] = {smin_p, smax_p, smin_n, smax_n, sp[0], sp[1], sp[2], sp[3], sp[4],
                            sn[0], sn[1], sn[2], sn[3], sn[4]};
   for (int k = 0; k < 14; ++k) {
-    const double tol = n * 2e-4 * scale / std::max(sums[k], kEps) + 1e-4 * scale / bd + 1e-9;
+    const double tol = region * 2e-4 * scale / std::max(sums[k], kEps) + 1e-4 * scale / bd + 1e-9;
     EXPECT_NEAR(g[5 + k], e[5 + k], tol) << "descriptor[" << 5 + k << "]";
   }
+}
+
+// The comparison itself must be able to fail: a worse SSE, a misreported SSE, another cell.
+struct CompareCase {
+  HostImage img;
+  Fit ref;
+  FitParams p;
+};
+CompareCase& compare_case() {
+  static CompareCase c = [] {
+    const double sx = 1.5, sy = 2.0;
+    std::mt19937_64 rng(3);  // fixed: this checks the checker, not the kernel
+    CompareCase k{render(PixelType::f32, 21, 21, 0.3, 0.3 * 2 * kPi * sx * sy, sx, sy, 11, 9, 0.01, &rng), {},
+                  params(5)};
+    k.ref = ref_fit(k.img, {10, 10}, k.p);
+    return k;
+  }();
+  return c;
+}
+void compare_modified(void (*change)(Fit&)) {
+  Fit f = compare_case().ref;
+  change(f);
+  compare(f, compare_case().ref, compare_case().img, compare_case().p);
+}
+
+int failures_of(void (*change)(Fit&)) {
+  ::testing::TestPartResultArray results;
+  {
+    const ::testing::ScopedFakeTestPartResultReporter reporter(
+        ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &results);
+    compare_modified(change);
+  }
+  return results.size();
+}
+
+TEST(FitCompare, CatchesWrongFits) {
+  EXPECT_EQ(failures_of([](Fit&) {}), 0);  // the reference against itself passes
+  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[0] += 1e-3, f.sse = 0; }), 1);  // worse, misreported
+  EXPECT_GE(failures_of([](Fit& f) { f.sse *= 0.999; }), 1);                      // misreported
+  EXPECT_GE(failures_of([](Fit& f) { f.sigma_x_index += 1; }), 1);                 // another cell
+  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[9] += 0.5; }), 1);               // s+_UL off
+  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[1] *= 1.001; }), 1);             // s off by 1e-3
 }
 
 class FitBackend : public ::testing::TestWithParam<std::string> {};
@@ -687,7 +788,9 @@ TEST(DISABLED_FitThroughput, ReferenceR7) {
 }  // namespace
 }  // namespace daa
 namespace daa { namespace {
-TEST(DISABLED_FitScratch, OffGridStats) {
+// Not a check: the measurement behind the figures in OffGridAndNoisyNearTruth
+// (`--gtest_also_run_disabled_tests --gtest_filter='*FitMeasure*'`).
+TEST(DISABLED_FitMeasure, OffGridWorstErrors) {
   std::mt19937_64 rng(7);
   double e[8] = {};
   for (int trial = 0; trial < 5000; ++trial) {
