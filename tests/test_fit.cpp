@@ -208,7 +208,6 @@ TEST(FitReference, NoiseFreeGridCellsRecovered) {
   const FitParams p = params(r);
   std::uniform_int_distribution<int> cell(0, p.sigma_count - 1), off(-r, r);
   std::uniform_real_distribution<double> ub(0.1, 0.4), upeak(0.15, 0.45);
-  int u8_misses = 0, u8_trials = 0;
   for (PixelType t : test::kAllTypes)
     for (int trial = 0; trial < 40; ++trial) {
       const int kx = cell(rng), ky = cell(rng), du = off(rng), dv = off(rng);
@@ -224,19 +223,10 @@ TEST(FitReference, NoiseFreeGridCellsRecovered) {
                                    ") b " + std::to_string(b) + " s " + std::to_string(s) + "; " + describe(f)));
       EXPECT_EQ(f.u0, du);
       EXPECT_EQ(f.v0, dv);
-      if (t == PixelType::u8) {
-        // 1/510 quantisation can move the optimum to a neighbouring cell when two widths
-        // differ by less than the rounding in the window (wide sigmas, 0.25 px apart, clipped
-        // by the window): allow one cell, and count how often it happens.
-        ++u8_trials;
-        u8_misses += f.sigma_x_index != kx || f.sigma_y_index != ky;
-        EXPECT_LE(std::abs(f.sigma_x_index - kx), 1);
-        EXPECT_LE(std::abs(f.sigma_y_index - ky), 1);
-        if (f.sigma_x_index != kx || f.sigma_y_index != ky) continue;
-      } else {
-        EXPECT_EQ(f.sigma_x_index, kx);
-        EXPECT_EQ(f.sigma_y_index, ky);
-      }
+      // Exact cell for every type: even u8's 1/510 rounding stays below the SSE gap between
+      // neighbouring cells for peaks >= 0.15 (0 misses in 2000 u8 draws).
+      EXPECT_EQ(f.sigma_x_index, kx);
+      EXPECT_EQ(f.sigma_y_index, ky);
       EXPECT_DOUBLE_EQ(f.descriptor[2], sx);
       EXPECT_DOUBLE_EQ(f.descriptor[3], sy);
       // Quantisation of a value in [0, 1]: u8/u16 round to 1/(2*255), 1/(2*65535); f32 to
@@ -250,8 +240,6 @@ TEST(FitReference, NoiseFreeGridCellsRecovered) {
         EXPECT_LE(std::abs(f.descriptor[1] - s), 1e-6 * std::abs(s));
       }
     }
-  // A miss needs a near-tie of two cells; most draws must land exactly even in u8.
-  EXPECT_LE(u8_misses, u8_trials / 4) << "seed " << seed;
 }
 
 // ---------------------------------------------------------------- (b) off grid and noisy
@@ -504,8 +492,8 @@ TEST(FitReference, DescriptorExactModelByHand) {
   // (< 2^-24 per pixel, sums < 9 * 6e-8 < eps), so every s_Y = log(eps / 0.25).
   const double sx = 1.0, sy = 1.5, s = 0.5 * 2 * kPi * sx * sy;
   const HostImage img = render(PixelType::f32, 9, 9, 0.25, s, sx, sy, 4, 4);
-  FitParams p = params(1, 0, 3);  // grid 0.5, 0.75, 1.0 ... and r = 1 (3 x 3)
-  p.sigma_step = 0.5;             // 0.5, 1.0, 1.5
+  FitParams p = params(1, 0, 3);  // r = 1 (3 x 3 window), three sigmas
+  p.sigma_step = 0.5;             // grid 0.5, 1.0, 1.5
   const Fit f = ref_fit(img, {4, 4}, p);
   EXPECT_EQ(f.sigma_x_index, 1);
   EXPECT_EQ(f.sigma_y_index, 2);
