@@ -222,3 +222,30 @@ TEST(Pipeline, StreamMatchesRunInOrder) {
 
 }  // namespace
 }  // namespace daa
+
+namespace daa {
+namespace {
+
+// Images, plans and pipelines may outlive their Context: they keep the backend alive and
+// release their memory into it, not into freed memory.
+TEST(Lifetime, HandlesOutliveTheirContext) {
+  Image img;
+  FramePipeline pipe;
+  FitPlan plan;
+  {
+    Context ctx = Context::open("reference");
+    img = ctx.upload(HostImage(PixelType::u8, 16, 16));
+    PipelineConfig cfg;
+    cfg.width = 16;
+    cfg.height = 16;
+    pipe = ctx.make_pipeline(cfg);
+    plan = ctx.make_fit_plan();
+  }
+  EXPECT_EQ(img.width(), 16);
+  EXPECT_NO_THROW(pipe.run(HostImage(PixelType::u8, 16, 16)));
+  img = Image{};
+  pipe = FramePipeline{};
+}
+
+}  // namespace
+}  // namespace daa

@@ -67,8 +67,10 @@ class Image {
   friend class Context;
   friend class FramePipeline;
   friend detail::Buffer& detail::buffer_of(const Image& image);
-  std::shared_ptr<detail::Buffer> buffer_;
+  // owner_ first: members are destroyed in reverse order, so the buffer is released while
+  // its backend still exists, even when the image outlives its Context.
   std::shared_ptr<detail::ContextState> owner_;
+  std::shared_ptr<detail::Buffer> buffer_;
 };
 
 /// K1 outputs: the bright-on-dark map M+ and the dark-on-bright map M-.
@@ -131,8 +133,8 @@ class FramePipeline {
   friend class Context;
   friend class FrameStream;
   const detail::Buffer* check_frame(ConstImageView frame, const Image* mask) const;
+  std::shared_ptr<detail::ContextState> owner_;  // first: outlives impl_ (see Image)
   std::unique_ptr<detail::PipelineImpl> impl_;
-  std::shared_ptr<detail::ContextState> owner_;
 };
 
 /// An in-order stream of frames through one pipeline. submit() takes a copy of nothing: the
@@ -164,8 +166,8 @@ class FitPlan {
  private:
   friend class Context;
   FitParams params_;
+  std::shared_ptr<detail::ContextState> owner_;  // first: outlives impl_ (see Image)
   std::shared_ptr<const void> impl_;
-  std::shared_ptr<detail::ContextState> owner_;
 };
 
 /// A context: one backend on one device. Use from one thread at a time; open one context
