@@ -1,0 +1,44 @@
+// backends/opencl/launchers.h - the backend's device buffers and one launcher per kernel
+// (internal to backends/opencl).
+#pragma once
+
+#include <vector>
+
+#include "backends/opencl/opencl_runtime.h"
+
+namespace daa::opencl {
+
+/// A device image: contiguous rows (stride == width) in one cl_mem.
+struct ClBuffer final : detail::Buffer {
+  DeviceMemory mem;
+};
+
+inline const ClBuffer& cl(const detail::Buffer& b) { return static_cast<const ClBuffer&>(b); }
+inline ClBuffer& cl(detail::Buffer& b) { return static_cast<ClBuffer&>(b); }
+
+/// "-DPIXEL=uchar" etc. for a pixel type.
+std::string pixel_options(PixelType type);
+
+/// K1 (morph_launcher.cpp).
+void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w);
+
+/// K2 device scratch: the candidate counter and list, grown as needed, kept between calls.
+struct SelectScratch {
+  DeviceMemory count, list;
+};
+
+/// K2 (select_launcher.cpp): SPEC order, at most args.max_count (allocations counted in `memory`).
+std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
+                                                const detail::SelectArgs& args, SelectScratch& scratch,
+                                                detail::MemoryCounter& memory);
+
+/// K4 (horn_schunck_launcher.cpp): u, v hold the initial flow and receive the result.
+/// fuse = iterations fused per launch (1 = the plain one-iteration-per-launch path).
+void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
+                         const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
+
+/// Iterations fused per K4 launch for this device: $DAA_OPENCL_K4_FUSE when set (test knob,
+/// 0 or 1 = plain path), else the default for the variant.
+int k4_fuse(FlowVariant variant);
+
+}  // namespace daa::opencl

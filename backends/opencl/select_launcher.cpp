@@ -1,0 +1,76 @@
+// backends/opencl/select_launcher.cpp - K2 launcher: kernels/select/select.cl.
+#include <algorithm>
+#include <cstring>
+
+#include "backends/opencl/launchers.h"
+
+namespace daa::opencl {
+
+std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
+                                                const detail::SelectArgs& args, SelectScratch& scratch,
+                                                detail::MemoryCounter& memory) {
+  const int width = response.width, height = response.height, q = args.radius;
+  // Candidates are pairwise more than q apart (Chebyshev), so this many slots always suffice.
+  const std::size_t capacity = static_cast<std::size_t>((width + q) / (q + 1)) * ((height + q) / (q + 1));
+  if (!scratch.count.get()) scratch.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory);
+  if (scratch.list.bytes() < capacity * sizeof(cl_uint2)) {
+    scratch.list.reset();
+    scratch.list = DeviceMemory(rt.context(), capacity * sizeof(cl_uint2), memory);
+  }
+  const cl_uint zero = 0;
+  check(clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr),
+        "clEnqueueWriteBuffer(count)");
+
+  cl_kernel k = rt.kernel(kSelectSource, pixel_options(response.type), "select_candidates");
+  const cl_int has_mask = mask ? 1 : 0;
+  const cl_mem mask_mem = mask ? mask->mem.get() : nullptr;
+  const cl_uint cap = static_cast<cl_uint>(capacity);
+  const cl_int q_arg = q;
+  if (response.type == PixelType::f32) {
+    Runtime::set_args(k, response.mem, mask_mem, has_mask, width, height, args.threshold_f32, q_arg, scratch.count,
+                      scratch.list, cap);
+  } else {
+    // Integer maps hold 0..65535: clamping T to [-1, 65535] keeps R > T unchanged.
+    const cl_int t = static_cast<cl_int>(std::clamp<std::int64_t>(args.threshold_int, -1, 65535));
+    Runtime::set_args(k, response.mem, mask_mem, has_mask, width, height, t, q_arg, scratch.count, scratch.list, cap);
+  }
+  std::size_t lx = 1;
+  const std::size_t wg = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 64});
+  while (lx * 2 <= wg && lx < static_cast<std::size_t>(width)) lx *= 2;
+  const std::size_t global[2] = {static_cast<std::size_t>(width), static_cast<std::size_t>(height)};
+  const std::size_t local[2] = {lx, 1};
+  rt.launch(k, 2, global, local, "select_candidates");
+
+  cl_uint n = 0;
+  check(clEnqueueReadBuffer(rt.queue(), scratch.count.get(), CL_TRUE, 0, sizeof(n), &n, 0, nullptr, nullptr),
+        "clEnqueueReadBuffer(count)");
+  if (n > capacity)
+    throw Error(ErrorCategory::device, "opencl: select found " + std::to_string(n) + " candidates, more than the " +
+                                           std::to_string(capacity) + " the suppression radius allows");
+  std::vector<cl_uint2> raw(n);
+  if (n)
+    check(clEnqueueReadBuffer(rt.queue(), scratch.list.get(), CL_TRUE, 0, n * sizeof(cl_uint2), raw.data(), 0, nullptr,
+                              nullptr),
+          "clEnqueueReadBuffer(candidates)");
+
+  // SPEC order: R descending, then y, then x (= raster index ascending).
+  const bool is_float = response.type == PixelType::f32;
+  auto value = [is_float](const cl_uint2& c) {
+    if (!is_float) return static_cast<double>(c.s[1]);
+    float f;
+    std::memcpy(&f, &c.s[1], sizeof f);
+    return static_cast<double>(f);
+  };
+  std::vector<std::pair<double, cl_uint>> keyed(n);
+  for (cl_uint i = 0; i < n; ++i) keyed[i] = {value(raw[i]), raw[i].s[0]};
+  const std::size_t keep = std::min<std::size_t>(n, static_cast<std::size_t>(args.max_count));
+  auto before = [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; };
+  std::partial_sort(keyed.begin(), keyed.begin() + static_cast<std::ptrdiff_t>(keep), keyed.end(), before);
+  std::vector<detail::RawCandidate> out(keep);
+  for (std::size_t i = 0; i < keep; ++i)
+    out[i] = {static_cast<int>(keyed[i].second % static_cast<cl_uint>(width)),
+              static_cast<int>(keyed[i].second / static_cast<cl_uint>(width)), keyed[i].first};
+  return out;
+}
+
+}  // namespace daa::opencl

@@ -1,0 +1,96 @@
+// kernels/morph/morph.cl - K1 (SPEC.md): M+ = I - max(O_h, O_v), M- = min(C_h, C_v) - I with
+// 1-D line openings/closings of window 2W+1; every read goes through the replicate border at
+// the summed offset (the image is padded once, intermediates are never clamped).
+//
+// OpenCL C 1.2, no extensions. Build options:
+//   -DPIXEL=uchar|ushort|float   pixel type of input and both maps
+//   -DW=<w>                      half window (1..64), so every loop below has fixed bounds
+//   -DROWS=<n>                   output rows per work-item (schedule, chosen by the host)
+//
+// Algorithm: min/max are exact in every type, so the result is bit-exact whatever the order
+// of evaluation. Schedule: one work-item owns one column x and ROWS consecutive rows. The
+// vertical filters slide a register window of ROWS + 4W column values down the rows (each
+// input read once per work-item instead of (2W+1)^2 times); the horizontal filters read the
+// 4W+1 row neighbours and take the 2W+1 window minima with the van Herk split at the centre
+// (every window contains the centre value, so window i = min(suffix-min left, prefix-min right)).
+// Neighbouring work-items are neighbouring columns, so PoCL's work-group vectoriser turns the
+// row reads into contiguous vector loads.
+#ifndef PIXEL
+#define PIXEL uchar
+#endif
+#ifndef W
+#define W 2
+#endif
+#ifndef ROWS
+#define ROWS 16
+#endif
+
+typedef PIXEL T;
+
+// std::min / std::max semantics (keep the first argument on ties), as the reference.
+#define MINV(a, b) ((b) < (a) ? (b) : (a))
+#define MAXV(a, b) ((a) < (b) ? (b) : (a))
+
+#define SPAN (4 * W + 1)
+
+// Horizontal opening and closing at column x of one row: max_i min_j and min_i max_j of
+// row[x+i+j] over |i|,|j| <= W, reads clamped to [0, width-1].
+inline void line_h(__global const T* row, int x, int width, T* open, T* close) {
+  T a[SPAN];
+  for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
+  // van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
+  T lo_l[2 * W + 1], hi_l[2 * W + 1];
+  lo_l[2 * W] = a[2 * W];
+  hi_l[2 * W] = a[2 * W];
+  for (int i = 2 * W - 1; i >= 0; --i) {
+    lo_l[i] = MINV(lo_l[i + 1], a[i]);
+    hi_l[i] = MAXV(hi_l[i + 1], a[i]);
+  }
+  T lo_r = a[2 * W], hi_r = a[2 * W];
+  T o = MINV(lo_l[0], lo_r), c = MAXV(hi_l[0], hi_r);
+  for (int i = 1; i <= 2 * W; ++i) {
+    lo_r = MINV(lo_r, a[2 * W + i]);
+    hi_r = MAXV(hi_r, a[2 * W + i]);
+    o = MAXV(o, MINV(lo_l[i], lo_r));
+    c = MINV(c, MAXV(hi_l[i], hi_r));
+  }
+  *open = o;
+  *close = c;
+}
+
+__kernel void morph(__global const T* in, __global T* bright, __global T* dark, int width, int height) {
+  const int x = get_global_id(0);
+  const int y0 = get_global_id(1) * ROWS;
+  if (x >= width || y0 >= height) return;
+
+  // Column window: col[k] = I~(x, y0 - 2W + k).
+  T col[ROWS + 4 * W];
+  for (int k = 0; k < ROWS + 4 * W; ++k) col[k] = in[(size_t)clamp(y0 - 2 * W + k, 0, height - 1) * width + x];
+  // Vertical erosion / dilation at rows y0 - W + m.
+  T ero[ROWS + 2 * W], dil[ROWS + 2 * W];
+  for (int m = 0; m < ROWS + 2 * W; ++m) {
+    T lo = col[m], hi = col[m];
+    for (int j = 1; j <= 2 * W; ++j) {
+      lo = MINV(lo, col[m + j]);
+      hi = MAXV(hi, col[m + j]);
+    }
+    ero[m] = lo;
+    dil[m] = hi;
+  }
+  for (int r = 0; r < ROWS; ++r) {
+    const int y = y0 + r;
+    if (y >= height) break;
+    T ov = ero[r], cv = dil[r];
+    for (int i = 1; i <= 2 * W; ++i) {
+      ov = MAXV(ov, ero[r + i]);
+      cv = MINV(cv, dil[r + i]);
+    }
+    T oh, ch;
+    line_h(in + (size_t)y * width, x, width, &oh, &ch);
+    const T I = col[r + 2 * W];
+    const size_t o = (size_t)y * width + x;
+    // An opening never exceeds I and a closing is never below it: both differences are >= 0.
+    bright[o] = (T)(I - MAXV(oh, ov));
+    dark[o] = (T)(MINV(ch, cv) - I);
+  }
+}
