@@ -22,3 +22,5 @@ target_include_directories(daa_core PRIVATE ${CMAKE_SOURCE_DIR})
 # OpenCL 1.2 API only, so the host runs on every 1.2 driver (Mali, Adreno, PowerVR).
 target_compile_definitions(daa_core PRIVATE DAA_WITH_OPENCL=1 CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(daa_core PRIVATE OpenCL::OpenCL)
+# Build-tree consumers (tests/test_opencl.cpp) see that this backend was compiled in.
+target_compile_definitions(daa_core INTERFACE $<BUILD_INTERFACE:DAA_HAS_OPENCL_BACKEND=1>)

@@ -4,6 +4,9 @@
 // backend's MemoryCounter, and error translation to daa::Error.
 #pragma once
 
+#ifndef CL_TARGET_OPENCL_VERSION
+#define CL_TARGET_OPENCL_VERSION 120  // the 1.2 API only, as the backend
+#endif
 #include <CL/cl.h>
 
 #include <cstddef>
