@@ -242,7 +242,8 @@ TEST(OpenCL, HornSchunckFusedEqualsPlainAndSpec) {
         const Image da = ctx.upload(a), db = ctx.upload(b);
         HostImage pv, fv, f3v;
         const HostImage pu = run_flow(ctx, da, db, p, "1", &pv);
-        const HostImage fu = run_flow(ctx, da, db, p, nullptr, &fv);  // the default depth
+        const char* gpu_depth = variant == FlowVariant::jacobi ? "8" : "2";  // the GPU default
+        const HostImage fu = run_flow(ctx, da, db, p, gpu_depth, &fv);
         const HostImage f3u = run_flow(ctx, da, db, p, "3", &f3v);
         EXPECT_EQ(test::bit_difference(fu, pu), "");
         EXPECT_EQ(test::bit_difference(fv, pv), "");
@@ -318,7 +319,8 @@ TEST(OpenCL, SixteenMegapixelFlowFusedVsPlain) {
     p.iterations = 16;
     HostImage pu, fu;
     const double plain = median_ms([&] { pu = run_flow(ctx, da, db, p, "1", nullptr); }, 1);
-    const double fused = median_ms([&] { fu = run_flow(ctx, da, db, p, nullptr, nullptr); }, 1);
+    const double fused =
+        median_ms([&] { fu = run_flow(ctx, da, db, p, variant == FlowVariant::jacobi ? "8" : "2", nullptr); }, 1);
     const double mpi = 4096.0 * 4096.0 * p.iterations / 1e6;
     std::printf("[ opencl K4 ] %s 4096x4096 x%d: plain %.0f ms (%.0f Mpx-it/s), fused %.0f ms (%.0f Mpx-it/s)\n",
                 to_string(variant), p.iterations, plain, mpi / plain * 1e3, fused, mpi / fused * 1e3);

@@ -29,9 +29,13 @@ std::size_t pow2_at_most(std::size_t cap) {
 
 }  // namespace
 
-int k4_fuse(FlowVariant variant) {
+int k4_fuse(FlowVariant variant, bool cpu) {
   if (const char* e = std::getenv("DAA_OPENCL_K4_FUSE"); e && *e) return std::max(1, std::atoi(e));
-  // Jacobi's halo grows by 1 per fused sweep, four-colour's by 4: fuse Jacobi deeper.
+  // CPU (PoCL): local memory is ordinary cached memory and the work-group loops around the
+  // fused tile's barriers vectorise worse than the plain kernels, so the plain path wins there
+  // (16 MP u8, 16 sweeps, loaded 2-core machine: jacobi plain 56 vs fused 26 Mpx-it/s).
+  if (cpu) return 1;
+  // GPU: Jacobi's halo grows by 1 per fused sweep, four-colour's by 4: fuse Jacobi deeper.
   return variant == FlowVariant::jacobi ? 8 : 2;
 }
 
@@ -121,9 +125,13 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
     cl_kernel k = rt.kernel(kHornSchunckSource, fused_options, colour ? "hs_colour_fused" : "hs_jacobi_fused");
     DeviceMemory u2(rt.context(), n * sizeof(float), memory), v2(rt.context(), n * sizeof(float), memory);
     // One work-group per tile; its size from the kernel's limit (the loops cover any size).
-    const std::size_t lsz = pow2_at_most(std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 256}));
+    // One 2-D work-group per tile, rows of 16 (a CPU vector of f32, half a warp), as many rows
+    // as the kernel's limit allows up to 16; the loops cover any region with any group size.
+    const std::size_t wg = pow2_at_most(std::min<std::size_t>(rt.kernel_work_group(k), 256));
+    const std::size_t lsx = std::min<std::size_t>({16, wg, rt.device().max_item[0]});
+    const std::size_t lsy = std::min<std::size_t>({wg / lsx, rt.device().max_item[1], 16});
     const std::size_t tiles_x = static_cast<std::size_t>((w + tile - 1) / tile), tiles_y = (h + tile - 1) / tile;
-    const std::size_t g[2] = {tiles_x * lsz, tiles_y}, l[2] = {lsz, 1};
+    const std::size_t g[2] = {tiles_x * lsx, tiles_y * lsy}, l[2] = {lsx, lsy};
     int launches = 0;
     for (int done = 0; done < p.iterations; ++launches) {
       const cl_int iters = std::min(fuse, p.iterations - done);

@@ -37,8 +37,8 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
 void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
                          const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
 
-/// Iterations fused per K4 launch for this device: $DAA_OPENCL_K4_FUSE when set (test knob,
-/// 0 or 1 = plain path), else the default for the variant.
-int k4_fuse(FlowVariant variant);
+/// Iterations fused per K4 launch: $DAA_OPENCL_K4_FUSE when set (test knob, 0 or 1 = plain
+/// path), else the default for the variant and device type.
+int k4_fuse(FlowVariant variant, bool cpu);
 
 }  // namespace daa::opencl

@@ -91,7 +91,7 @@ class OpenCLBackend final : public detail::Backend {
       throw Error(ErrorCategory::unsupported,
                   "variant = gauss_seidel_lex is reference-only (raster order is sequential); backend 'opencl' runs "
                   "jacobi, gauss_seidel (four-colour) and sor");
-    launch_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(args.params.variant), memory_);
+    launch_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(args.params.variant, rt_.device().is_cpu()), memory_);
     rt_.finish();
   }
 

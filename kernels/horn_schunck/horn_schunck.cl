@@ -128,25 +128,37 @@ __kernel void hs_colour(__global float* u, __global float* v, __global const flo
 // neighbour indices clamp to the region; where the region meets the image border that is
 // exactly the replicate border, elsewhere the error stays in the halo (it moves inwards one
 // pixel per dependent update, and the halo is as wide as the updates fused).
-#define REGION_SETUP                                                                   \
-  const int tx0 = get_group_id(0) * TILE_W, ty0 = get_group_id(1) * TILE_H;            \
-  const int rx0 = max(tx0 - HALO, 0), ry0 = max(ty0 - HALO, 0);                        \
+#define REGION_SETUP                                                                        \
+  const int tx0 = get_group_id(0) * TILE_W, ty0 = get_group_id(1) * TILE_H;                 \
+  const int rx0 = max(tx0 - HALO, 0), ry0 = max(ty0 - HALO, 0);                             \
   const int rw = min(tx0 + TILE_W + HALO, w) - rx0, rh = min(ty0 + TILE_H + HALO, h) - ry0; \
-  const int n = rw * rh, lid = get_local_id(0), lsz = get_local_size(0)
+  const int lx0 = get_local_id(0), ly0 = get_local_id(1);                                   \
+  const int lsx = get_local_size(0), lsy = get_local_size(1)
 
-inline void load_region(__global const float* g, __local float* l, int rx0, int ry0, int rw, int n, int w, int lid,
-                        int lsz) {
-  for (int k = lid; k < n; k += lsz) l[k] = g[(size_t)(ry0 + k / rw) * w + rx0 + k % rw];
+// Loops stride by the 2-D work-group, never divide: an integer division per cell costs more
+// than the update on a CPU and does not vectorise.
+#define FOR_REGION(x, y, nx, ny) \
+  for (int y = ly0; y < (ny); y += lsy) \
+    for (int x = lx0; x < (nx); x += lsx)
+
+inline void load_region(__global const float* g, __local float* l, int rx0, int ry0, int rw, int rh, int w, int lx0,
+                        int ly0, int lsx, int lsy) {
+  FOR_REGION(x, y, rw, rh) l[y * rw + x] = g[(size_t)(ry0 + y) * w + rx0 + x];
 }
 
-inline void store_tile(__local const float* l, __global float* g, int rx0, int ry0, int rw, int tx0, int ty0,
-                       int w, int h, int lid, int lsz) {
+inline void store_tile(__local const float* l, __global float* g, int rx0, int ry0, int rw, int tx0, int ty0, int w,
+                       int h, int lx0, int ly0, int lsx, int lsy) {
   const int tw = min(TILE_W, w - tx0), th = min(TILE_H, h - ty0);
-  for (int k = lid; k < tw * th; k += lsz) {
-    const int x = tx0 + k % tw, y = ty0 + k / tw;
-    g[(size_t)y * w + x] = l[(y - ry0) * rw + (x - rx0)];
-  }
+  FOR_REGION(x, y, tw, th) g[(size_t)(ty0 + y) * w + tx0 + x] = l[(ty0 + y - ry0) * rw + (tx0 + x - rx0)];
 }
+
+#define LOAD_ALL(uu, vv)                                           \
+  load_region(u, uu, rx0, ry0, rw, rh, w, lx0, ly0, lsx, lsy);     \
+  load_region(v, vv, rx0, ry0, rw, rh, w, lx0, ly0, lsx, lsy);     \
+  load_region(ix, lx, rx0, ry0, rw, rh, w, lx0, ly0, lsx, lsy);    \
+  load_region(iy, ly, rx0, ry0, rw, rh, w, lx0, ly0, lsx, lsy);    \
+  load_region(it, lt, rx0, ry0, rw, rh, w, lx0, ly0, lsx, lsy);    \
+  barrier(CLK_LOCAL_MEM_FENCE)
 
 // `iters` (<= HALO) Jacobi sweeps of one tile in local memory; reads (u, v), writes (un, vn).
 __kernel void hs_jacobi_fused(__global const float* u, __global const float* v, __global float* un,
@@ -154,30 +166,27 @@ __kernel void hs_jacobi_fused(__global const float* u, __global const float* v, 
                               __global const float* it, int w, int h, float alpha2, int iters) {
   __local float lu[2][REGION], lv[2][REGION], lx[REGION], ly[REGION], lt[REGION];
   REGION_SETUP;
-  load_region(u, lu[0], rx0, ry0, rw, n, w, lid, lsz);
-  load_region(v, lv[0], rx0, ry0, rw, n, w, lid, lsz);
-  load_region(ix, lx, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(iy, ly, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(it, lt, rx0, ry0, rw, n, w, lid, lsz);
-  barrier(CLK_LOCAL_MEM_FENCE);
+  LOAD_ALL(lu[0], lv[0]);
   int cur = 0;
   for (int i = 0; i < iters; ++i) {
     __local const float* cu = lu[cur];
     __local const float* cv = lv[cur];
-    for (int k = lid; k < n; k += lsz) {
-      const int x = k % rw, y = k / rw;
+    __local float* nu = lu[1 - cur];
+    __local float* nv = lv[1 - cur];
+    FOR_REGION(x, y, rw, rh) {
       const int xm = max(x - 1, 0), xp = min(x + 1, rw - 1), ym = max(y - 1, 0), yp = min(y + 1, rh - 1);
+      const int o = y * rw + x;
       const float ub = RING_MEAN(cu, xm, x, xp, ym, y, yp, rw);
       const float vb = RING_MEAN(cv, xm, x, xp, ym, y, yp, rw);
-      const float2 r = hs_point(ub, vb, lx[k], ly[k], lt[k], alpha2, cu[k], cv[k], 1.0f);
-      lu[1 - cur][k] = r.x;
-      lv[1 - cur][k] = r.y;
+      const float2 r = hs_point(ub, vb, lx[o], ly[o], lt[o], alpha2, cu[o], cv[o], 1.0f);
+      nu[o] = r.x;
+      nv[o] = r.y;
     }
     cur = 1 - cur;
     barrier(CLK_LOCAL_MEM_FENCE);
   }
-  store_tile(lu[cur], un, rx0, ry0, rw, tx0, ty0, w, h, lid, lsz);
-  store_tile(lv[cur], vn, rx0, ry0, rw, tx0, ty0, w, h, lid, lsz);
+  store_tile(lu[cur], un, rx0, ry0, rw, tx0, ty0, w, h, lx0, ly0, lsx, lsy);
+  store_tile(lv[cur], vn, rx0, ry0, rw, tx0, ty0, w, h, lx0, ly0, lsx, lsy);
 }
 
 // `iters` (<= HALO / 4) four-colour sweeps of one tile in local memory, in place there;
@@ -187,19 +196,14 @@ __kernel void hs_colour_fused(__global const float* u, __global const float* v, 
                               __global const float* it, int w, int h, float alpha2, float omega, int iters) {
   __local float lu[REGION], lv[REGION], lx[REGION], ly[REGION], lt[REGION];
   REGION_SETUP;
-  load_region(u, lu, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(v, lv, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(ix, lx, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(iy, ly, rx0, ry0, rw, n, w, lid, lsz);
-  load_region(it, lt, rx0, ry0, rw, n, w, lid, lsz);
-  barrier(CLK_LOCAL_MEM_FENCE);
+  LOAD_ALL(lu, lv);
   for (int i = 0; i < iters; ++i) {
     for (int c = 0; c < 4; ++c) {
       // Region cells of colour c (by image parity): first local x/y of that parity, then every other.
       const int ox = ((c & 1) - (rx0 & 1)) & 1, oy = ((c >> 1) - (ry0 & 1)) & 1;
       const int nx = (rw - ox + 1) / 2, ny = (rh - oy + 1) / 2;
-      for (int k = lid; k < nx * ny; k += lsz) {
-        const int x = ox + 2 * (k % nx), y = oy + 2 * (k / nx);
+      FOR_REGION(kx, ky, nx, ny) {
+        const int x = ox + 2 * kx, y = oy + 2 * ky;
         const int xm = max(x - 1, 0), xp = min(x + 1, rw - 1), ym = max(y - 1, 0), yp = min(y + 1, rh - 1);
         const int o = y * rw + x;
         const float ub = RING_MEAN(lu, xm, x, xp, ym, y, yp, rw);
@@ -211,8 +215,8 @@ __kernel void hs_colour_fused(__global const float* u, __global const float* v, 
       barrier(CLK_LOCAL_MEM_FENCE);
     }
   }
-  store_tile(lu, un, rx0, ry0, rw, tx0, ty0, w, h, lid, lsz);
-  store_tile(lv, vn, rx0, ry0, rw, tx0, ty0, w, h, lid, lsz);
+  store_tile(lu, un, rx0, ry0, rw, tx0, ty0, w, h, lx0, ly0, lsx, lsy);
+  store_tile(lv, vn, rx0, ry0, rw, tx0, ty0, w, h, lx0, ly0, lsx, lsy);
 }
 
 // |w|^2 = u^2 + v^2 and the mask |w|^2 > tau, for the outputs asked for.

@@ -35,9 +35,14 @@ typedef PIXEL T;
 
 // Horizontal opening and closing at column x of one row: max_i min_j and min_i max_j of
 // row[x+i+j] over |i|,|j| <= W, reads clamped to [0, width-1].
-inline void line_h(__global const T* row, int x, int width, T* open, T* close) {
+inline void line_h(__global const T* row, int x, int width, int interior, T* open, T* close) {
   T a[SPAN];
-  for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
+  // Interior work-groups read without clamping: consecutive work-items then load consecutive
+  // addresses, which the CPU vectoriser turns into vector loads instead of gathers.
+  if (interior)
+    for (int k = 0; k < SPAN; ++k) a[k] = row[x - 2 * W + k];
+  else
+    for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
   // van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
   T lo_l[2 * W + 1], hi_l[2 * W + 1];
   lo_l[2 * W] = a[2 * W];
@@ -61,6 +66,9 @@ inline void line_h(__global const T* row, int x, int width, T* open, T* close) {
 __kernel void morph(__global const T* in, __global T* bright, __global T* dark, int width, int height) {
   const int x = get_global_id(0);
   const int y0 = get_global_id(1) * ROWS;
+  // Uniform per work-group: does its whole x range, with the 2W halo, lie inside the row?
+  const int gx0 = get_group_id(0) * get_local_size(0);
+  const int interior = gx0 >= 2 * W && gx0 + (int)get_local_size(0) + 2 * W <= width;
   if (x >= width || y0 >= height) return;
 
   // Column window: col[k] = I~(x, y0 - 2W + k).
@@ -86,7 +94,7 @@ __kernel void morph(__global const T* in, __global T* bright, __global T* dark, 
       cv = MINV(cv, dil[r + i]);
     }
     T oh, ch;
-    line_h(in + (size_t)y * width, x, width, &oh, &ch);
+    line_h(in + (size_t)y * width, x, width, interior, &oh, &ch);
     const T I = col[r + 2 * W];
     const size_t o = (size_t)y * width + x;
     // An opening never exceeds I and a closing is never below it: both differences are >= 0.
