@@ -16,5 +16,6 @@ struct EmbeddedSource {
 extern const EmbeddedSource kMorphSource;
 extern const EmbeddedSource kSelectSource;
 extern const EmbeddedSource kHornSchunckSource;
+extern const EmbeddedSource kFitSource;
 
 }  // namespace daa::opencl

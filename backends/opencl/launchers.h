@@ -2,6 +2,8 @@
 // (internal to backends/opencl).
 #pragma once
 
+#include <memory>
+#include <span>
 #include <vector>
 
 #include "backends/opencl/opencl_runtime.h"
@@ -31,6 +33,18 @@ struct SelectScratch {
 std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
                                                 const detail::SelectArgs& args, SelectScratch& scratch,
                                                 detail::MemoryCounter& memory);
+
+/// K3 plan: the grid's 1-D templates and sigmas, uploaded once (float32).
+struct ClFitPlan {
+  std::shared_ptr<const detail::FitTemplates> templates;
+  DeviceMemory g, sigmas;
+};
+std::shared_ptr<const void> make_fit_plan(Runtime& rt, std::shared_ptr<const detail::FitTemplates> t,
+                                          detail::MemoryCounter& memory);
+
+/// K3 (fit_launcher.cpp): one fit per point, in order.
+std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const Point> at, const ClFitPlan& plan,
+                            detail::MemoryCounter& memory);
 
 /// K4 (horn_schunck_launcher.cpp): u, v hold the initial flow and receive the result.
 /// fuse = iterations fused per launch (1 = the plain one-iteration-per-launch path).

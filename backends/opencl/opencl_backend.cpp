@@ -5,7 +5,6 @@
 #include <cstdlib>
 
 #include "backends/opencl/launchers.h"
-#include "backends/reference/reference.h"
 
 namespace daa::opencl {
 namespace {
@@ -73,16 +72,16 @@ class OpenCLBackend final : public detail::Backend {
     return launch_select(rt_, cl(response), mask ? &cl(*mask) : nullptr, args, select_scratch_, memory_);
   }
 
-  // K3 is not on the device yet: the frame comes down once and the reference fits run on the
-  // host (stated in backends/opencl/README.md).
+  std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override {
+    return opencl::make_fit_plan(rt_, std::move(t), memory_);
+  }
+
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
-                       const void*) override {
-    HostImage host(frame.type, frame.width, frame.height);
-    download(frame, host.view());
-    std::vector<Fit> out;
-    out.reserve(at.size());
-    for (const Point& p : at) out.push_back(reference::fit(host.view(), p, t));
-    return out;
+                       const void* plan) override {
+    // The host always passes the plan this backend made; without one, make it for this call.
+    if (plan) return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(plan), memory_);
+    auto own = opencl::make_fit_plan(rt_, std::make_shared<detail::FitTemplates>(t), memory_);
+    return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(own.get()), memory_);
   }
 
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,

@@ -1,0 +1,244 @@
+// kernels/fit/fit.cl - K3 (SPEC.md): template grid search with separable Gaussians, optional
+// Levenberg-Marquardt refinement, and the 19-value residual descriptor, float32.
+//
+// OpenCL C 1.2, no extensions. Build options:
+//   -DPIXEL=uchar|ushort|float, -DPIXEL_MAX=255.0f|65535.0f (integer types), -DPIXEL_IS_FLOAT
+//   -DR=<r> (window half-size), -DK=<sigma_count> (grid size): fixed array sizes and loops
+//
+// Algorithm as the reference (backends/reference/fit.cpp) states it, including its choices:
+// centred window, first raster argmax of |V - mu| as centre, per-sigma 1-D slice sums and
+// row projections so each grid cell costs one N-term dot product, normal-equation SSE for
+// the search (strictly smaller wins, kx outer, ky inner), the winner's SSE from residuals.
+// Levenberg-Marquardt refinement (m > 0) is not here: the host runs it in float64 from the
+// grid cell and the window this kernel returns (refine < 0), see fit_launcher.cpp for why.
+// Schedule: one work-item per candidate (candidate lists are short; the frame stays on the
+// device and the templates were uploaded once with the plan).
+#ifndef PIXEL
+#define PIXEL uchar
+#endif
+#ifndef PIXEL_MAX
+#define PIXEL_MAX 255.0f
+#endif
+#ifndef R
+#define R 7
+#endif
+#ifndef K
+#define K 15
+#endif
+typedef PIXEL T;
+
+#define N (2 * R + 1)
+#define SPAN (4 * R + 1)
+#define EPS 1e-6f
+#define TWO_PI 6.283185307179586f
+#define OUT_STRIDE 24
+
+#ifdef PIXEL_IS_FLOAT
+#define F(v) (v)
+#else
+#define F(v) ((float)(v) / PIXEL_MAX)
+#endif
+
+inline float tmpl(float x, float y, float sx, float sy) {
+  return exp(-x * x / (2.0f * sx * sx) - y * y / (2.0f * sy * sy)) / (TWO_PI * sx * sy);
+}
+
+// Residual SSE of the model (bc, s, sx, sy) on the centred window.
+inline float residual_sse(const float* vc, int u0, int v0, float sx, float sy, float bc, float s) {
+  float sse = 0.0f;
+  for (int v = -R; v <= R; ++v)
+    for (int u = -R; u <= R; ++u) {
+      const float d = bc + s * tmpl((float)(u - u0), (float)(v - v0), sx, sy) - vc[(v + R) * N + (u + R)];
+      sse += d * d;
+    }
+  return sse;
+}
+
+// Grid search for centre (u0, v0): per-sigma slice sums and row projections (separability),
+// then the normal equations of the centred window (sum Vc = 0) per cell; the normal-equation
+// SSE picks the cell (strictly smaller wins, kx outer, ky inner), as the reference.
+inline void grid_search(const float* vc, float vc2, int u0, int v0, __global const float* g,
+                        __global const float* sigmas, int* kx_out, int* ky_out, float* sx_out, float* sy_out,
+                        float* bc_out, float* s_out) {
+  float sx1[K], sx2[K], sy1[K], sy2[K], proj[K * N];
+  for (int k = 0; k < K; ++k) {
+    __global const float* gk = g + k * SPAN + 2 * R;  // gk[d] = g_k(d), d in [-2R, 2R]
+    float a1 = 0.0f, a2 = 0.0f, b1 = 0.0f, b2 = 0.0f;
+    for (int t = -R; t <= R; ++t) {
+      const float gx = gk[t - u0], gy = gk[t - v0];
+      a1 += gx;
+      a2 += gx * gx;
+      b1 += gy;
+      b2 += gy * gy;
+    }
+    sx1[k] = a1;
+    sx2[k] = a2;
+    sy1[k] = b1;
+    sy2[k] = b2;
+    for (int v = -R; v <= R; ++v) {
+      float acc = 0.0f;
+      for (int u = -R; u <= R; ++u) acc += gk[u - u0] * vc[(v + R) * N + (u + R)];
+      proj[k * N + (v + R)] = acc;
+    }
+  }
+  const float cnt = (float)(N * N);
+  float best_sse = 0.0f;
+  for (int kx = 0; kx < K; ++kx)
+    for (int ky = 0; ky < K; ++ky) {
+      const float sxv = sigmas[kx], syv = sigmas[ky];
+      const float c = 1.0f / (TWO_PI * sxv * syv);
+      const float st = c * sx1[kx] * sy1[ky], stt = c * c * sx2[kx] * sy2[ky];
+      __global const float* gy = g + ky * SPAN + 2 * R;
+      float stv = 0.0f;
+      for (int v = -R; v <= R; ++v) stv += gy[v - v0] * proj[kx * N + (v + R)];
+      stv *= c;
+      const float det = cnt * stt - st * st;
+      float s = 0.0f, bc = 0.0f;
+      if (det > 0.0f) {
+        s = cnt * stv / det;
+        bc = -s * st / cnt;
+      }
+      const float sse = vc2 - s * stv;
+      if ((kx == 0 && ky == 0) || sse < best_sse) {
+        best_sse = sse;
+        *kx_out = kx;
+        *ky_out = ky;
+        *sx_out = sxv;
+        *sy_out = syv;
+        *bc_out = bc;
+        *s_out = s;
+      }
+    }
+}
+
+__kernel void fit(__global const T* frame, int w, int h, __global const int* points, int count,
+                  __global const float* g, __global const float* sigmas, int refine, __global float* out,
+                  __global float* windows) {
+  const int i = get_global_id(0);
+  if (i >= count) return;
+  const int cx = points[2 * i], cy = points[2 * i + 1];
+
+  // Window through the replicate border, mean, centred copy. Integer frames centre exactly:
+  // Vc = (N V - S) / (N max) from integer sums, so a flat window is exactly 0 and equal
+  // distances from the mean stay equal. f32 frames subtract the candidate's value first
+  // (a flat window then sums exact zeros).
+  float vc[N * N];
+  float mu;
+#ifdef PIXEL_IS_FLOAT
+  {
+    const float ref = frame[(size_t)cy * w + cx];
+    float sum = 0.0f;
+    for (int v = -R; v <= R; ++v)
+      for (int u = -R; u <= R; ++u) {
+        const float d = frame[(size_t)clamp(cy + v, 0, h - 1) * w + clamp(cx + u, 0, w - 1)] - ref;
+        vc[(v + R) * N + (u + R)] = d;
+        sum += d;
+      }
+    const float dmu = sum / (float)(N * N);
+    mu = ref + dmu;
+    for (int k = 0; k < N * N; ++k) vc[k] -= dmu;
+  }
+#else
+  {
+    int raw[N * N];
+    int sum = 0;
+    for (int v = -R; v <= R; ++v)
+      for (int u = -R; u <= R; ++u) {
+        const int val = frame[(size_t)clamp(cy + v, 0, h - 1) * w + clamp(cx + u, 0, w - 1)];
+        raw[(v + R) * N + (u + R)] = val;
+        sum += val;
+      }
+    mu = (float)sum / ((float)(N * N) * PIXEL_MAX);
+    for (int k = 0; k < N * N; ++k) vc[k] = (float)(N * N * raw[k] - sum) / ((float)(N * N) * PIXEL_MAX);
+  }
+#endif
+  // Windows for the host's float64 refinement (refine < 0 asks for them, see fit_launcher.cpp).
+  if (refine < 0)
+    for (int v = -R; v <= R; ++v)
+      for (int u = -R; u <= R; ++u)
+        windows[(size_t)i * N * N + (v + R) * N + (u + R)] =
+            (float)frame[(size_t)clamp(cy + v, 0, h - 1) * w + clamp(cx + u, 0, w - 1)];
+  float vc2 = 0.0f;
+  float top = 0.0f;
+  for (int k = 0; k < N * N; ++k) {
+    vc2 += vc[k] * vc[k];
+    top = fmax(top, fabs(vc[k]));
+  }
+
+  // Centre: argmax |V - mu|, first in raster order. Where other pixels come within float
+  // rounding of the maximum (1e-6, the window's rounding is ~1e-7) the float64 reference may
+  // rank them either way, so each such centre (the first pixel of each distinct value) is
+  // searched and the smallest residual SSE wins (ties: first in raster order) - never worse
+  // than the reference's pick, and the same pick where it is clear.
+  int u0 = -R, v0 = -R, best_kx = 0, best_ky = 0;
+  float bsx = sigmas[0], bsy = sigmas[0], bbc = 0.0f, bs = 0.0f, best_res = INFINITY;
+  for (int cv = -R; cv <= R; ++cv)
+    for (int cu = -R; cu <= R; ++cu) {
+      const int at = (cv + R) * N + (cu + R);
+      if (!(fabs(vc[at]) >= top - 1e-6f)) continue;
+      // Equal pixel values tie exactly in the reference too: only the first of them counts.
+      bool repeat = false;
+      for (int k = 0; k < at && !repeat; ++k) repeat = vc[k] == vc[at];
+      if (repeat) continue;
+      int kx_c, ky_c;
+      float sx_c, sy_c, bc_c, s_c;
+      grid_search(vc, vc2, cu, cv, g, sigmas, &kx_c, &ky_c, &sx_c, &sy_c, &bc_c, &s_c);
+      const float res = residual_sse(vc, cu, cv, sx_c, sy_c, bc_c, s_c);
+      if (res < best_res) {
+        best_res = res;
+        u0 = cu;
+        v0 = cv;
+        best_kx = kx_c;
+        best_ky = ky_c;
+        bsx = sx_c;
+        bsy = sy_c;
+        bbc = bc_c;
+        bs = s_c;
+      }
+    }
+
+  float sse = best_res;
+  // Residual D = G* - V, half-sign sums per region (UL, UR, LL, LR, C).
+  float pos[5] = {0}, neg[5] = {0};
+  const int hr = R / 2;  // ("half" is a type in OpenCL C)
+  for (int v = -R; v <= R; ++v)
+    for (int u = -R; u <= R; ++u) {
+      const float d = bbc + bs * tmpl((float)(u - u0), (float)(v - v0), bsx, bsy) - vc[(v + R) * N + (u + R)];
+      const float dp = fmax(0.0f, d), dn = fmax(0.0f, -d);
+      const int inside[5] = {u < 0 && v < 0, u > 0 && v < 0, u < 0 && v > 0, u > 0 && v > 0, abs(u) <= hr && abs(v) <= hr};
+      for (int k = 0; k < 5; ++k)
+        if (inside[k]) {
+          pos[k] += dp;
+          neg[k] += dn;
+        }
+    }
+  const float b = bbc + mu;
+  const float bden = fmax(fabs(b), EPS);
+  float pmin = pos[0], pmax = pos[0], nmin = neg[0], nmax = neg[0];
+  for (int k = 1; k < 5; ++k) {
+    pmin = fmin(pmin, pos[k]);
+    pmax = fmax(pmax, pos[k]);
+    nmin = fmin(nmin, neg[k]);
+    nmax = fmax(nmax, neg[k]);
+  }
+#define SLOG(s) log(fmax((s), EPS) / bden)
+  __global float* o = out + (size_t)i * OUT_STRIDE;
+  o[0] = b;
+  o[1] = bs;
+  o[2] = bsx;
+  o[3] = bsy;
+  o[4] = (bden + fabs(bs) / (TWO_PI * bsx * bsy)) / bden;
+  o[5] = SLOG(pmin);
+  o[6] = SLOG(pmax);
+  o[7] = SLOG(nmin);
+  o[8] = SLOG(nmax);
+  for (int k = 0; k < 5; ++k) {
+    o[9 + k] = SLOG(pos[k]);
+    o[14 + k] = SLOG(neg[k]);
+  }
+  o[19] = sse;
+  o[20] = (float)u0;
+  o[21] = (float)v0;
+  o[22] = (float)best_kx;
+  o[23] = (float)best_ky;
+}
