@@ -271,6 +271,59 @@ TEST(OpenCL, HornSchunckLexIsUnsupported) {
   EXPECT_NE(msg.find("gauss_seidel_lex"), std::string::npos) << msg;
 }
 
+// ---------------------------------------------------------------- frame pipeline
+
+TEST(OpenCL, PipelineOnDeviceMatchesKernelsWithinBudget) {
+  DAA_OPEN_OR_SKIP(ctx, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (auto [w, h] : std::vector<std::pair<int, int>>{{257, 131}, {1, 1}, {53, 1}}) {
+    SCOPED_TRACE(test::trace("opencl", seed, "u8 " + std::to_string(w) + "x" + std::to_string(h)));
+    const HostImage frame = test::spotty_image(PixelType::u8, w, h, rng);
+    PipelineConfig cfg;
+    cfg.width = w;
+    cfg.height = h;
+    cfg.type = PixelType::u8;
+    cfg.select.threshold = 0.05;
+    cfg.select.max_count = 40;
+    const MemoryStats before = ctx.memory_stats();
+    FramePipeline pipe = ctx.make_pipeline(cfg);
+    EXPECT_LE(pipe.device_bytes_beyond_input(), 3u * w * h + 64) << "u8 budget: 3 bytes/pixel beyond the frame";
+    const std::size_t held = ctx.memory_stats().current - before.current;
+    EXPECT_LE(held, static_cast<std::size_t>(w) * h + pipe.device_bytes_beyond_input() + 4096)
+        << "frame + maps + candidate list + templates";
+    ctx.reset_peak_memory();
+    const FrameResult r = pipe.run(frame.view());
+    // Per frame only the fit buffers come and go (~100 bytes per candidate).
+    EXPECT_LE(ctx.memory_stats().peak - ctx.memory_stats().current, 128u * (r.candidates.size() + 1));
+    EXPECT_EQ(ctx.memory_stats().current - before.current, held) << "nothing grows from frame to frame";
+
+    // The same candidates as the reference's K1 + K2, bright first, then dark.
+    HostImage b(PixelType::u8, w, h), d(PixelType::u8, w, h);
+    reference::morph(frame.view(), b.view(), d.view(), cfg.morph.w);
+    const auto args = detail::make_select_args(PixelType::u8, cfg.select);
+    std::vector<Candidate> want;
+    for (Polarity pol : {Polarity::bright, Polarity::dark})
+      for (const auto& c : reference::select((pol == Polarity::bright ? b : d).view(), nullptr, args))
+        want.push_back(Candidate{c.x, c.y, c.response / 255.0, pol});
+    EXPECT_EQ(r.candidates, want);
+    if (w > 100) {  // the big frame carries spots; the 1-row ones may not
+      EXPECT_FALSE(want.empty()) << "the spots must give candidates, or this proves little";
+    }
+    // The fits are the backend's own K3 on the same frame (checked against the reference by
+    // the FitBackend suite): the pipeline must hand it the right frame and points.
+    ASSERT_EQ(r.fits.size(), r.candidates.size());
+    if (!r.candidates.empty()) {
+      const auto fits = ctx.fit(ctx.upload(frame), std::span<const Candidate>(r.candidates), ctx.make_fit_plan(cfg.fit));
+      for (std::size_t i = 0; i < fits.size(); ++i) {
+        EXPECT_EQ(r.fits[i].x, fits[i].x);
+        EXPECT_EQ(r.fits[i].y, fits[i].y);
+        EXPECT_EQ(r.fits[i].descriptor, fits[i].descriptor) << i;
+      }
+    }
+  }
+}
+
 // ---------------------------------------------------------------- 16 MP (one per kernel) and timings
 
 double median_ms(const std::function<void()>& f, int reps) {

@@ -51,6 +51,10 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
 void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
                          const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
 
+/// The device-resident K1 -> K2 -> K3 pipeline (frame_pipeline.cpp).
+std::unique_ptr<detail::PipelineImpl> make_frame_pipeline(Runtime& rt, detail::MemoryCounter& memory,
+                                                          const PipelineConfig& config);
+
 /// Iterations fused per K4 launch: $DAA_OPENCL_K4_FUSE when set (test knob, 0 or 1 = plain
 /// path), else the default for the variant and device type.
 int k4_fuse(FlowVariant variant, bool cpu);

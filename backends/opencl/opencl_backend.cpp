@@ -84,6 +84,10 @@ class OpenCLBackend final : public detail::Backend {
     return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(own.get()), memory_);
   }
 
+  std::unique_ptr<detail::PipelineImpl> make_pipeline(const PipelineConfig& config) override {
+    return make_frame_pipeline(rt_, memory_, config);
+  }
+
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
     if (args.params.variant == FlowVariant::gauss_seidel_lex)
