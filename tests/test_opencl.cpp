@@ -324,6 +324,69 @@ TEST(OpenCL, PipelineOnDeviceMatchesKernelsWithinBudget) {
   }
 }
 
+// The reference's K1 + K2 of a pipeline config, bright first, then dark.
+std::vector<Candidate> reference_candidates(const HostImage& frame, const PipelineConfig& cfg, const HostImage* mask) {
+  HostImage b(frame.type(), frame.width(), frame.height()), d(frame.type(), frame.width(), frame.height());
+  reference::morph(frame.view(), b.view(), d.view(), cfg.morph.w);
+  const auto args = detail::make_select_args(frame.type(), cfg.select);
+  ConstImageView mv;
+  if (mask) mv = mask->view();
+  std::vector<Candidate> want;
+  for (Polarity pol : {Polarity::bright, Polarity::dark})
+    for (const auto& c : reference::select((pol == Polarity::bright ? b : d).view(), mask ? &mv : nullptr, args))
+      want.push_back(Candidate{c.x, c.y, c.response / pixel_scale(frame.type()), pol});
+  return want;
+}
+
+// Frames above the allocation limit go through row bands with halos (frame_pipeline.cpp):
+// candidates identical to the reference, fits identical to the untiled pipeline's (same
+// windows, same kernel), for u8 and f32, with and without a mask, top-n cut across bands.
+TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
+  DAA_OPEN_OR_SKIP(whole, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  // A mask is a device image of the frame's size, so it must fit the limit itself: masked
+  // only for f32, where the u8 mask is a quarter of the frame.
+  for (auto [t, with_mask] : std::vector<std::pair<PixelType, bool>>{
+           {PixelType::u8, false}, {PixelType::f32, false}, {PixelType::f32, true}}) {
+    {
+      const int w = 257, h = 131;
+      SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + (with_mask ? " masked" : "")));
+      const HostImage frame = test::spotty_image(t, w, h, rng);
+      HostImage mask(PixelType::u8, w, h);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) mask.at<std::uint8_t>(x, y) = (rng() % 4) ? 255 : 0;
+      PipelineConfig cfg;
+      cfg.width = w;
+      cfg.height = h;
+      cfg.type = t;
+      cfg.select.threshold = 0.02;
+      cfg.select.radius = 3;
+      cfg.select.max_count = 25;  // fewer than the frame holds: the cut happens after the merge
+      // 30 frame rows per buffer: bands of 30 - 2 * max(3 + 4, 7) = 16 core rows, 9 bands
+      // (masked: 135 f32 rows' worth of bytes = the whole mask, 32 frame rows).
+      const std::string limit = std::to_string(with_mask ? w * h : 30 * w * pixel_size(t));
+      ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
+      Context tiled = Context::open("opencl");
+      FramePipeline pt = tiled.make_pipeline(cfg), pw = whole.make_pipeline(cfg);
+      EXPECT_LT(pt.device_bytes_beyond_input(), pw.device_bytes_beyond_input());
+      Image mt, mw;
+      if (with_mask) mt = tiled.upload(mask), mw = whole.upload(mask);
+      const FrameResult rt = pt.run(frame.view(), with_mask ? &mt : nullptr);
+      const FrameResult rw = pw.run(frame.view(), with_mask ? &mw : nullptr);
+      const auto want = reference_candidates(frame, cfg, with_mask ? &mask : nullptr);
+      EXPECT_EQ(want.size(), 50u) << "the frame must fill both lists for the cut to be tested";
+      EXPECT_EQ(rt.candidates, want);
+      EXPECT_EQ(rw.candidates, want);
+      ASSERT_EQ(rt.fits.size(), rw.fits.size());
+      for (std::size_t i = 0; i < rt.fits.size(); ++i) {
+        EXPECT_EQ(rt.fits[i].y, rw.fits[i].y);
+        EXPECT_EQ(rt.fits[i].descriptor, rw.fits[i].descriptor) << i;
+      }
+    }
+  }
+}
+
 // ---------------------------------------------------------------- 16 MP (one per kernel) and timings
 
 double median_ms(const std::function<void()>& f, int reps) {

@@ -1,5 +1,6 @@
 // backends/opencl/frame_pipeline.cpp - the K1 -> K2 -> K3 frame pipeline kept on the device:
-// one upload per frame, only candidates and fits come back.
+// one upload per frame (per row band when the frame exceeds the allocation limit), only
+// candidates and fits come back.
 //
 // The frame buffer is allocated with CL_MEM_ALLOC_HOST_PTR and filled through map/unmap, so
 // unified-memory devices (PoCL, embedded GPUs) hand out the buffer itself instead of copying;
@@ -7,6 +8,7 @@
 // input: the two maps (2 bytes/pixel for u8) plus the candidate list, sized by the
 // suppression bound (8 bytes per (q+1)^2 pixels: 0.125 bytes/pixel at the default q = 7, so
 // within 3 bytes/pixel for u8 for q >= 2), plus per-frame fit buffers of a few KB.
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 
@@ -19,86 +21,155 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Frames larger than the device's largest allocation (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the
+// test knob DAA_OPENCL_MAX_ALLOC_BYTES) are cut into row bands. A band holds its core rows
+// plus a halo of max(q + 2w, r) rows on each cut side: K1 is exact 2w rows inside the band,
+// K2's suppression window of a core pixel reaches q rows further, K3's window r rows; at the
+// frame's own top and bottom the band edge is the image edge, so the replicate border is the
+// same. Each band keeps its top-n core candidates per polarity with their fits; the bands'
+// lists are merged in SPEC order and cut to n, so the result equals the untiled one.
 class ClPipeline final : public detail::PipelineImpl {
  public:
   ClPipeline(Runtime& rt, detail::MemoryCounter& memory, const PipelineConfig& cfg) : rt_(rt), memory_(memory) {
     config = cfg;
-    auto image = [&](cl_mem_flags flags) {
+    const std::size_t row = pixel_size(cfg.type) * static_cast<std::size_t>(cfg.width);
+    if (row * cfg.height <= rt.max_alloc()) {
+      band_rows_ = cfg.height;
+      halo_ = 0;
+    } else {
+      halo_ = std::max(cfg.select.radius + 2 * cfg.morph.w, cfg.fit.r);
+      const long long fit_rows = static_cast<long long>(rt.max_alloc() / row);
+      band_rows_ = static_cast<int>(std::min<long long>(fit_rows - 2LL * halo_, cfg.height));
+      if (band_rows_ < 1)
+        throw Error(ErrorCategory::out_of_memory,
+                    "opencl: even one frame row plus the " + std::to_string(2 * halo_) + "-row halo (" +
+                        std::to_string(row * (1 + 2 * halo_)) + " bytes) exceeds the device's largest allocation of " +
+                        std::to_string(rt.max_alloc()) + " bytes");
+    }
+    const int alloc_rows = std::min(cfg.height, band_rows_ + 2 * halo_);
+    auto image = [&](PixelType type, cl_mem_flags flags) {
       auto b = std::make_unique<ClBuffer>();
-      b->type = cfg.type;
+      b->type = type;
       b->width = cfg.width;
-      b->height = cfg.height;
-      if (b->bytes() > rt.max_alloc())
-        throw Error(ErrorCategory::out_of_memory, "opencl: a " + std::to_string(b->bytes()) +
-                                                      "-byte frame buffer exceeds the device's largest allocation of " +
-                                                      std::to_string(rt.max_alloc()) + " bytes");
+      b->height = alloc_rows;
       b->mem = DeviceMemory(rt.context(), b->bytes(), memory, flags);
       return b;
     };
-    frame_ = image(CL_MEM_READ_ONLY | CL_MEM_ALLOC_HOST_PTR);
-    bright_ = image(CL_MEM_READ_WRITE);
-    dark_ = image(CL_MEM_READ_WRITE);
+    frame_ = image(cfg.type, CL_MEM_READ_ONLY | CL_MEM_ALLOC_HOST_PTR);
+    bright_ = image(cfg.type, CL_MEM_READ_WRITE);
+    dark_ = image(cfg.type, CL_MEM_READ_WRITE);
     templates_ = detail::make_fit_templates(cfg.fit);
     plan_ = make_fit_plan(rt, templates_, memory);
     args_ = detail::make_select_args(cfg.type, cfg.select);
     // The candidate list at its bound now, so the budget is known before the first frame.
     const std::size_t q = static_cast<std::size_t>(cfg.select.radius);
-    const std::size_t capacity = ((cfg.width + q) / (q + 1)) * ((cfg.height + q) / (q + 1));
+    const std::size_t capacity = ((cfg.width + q) / (q + 1)) * ((alloc_rows + q) / (q + 1));
     scratch_.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory);
     scratch_.list = DeviceMemory(rt.context(), capacity * sizeof(cl_uint2), memory);
+    if (alloc_rows < cfg.height) band_mask_ = image(PixelType::u8, CL_MEM_READ_ONLY);
   }
 
   FrameResult run(ConstImageView frame, const detail::Buffer* mask) override {
     using clock = std::chrono::steady_clock;
     FrameResult out;
     const auto t0 = clock::now();
-    upload(frame);
-    out.times.upload_ms = ms_since(t0);
-    auto t = clock::now();
-    launch_morph(rt_, *frame_, *bright_, *dark_, config.morph.w);
-    rt_.finish();
-    out.times.morph_ms = ms_since(t);
-    t = clock::now();
     const double scale = pixel_scale(config.type);
-    const ClBuffer* m = mask ? &cl(*mask) : nullptr;
-    for (Polarity pol : {Polarity::bright, Polarity::dark}) {
-      if ((pol == Polarity::bright && !config.bright) || (pol == Polarity::dark && !config.dark)) continue;
-      for (const auto& c : launch_select(rt_, pol == Polarity::bright ? *bright_ : *dark_, m, args_, scratch_, memory_))
-        out.candidates.push_back(Candidate{c.x, c.y, c.response / scale, pol});
+    const bool banded = band_rows_ < config.height;
+    struct Found {
+      detail::RawCandidate c;
+      Fit fit;
+    };
+    std::vector<Found> found[2];  // bright, dark
+    for (int y0 = 0; y0 < config.height; y0 += band_rows_) {
+      const int y1 = std::min(config.height, y0 + band_rows_);
+      const int b0 = std::max(0, y0 - halo_), b1 = std::min(config.height, y1 + halo_);
+      for (ClBuffer* b : {frame_.get(), bright_.get(), dark_.get()}) b->height = b1 - b0;
+      auto t = clock::now();
+      upload(frame, b0, b1);
+      out.times.upload_ms += ms_since(t);
+      t = clock::now();
+      launch_morph(rt_, *frame_, *bright_, *dark_, config.morph.w);
+      rt_.finish();
+      out.times.morph_ms += ms_since(t);
+      t = clock::now();
+      const ClBuffer* m = mask ? &cl(*mask) : nullptr;
+      if (m && banded) {
+        band_mask_->height = b1 - b0;
+        check(clEnqueueCopyBuffer(rt_.queue(), m->mem.get(), band_mask_->mem.get(),
+                                  static_cast<std::size_t>(b0) * config.width, 0,
+                                  static_cast<std::size_t>(b1 - b0) * config.width, 0, nullptr, nullptr),
+              "clEnqueueCopyBuffer(mask band)");
+        m = band_mask_.get();
+      }
+      detail::SelectArgs args = args_;
+      if (banded) args.max_count = 1 << 30;  // all of them: halo rows are dropped before the cut
+      std::vector<Point> points;
+      std::vector<std::pair<int, detail::RawCandidate>> band_found;
+      for (int pol = 0; pol < 2; ++pol) {
+        if ((pol == 0 && !config.bright) || (pol == 1 && !config.dark)) continue;
+        int kept = 0;
+        for (auto c : launch_select(rt_, pol == 0 ? *bright_ : *dark_, m, args, scratch_, memory_)) {
+          if (c.y + b0 < y0 || c.y + b0 >= y1 || kept == args_.max_count) continue;
+          ++kept;
+          points.push_back(Point{c.x, c.y});
+          c.y += b0;
+          band_found.emplace_back(pol, c);
+        }
+      }
+      out.times.select_ms += ms_since(t);
+      t = clock::now();
+      if (!points.empty()) {
+        auto fits = launch_fit(rt_, *frame_, points, *static_cast<const ClFitPlan*>(plan_.get()), memory_);
+        for (std::size_t i = 0; i < fits.size(); ++i) {
+          fits[i].y += b0;
+          found[band_found[i].first].push_back({band_found[i].second, fits[i]});
+        }
+      }
+      out.times.fit_ms += ms_since(t);
     }
-    out.times.select_ms = ms_since(t);
-    t = clock::now();
-    std::vector<Point> points;
-    points.reserve(out.candidates.size());
-    for (const auto& c : out.candidates) points.push_back(Point{c.x, c.y});
-    if (!points.empty()) out.fits = launch_fit(rt_, *frame_, points, *static_cast<const ClFitPlan*>(plan_.get()), memory_);
-    out.times.fit_ms = ms_since(t);
+    // Merge the bands in SPEC order (R descending, then y, then x) and keep n per polarity.
+    for (int pol = 0; pol < 2; ++pol) {
+      auto& f = found[pol];
+      if (banded)
+        std::stable_sort(f.begin(), f.end(), [](const Found& a, const Found& b) {
+          if (a.c.response != b.c.response) return a.c.response > b.c.response;
+          return a.c.y != b.c.y ? a.c.y < b.c.y : a.c.x < b.c.x;
+        });
+      if (f.size() > static_cast<std::size_t>(args_.max_count)) f.resize(args_.max_count);
+      for (const auto& x : f) {
+        out.candidates.push_back(Candidate{x.c.x, x.c.y, x.c.response / scale, pol == 0 ? Polarity::bright
+                                                                                        : Polarity::dark});
+        out.fits.push_back(x.fit);
+      }
+    }
     out.times.total_ms = ms_since(t0);
     return out;
   }
 
   std::size_t device_bytes_beyond_input() const override {
-    return bright_->mem.bytes() + dark_->mem.bytes() + scratch_.count.bytes() + scratch_.list.bytes();
+    return bright_->mem.bytes() + dark_->mem.bytes() + scratch_.count.bytes() + scratch_.list.bytes() +
+           (band_mask_ ? band_mask_->mem.bytes() : 0);
   }
 
  private:
-  // Map, copy the caller's rows (any stride), unmap: the one transfer per frame.
-  void upload(ConstImageView src) {
+  // Map, copy the caller's rows [b0, b1) (any stride), unmap: the one transfer per band.
+  void upload(ConstImageView src, int b0, int b1) {
     cl_int err = CL_SUCCESS;
     const std::size_t row = pixel_size(src.type) * static_cast<std::size_t>(src.width);
     void* p = clEnqueueMapBuffer(rt_.queue(), frame_->mem.get(), CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0,
-                                 row * src.height, 0, nullptr, nullptr, &err);
+                                 row * (b1 - b0), 0, nullptr, nullptr, &err);
     check(err, "clEnqueueMapBuffer(frame)");
     auto* dst = static_cast<unsigned char*>(p);
     const auto* s = static_cast<const unsigned char*>(src.data);
     const std::size_t pitch = pixel_size(src.type) * src.stride;
-    for (int y = 0; y < src.height; ++y) std::memcpy(dst + y * row, s + y * pitch, row);
+    for (int y = b0; y < b1; ++y) std::memcpy(dst + (y - b0) * row, s + y * pitch, row);
     check(clEnqueueUnmapMemObject(rt_.queue(), frame_->mem.get(), p, 0, nullptr, nullptr), "clEnqueueUnmapMemObject");
   }
 
   Runtime& rt_;
   detail::MemoryCounter& memory_;
-  std::unique_ptr<ClBuffer> frame_, bright_, dark_;
+  int band_rows_ = 0, halo_ = 0;
+  std::unique_ptr<ClBuffer> frame_, bright_, dark_, band_mask_;
   std::shared_ptr<const detail::FitTemplates> templates_;
   std::shared_ptr<const void> plan_;
   detail::SelectArgs args_;
