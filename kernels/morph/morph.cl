@@ -40,19 +40,23 @@ inline void line_h(__global const T* row, int x, int width, int interior, T* ope
   // Interior work-groups read without clamping: consecutive work-items then load consecutive
   // addresses, which the CPU vectoriser turns into vector loads instead of gathers.
   if (interior)
+    #pragma unroll
     for (int k = 0; k < SPAN; ++k) a[k] = row[x - 2 * W + k];
   else
+    #pragma unroll
     for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
   // van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
   T lo_l[2 * W + 1], hi_l[2 * W + 1];
   lo_l[2 * W] = a[2 * W];
   hi_l[2 * W] = a[2 * W];
+  #pragma unroll
   for (int i = 2 * W - 1; i >= 0; --i) {
     lo_l[i] = MINV(lo_l[i + 1], a[i]);
     hi_l[i] = MAXV(hi_l[i + 1], a[i]);
   }
   T lo_r = a[2 * W], hi_r = a[2 * W];
   T o = MINV(lo_l[0], lo_r), c = MAXV(hi_l[0], hi_r);
+  #pragma unroll
   for (int i = 1; i <= 2 * W; ++i) {
     lo_r = MINV(lo_r, a[2 * W + i]);
     hi_r = MAXV(hi_r, a[2 * W + i]);
@@ -73,11 +77,14 @@ __kernel void morph(__global const T* in, __global T* bright, __global T* dark, 
 
   // Column window: col[k] = I~(x, y0 - 2W + k).
   T col[ROWS + 4 * W];
+  #pragma unroll
   for (int k = 0; k < ROWS + 4 * W; ++k) col[k] = in[(size_t)clamp(y0 - 2 * W + k, 0, height - 1) * width + x];
   // Vertical erosion / dilation at rows y0 - W + m.
   T ero[ROWS + 2 * W], dil[ROWS + 2 * W];
+  #pragma unroll
   for (int m = 0; m < ROWS + 2 * W; ++m) {
     T lo = col[m], hi = col[m];
+    #pragma unroll
     for (int j = 1; j <= 2 * W; ++j) {
       lo = MINV(lo, col[m + j]);
       hi = MAXV(hi, col[m + j]);
@@ -85,10 +92,12 @@ __kernel void morph(__global const T* in, __global T* bright, __global T* dark, 
     ero[m] = lo;
     dil[m] = hi;
   }
+  #pragma unroll
   for (int r = 0; r < ROWS; ++r) {
     const int y = y0 + r;
     if (y >= height) break;
     T ov = ero[r], cv = dil[r];
+    #pragma unroll
     for (int i = 1; i <= 2 * W; ++i) {
       ov = MAXV(ov, ero[r + i]);
       cv = MINV(cv, dil[r + i]);
