@@ -324,6 +324,42 @@ TEST(OpenCL, PipelineOnDeviceMatchesKernelsWithinBudget) {
   }
 }
 
+// FrameStream on the worker thread: every future delivers what run() gives for its frame, in
+// order; the frames are only read, never copied, so each stays alive until its future is ready.
+TEST(OpenCL, FrameStreamAsynchronousInOrder) {
+  DAA_OPEN_OR_SKIP(ctx, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("opencl", seed, "u16 97x61"));
+  std::mt19937_64 rng(seed);
+  PipelineConfig cfg;
+  cfg.width = 97;
+  cfg.height = 61;
+  cfg.type = PixelType::u16;
+  cfg.select.threshold = 0.05;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  std::vector<HostImage> frames;
+  for (int i = 0; i < 6; ++i) frames.push_back(test::spotty_image(PixelType::u16, 97, 61, rng));
+  std::vector<FrameResult> expected;
+  for (const auto& f : frames) expected.push_back(pipe.run(f));
+  {
+    FrameStream stream(pipe);
+    std::vector<std::future<FrameResult>> futures;
+    for (const auto& f : frames) futures.push_back(stream.submit(f));
+    stream.finish();
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      ASSERT_EQ(futures[i].wait_for(std::chrono::seconds(0)), std::future_status::ready) << "finish() returned early";
+      const FrameResult r = futures[i].get();
+      EXPECT_EQ(r.candidates, expected[i].candidates) << "frame " << i;
+      ASSERT_EQ(r.fits.size(), expected[i].fits.size());
+      for (std::size_t k = 0; k < r.fits.size(); ++k) EXPECT_EQ(r.fits[k].descriptor, expected[i].fits[k].descriptor);
+    }
+    EXPECT_THROW(stream.submit(HostImage(PixelType::u16, 3, 3)), Error);
+    // Frames left in flight when the stream goes are completed, not dropped mid-frame.
+    for (const auto& f : frames) stream.submit(f);
+  }
+  EXPECT_EQ(pipe.run(frames[0]).candidates, expected[0].candidates) << "the pipeline is usable after the stream";
+}
+
 // The reference's K1 + K2 of a pipeline config, bright first, then dark.
 std::vector<Candidate> reference_candidates(const HostImage& frame, const PipelineConfig& cfg, const HostImage* mask) {
   HostImage b(frame.type(), frame.width(), frame.height()), d(frame.type(), frame.width(), frame.height());

@@ -10,7 +10,11 @@
 // within 3 bytes/pixel for u8 for q >= 2), plus per-frame fit buffers of a few KB.
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
+#include <deque>
+#include <mutex>
+#include <thread>
 
 #include "backends/opencl/launchers.h"
 
@@ -69,7 +73,76 @@ class ClPipeline final : public detail::PipelineImpl {
     if (alloc_rows < cfg.height) band_mask_ = image(PixelType::u8, CL_MEM_READ_ONLY);
   }
 
+  ~ClPipeline() override {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      stop_ = true;
+    }
+    queue_cv_.notify_all();
+    if (worker_.joinable()) worker_.join();  // runs what is queued, then stops
+  }
+
+  // Asynchronous frames (FrameStream): a worker thread runs queued frames in order, so the
+  // caller's thread is free while the device computes (reading or decoding the next frame).
+  // The caller keeps each frame alive and unchanged until its future is ready (API contract).
+  // Frames still run one after another on the one in-order queue: on a CPU device (PoCL) the
+  // device is the CPU, so overlapping upload with compute would only share the same cores.
+  std::future<FrameResult> submit(ConstImageView frame, const detail::Buffer* mask) override {
+    Task task{frame, mask, {}};
+    std::future<FrameResult> f = task.promise.get_future();
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      if (!worker_.joinable()) worker_ = std::thread([this] { work(); });
+      queue_.push_back(std::move(task));
+      ++pending_;
+    }
+    queue_cv_.notify_all();
+    return f;
+  }
+
+  void finish() override {
+    std::unique_lock<std::mutex> lock(queue_mutex_);
+    done_cv_.wait(lock, [this] { return pending_ == 0; });
+  }
+
   FrameResult run(ConstImageView frame, const detail::Buffer* mask) override {
+    std::lock_guard<std::mutex> lock(exec_mutex_);  // never alongside a streamed frame
+    return run_now(frame, mask);
+  }
+
+ private:
+  struct Task {
+    ConstImageView frame;
+    const detail::Buffer* mask;
+    std::promise<FrameResult> promise;
+  };
+
+  void work() {
+    for (;;) {
+      Task task;
+      {
+        std::unique_lock<std::mutex> lock(queue_mutex_);
+        queue_cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+        if (queue_.empty()) return;  // stop_ and nothing left
+        task = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      try {
+        std::lock_guard<std::mutex> lock(exec_mutex_);
+        task.promise.set_value(run_now(task.frame, task.mask));
+      } catch (...) {
+        task.promise.set_exception(std::current_exception());
+      }
+      {
+        std::lock_guard<std::mutex> lock(queue_mutex_);
+        --pending_;
+      }
+      done_cv_.notify_all();
+    }
+  }
+
+ public:
+  FrameResult run_now(ConstImageView frame, const detail::Buffer* mask) {
     using clock = std::chrono::steady_clock;
     FrameResult out;
     const auto t0 = clock::now();
@@ -168,6 +241,12 @@ class ClPipeline final : public detail::PipelineImpl {
 
   Runtime& rt_;
   detail::MemoryCounter& memory_;
+  std::mutex exec_mutex_, queue_mutex_;
+  std::condition_variable queue_cv_, done_cv_;
+  std::deque<Task> queue_;
+  int pending_ = 0;
+  bool stop_ = false;
+  std::thread worker_;
   int band_rows_ = 0, halo_ = 0;
   std::unique_ptr<ClBuffer> frame_, bright_, dark_, band_mask_;
   std::shared_ptr<const detail::FitTemplates> templates_;
