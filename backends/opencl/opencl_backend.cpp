@@ -18,6 +18,7 @@ class OpenCLBackend final : public detail::Backend {
   std::string name() const override { return "opencl"; }
   DeviceInfo device() const override { return info_of(rt_.device()); }
   detail::Limits limits() const override { return {rt_.max_alloc()}; }
+  bool usable() const override { return !rt_.lost(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
     auto b = std::make_unique<ClBuffer>();

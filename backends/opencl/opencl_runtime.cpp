@@ -354,9 +354,21 @@ std::size_t Runtime::kernel_work_group(cl_kernel k) const {
 void Runtime::launch(cl_kernel k, int dims, const std::size_t* global, const std::size_t* local, const char* what) {
   std::size_t g[3] = {1, 1, 1};
   for (int i = 0; i < dims; ++i) g[i] = local ? (global[i] + local[i] - 1) / local[i] * local[i] : global[i];
-  check(clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr), what);
+  const cl_int err = clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr);
+  if (err == CL_INVALID_COMMAND_QUEUE || err == CL_INVALID_CONTEXT || err == CL_DEVICE_NOT_AVAILABLE) lost_ = true;
+  check(err, what);
 }
 
-void Runtime::finish() { check(clFinish(queue_), "clFinish"); }
+void Runtime::finish() {
+  // An error here is a command that failed on the device after it was queued (a crashed or
+  // reset GPU): the queue's state is unknown from now on, so the context counts as lost.
+  const cl_int err = clFinish(queue_);
+  if (err != CL_SUCCESS) {
+    lost_ = true;
+    throw Error(ErrorCategory::device, std::string("opencl: the device '") + device_.name +
+                                           "' failed while running queued work (clFinish: " + error_name(err) +
+                                           "); the context is lost, open a new one");
+  }
+}
 
 }  // namespace daa::opencl

@@ -118,6 +118,9 @@ class Runtime {
   /// Enqueues k over `global` (rounded up to `local`), checking the error.
   void launch(cl_kernel k, int dims, const std::size_t* global, const std::size_t* local, const char* what);
   void finish();
+  /// True once the device has failed asynchronously (clFinish error) or the queue/context
+  /// became invalid: every later call is refused by the host with "lost its device".
+  bool lost() const { return lost_; }
 
   template <class... A>
   static void set_args(cl_kernel k, const A&... a) {
@@ -143,6 +146,7 @@ class Runtime {
   cl_context context_ = nullptr;
   cl_command_queue queue_ = nullptr;
   std::size_t max_alloc_ = 0;
+  bool lost_ = false;
   std::map<std::string, cl_program> programs_;
   std::map<std::string, cl_kernel> kernels_;
 };
