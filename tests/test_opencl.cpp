@@ -446,8 +446,8 @@ TEST(OpenCL, SixteenMegapixelMorphTimings) {
     const Image dev = ctx.upload(in);
     Image bright = ctx.create_image(t, 4096, 4096), dark = ctx.create_image(t, 4096, 4096);
     ctx.morph(dev, bright, dark);  // warm-up (program build)
-    const double ms = median_ms([&] { ctx.morph(dev, bright, dark); }, 5);
-    std::printf("[ opencl K1 ] %s 4096x4096 w=2 on '%s': %.1f ms (median of 5)\n", to_string(t),
+    const double ms = median_ms([&] { ctx.morph(dev, bright, dark); }, 3);
+    std::printf("[ opencl K1 ] %s 4096x4096 w=2 on '%s': %.1f ms (median of 3)\n", to_string(t),
                 ctx.device().name.c_str(), ms);
     if (t == PixelType::f32) {  // u8 is checked bit-exact at 16 MP by MorphBackend
       HostImage b(t, 4096, 4096), d(t, 4096, 4096);
@@ -468,7 +468,7 @@ TEST(OpenCL, SixteenMegapixelFlowFusedVsPlain) {
   for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel}) {
     FlowParams p;
     p.variant = variant;
-    p.iterations = 16;
+    p.iterations = 8;  // one fused launch for jacobi, four for four-colour: lean for CI
     HostImage pu, fu;
     const double plain = median_ms([&] { pu = run_flow(ctx, da, db, p, "1", nullptr); }, 1);
     const double fused =
