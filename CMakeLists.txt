@@ -63,13 +63,16 @@ foreach(backend opencl vulkan halide)
   endif()
 endforeach()
 
+# ---------------------------------------------------------------- the benchmark harness
+add_subdirectory(bench)
+
 # ---------------------------------------------------------------- the daa tool
 # Every host/cli/*.cpp is part of the tool (one file per command).
 file(GLOB DAA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/host/cli/*.cpp)
 add_executable(daa_tool ${DAA_CLI_SOURCES})
 set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
-target_link_libraries(daa_tool PRIVATE daa_core daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+target_link_libraries(daa_tool PRIVATE daa_core daa_bench daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 
 # ---------------------------------------------------------------- install and package
 include(cmake/install.cmake)

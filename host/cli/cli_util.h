@@ -56,5 +56,6 @@ int cmd_fit(const std::vector<std::string>& argv);
 int cmd_flow(const std::vector<std::string>& argv);
 int cmd_synth(const std::vector<std::string>& argv);
 int cmd_demo(const std::vector<std::string>& argv);
+int cmd_bench(const std::vector<std::string>& argv);
 
 }  // namespace daa::cli

@@ -19,6 +19,7 @@ const char* kUsage =
     "  flow        K4 Horn-Schunck optical flow between two frames\n"
     "  synth       write a synthetic sky sequence with ground truth\n"
     "  demo        the K1 -> K2 -> K3 pipeline on a built-in synthetic 4096x3000 scene\n"
+    "  bench       throughput of every kernel on every backend, with peers and the floor\n"
     "\n"
     "Run 'daa COMMAND --help' for a command's options. --backend B picks a backend\n"
     "(reference, ..., auto); DAA_BACKEND sets the default.\n";
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
     if (command == "flow") return cmd_flow(args);
     if (command == "synth") return cmd_synth(args);
     if (command == "demo") return cmd_demo(args);
+    if (command == "bench") return cmd_bench(args);
     std::cerr << "daa: unknown command '" << command << "' (see daa --help)\n";
     return 2;
   } catch (const HelpShown&) {

@@ -1,0 +1,96 @@
+// bench/bench_common.h - small helpers the bench_<kernel>.cpp files share.
+#pragma once
+
+#include <cstring>
+
+#include "harness.h"
+
+namespace daa::bench {
+
+/// A record with the measurement's identity filled in.
+inline Record make_record(const std::string& kernel, const std::string& backend, const FrameSize& size,
+                          PixelType type, const json& params) {
+  Record r;
+  r.kernel = kernel;
+  r.backend = backend;
+  r.type = to_string(type);
+  r.size_label = size.label;
+  r.width = size.width;
+  r.height = size.height;
+  r.params = params;
+  return r;
+}
+
+/// A record for a backend whose context could not be opened, or whose kernel threw.
+inline Record error_record(Record r, const std::string& what) {
+  r.status = "error";
+  r.error = what;
+  r.timing.reset();
+  return r;
+}
+
+/// Device and host memory around one measurement.
+struct MemoryProbe {
+  Context* ctx = nullptr;
+  std::size_t rss_before = 0, device_before = 0;
+  explicit MemoryProbe(Context* c) : ctx(c) {
+    rss_before = vm_rss_bytes();
+    if (ctx) {
+      ctx->reset_peak_memory();
+      device_before = ctx->memory_stats().current;
+    }
+  }
+  /// Call while the measurement's images are still alive.
+  json finish(std::size_t host_bytes) const {
+    json m;
+    m["host_harness_bytes"] = host_bytes;  // what the harness allocated for this measurement
+    m["rss_before_bytes"] = rss_before;
+    m["rss_after_bytes"] = vm_rss_bytes();
+    m["hwm_bytes"] = vm_hwm_bytes();
+    if (ctx) {
+      const auto s = ctx->memory_stats();
+      m["device_before_bytes"] = device_before;
+      m["device_current_bytes"] = s.current;
+      m["device_peak_bytes"] = s.peak;
+    } else {
+      m["device_before_bytes"] = nullptr;
+      m["device_current_bytes"] = nullptr;
+      m["device_peak_bytes"] = nullptr;
+    }
+    return m;
+  }
+};
+
+/// True when two host images hold the same bytes.
+inline bool same_pixels(const HostImage& a, const HostImage& b) {
+  return a.type() == b.type() && a.width() == b.width() && a.height() == b.height() &&
+         std::memcmp(a.data(), b.data(), a.size_bytes()) == 0;
+}
+
+/// The backend whose outputs the peers are checked against: reference when measured.
+inline std::string truth_backend(const std::map<std::string, OpenContext>& ctxs) {
+  if (ctxs.count("reference") && ctxs.at("reference").ctx) return "reference";
+  for (const auto& [name, oc] : ctxs)
+    if (oc.ctx) return name;
+  return "";
+}
+
+/// The measured backends in a stable order, reference first (the truth for the others).
+inline std::vector<std::string> ordered_backends(const std::map<std::string, OpenContext>& ctxs) {
+  std::vector<std::string> out;
+  if (ctxs.count("reference")) out.push_back("reference");
+  for (const auto& [name, oc] : ctxs)
+    if (name != "reference") out.push_back(name);
+  return out;
+}
+
+inline bool wants_peer(const Options& opt, const std::string& name) {
+  for (const auto& p : opt.peers)
+    if (p == name) return true;
+  return false;
+}
+
+/// K1 by the plain single-threaded loop (bench_morph.cpp): also makes K2's response maps.
+void plain_tophat(const HostImage& in, HostImage& bright, HostImage& dark, int w);
+
+}  // namespace daa::bench
