@@ -40,6 +40,7 @@ const char* kBenchUsage =
     "  --peers LIST        opencv,opencv-ocl,loop,eigen,pyoptflow (default: all; 'none' for none)\n"
     "  --repetitions N     exactly N timed runs per measurement (default: until the budget)\n"
     "  --budget SECONDS    time budget per measurement (default 1)\n"
+    "  --min-repetitions N with a budget: at least N timed runs (default 3)\n"
     "  --warmup N          untimed runs after the first call (default 1)\n"
     "  --fits N            K3 windows per frame (default 1000)\n"
     "  --stream-frames N   frames of the memory-growth stream check (default 50, 0 = skip)\n"
@@ -51,7 +52,7 @@ const char* kBenchUsage =
 int cmd_bench(const std::vector<std::string>& argv) {
   Args args(argv,
             {{"kernels", true}, {"backends", true}, {"sizes", true}, {"types", true}, {"iterations", true},
-             {"variants", true}, {"peers", true}, {"repetitions", true}, {"budget", true}, {"warmup", true},
+             {"variants", true}, {"peers", true}, {"repetitions", true}, {"budget", true}, {"min-repetitions", true}, {"warmup", true},
              {"fits", true}, {"stream-frames", true}, {"python", true}, {"out", true}, {"append", false}},
             kBenchUsage);
   args.expect_positional(0, "no positional arguments");
@@ -91,6 +92,8 @@ int cmd_bench(const std::vector<std::string>& argv) {
   if (opt.repetitions < 0 || opt.repetitions > 100000) throw UsageError("--repetitions must be in [0, 100000]");
   opt.budget_s = args.number("budget", 1.0);
   if (!(opt.budget_s >= 0) || opt.budget_s > 3600) throw UsageError("--budget must be in [0, 3600] seconds");
+  opt.min_repetitions = args.integer("min-repetitions", 3);
+  if (opt.min_repetitions < 1 || opt.min_repetitions > 100000) throw UsageError("--min-repetitions must be in [1, 100000]");
   opt.warmup = args.integer("warmup", 1);
   if (opt.warmup < 0 || opt.warmup > 1000) throw UsageError("--warmup must be in [0, 1000]");
   opt.fits = args.integer("fits", 1000);
