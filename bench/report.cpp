@@ -234,7 +234,7 @@ void write_plot(const json& doc, const std::string& path) {
   cv::Mat img(980, 1500, CV_8UC3, cv::Scalar(255, 255, 255));
   const std::vector<std::pair<std::string, std::string>> panels{
       {"morph", "K1 morph " + type}, {"select", "K2 select " + type}, {"fit", "K3 fit " + type + " (refine 0; Eigen vs refine 10)"},
-      {"flow", "K4 flow " + type + " jacobi N=" + std::to_string(min_iters)}, {"pipeline", "pipeline K1->K2->K3 " + type}};
+      {"flow", "K4 flow " + type + " jacobi N=" + (min_iters == (1 << 30) ? std::string("-") : std::to_string(min_iters))}, {"pipeline", "pipeline K1->K2->K3 " + type}};
   const double bw = doc["bandwidth"].is_object() ? doc["bandwidth"].value("floor_gbps", 0.0) : 0.0;
   for (std::size_t i = 0; i < panels.size(); ++i) {
     std::vector<json> sel;
