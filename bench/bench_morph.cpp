@@ -1,6 +1,7 @@
 // bench/bench_morph.cpp - K1 on every backend, and its peers: OpenCV erode/dilate with line
 // kernels on the image padded by 2w replicated pixels (CPU, and OpenCL through cv::UMat),
 // and a plain single-threaded separable loop. Floor: read the frame once, write both maps once.
+#include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/core/ocl.hpp>
 #include <opencv2/imgproc.hpp>
@@ -95,6 +96,28 @@ void plain_morph(const HostImage& in, HostImage& bright, HostImage& dark, int w)
   }
 }
 
+// OpenCV's default OpenCL device filter asks for a GPU; on a CPU-only OpenCL platform (PoCL)
+// it then makes no context and cv::UMat silently runs its CPU code. Unless the user chose a
+// device (OPENCV_OPENCL_DEVICE), ask for the CPU device when no platform has a GPU: the same
+// PoCL device our opencl backend uses. Must run before OpenCV first touches OpenCL.
+void choose_opencv_ocl_device() {
+  static bool done = false;
+  if (done) return;
+  done = true;
+  if (std::getenv("OPENCV_OPENCL_DEVICE") || !cv::ocl::haveOpenCL()) return;
+  std::vector<cv::ocl::PlatformInfo> platforms;
+  cv::ocl::getPlatfomsInfo(platforms);
+  bool gpu = false;
+  for (auto& p : platforms)
+    for (int i = 0; i < p.deviceNumber(); ++i) {
+      cv::ocl::Device d;
+      p.getDevice(d, i);
+      gpu |= d.type() == cv::ocl::Device::TYPE_GPU || d.type() == cv::ocl::Device::TYPE_DGPU ||
+             d.type() == cv::ocl::Device::TYPE_IGPU;
+    }
+  if (!gpu) setenv("OPENCV_OPENCL_DEVICE", ":CPU:", 0);
+}
+
 }  // namespace
 
 void plain_tophat(const HostImage& in, HostImage& b, HostImage& d, int w) {
@@ -113,6 +136,7 @@ json match_json(bool have_truth, bool same) { return have_truth ? json{{"matches
 void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type,
                  const Frames& frames) {
   const Options& opt = run.options();
+  choose_opencv_ocl_device();
   const MorphParams mp{};
   const json params{{"w", mp.w}};
   const double px = double(size.width) * size.height;
@@ -204,13 +228,18 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.floor_bytes = floor;
     run.progress("morph peer opencv-ocl " + std::string(to_string(type)) + " " + size.label);
     try {
+      if (cv::ocl::haveOpenCL()) cv::ocl::setUseOpenCL(true);
       if (!cv::ocl::haveOpenCL()) {
         r.status = "unavailable";
         r.error = "cv::ocl::haveOpenCL() is false (no OpenCL platform for OpenCV)";
         run.add(r);
+      } else if (!cv::ocl::useOpenCL() || cv::ocl::Context::getDefault().ndevices() == 0) {
+        // without a context cv::UMat runs the CPU code: that is no OpenCL measurement
+        const char* env = std::getenv("OPENCV_OPENCL_DEVICE");
+        r.status = "unavailable";
+        r.error = "OpenCV made no OpenCL context (OPENCV_OPENCL_DEVICE='" + std::string(env ? env : "") + "')";
+        run.add(r);
       } else {
-        cv::ocl::setUseOpenCL(true);
-        cv::ocl::Context::getDefault();  // the default device is only set once a context exists
         const cv::ocl::Device& dev = cv::ocl::Device::getDefault();
         r.device = {{"name", dev.name()}, {"vendor", dev.vendorName()}, {"driver", dev.driverVersion()},
                     {"type", dev.isNVidia() || dev.type() == cv::ocl::Device::TYPE_GPU ? "gpu" : "cpu"}};

@@ -44,8 +44,7 @@ for r in recs:
         assert r["first_run"]["first_call_ms"] >= 0, r
         assert r["work"] > 0 and r["throughput"] is not None, r
         assert isinstance(r["machine"], dict) and r["machine"]["cpu_model"] == doc["machine"]["cpu_model"]
-        if not r["peer"]:
-            assert r["device"]["name"], r
+        assert r["device"]["name"], f"{r['backend']}: no device named"  # opencv-ocl: a real OpenCL device
             assert r["memory"]["device_peak_bytes"] is not None, r
     if r["status"] != "ok":
         assert r["error"], f"{r['kernel']}/{r['backend']}: status {r['status']} without a reason"
