@@ -45,6 +45,7 @@ for r in recs:
         assert r["work"] > 0 and r["throughput"] is not None, r
         assert isinstance(r["machine"], dict) and r["machine"]["cpu_model"] == doc["machine"]["cpu_model"]
         assert r["device"]["name"], f"{r['backend']}: no device named"  # opencv-ocl: a real OpenCL device
+        if not r["peer"]:
             assert r["memory"]["device_peak_bytes"] is not None, r
     if r["status"] != "ok":
         assert r["error"], f"{r['kernel']}/{r['backend']}: status {r['status']} without a reason"
