@@ -1,0 +1,57 @@
+# backends/vulkan - the Vulkan compute backend (issue 4). GLSL 450 kernels under kernels/
+# are compiled to SPIR-V at build time, checked by spirv-val and embedded as
+# std::array<uint32_t, N> headers generated into the build folder.
+find_package(Vulkan QUIET COMPONENTS glslangValidator)
+find_program(DAA_SPIRV_VAL spirv-val)
+set(_daa_vk_found OFF)
+if(Vulkan_FOUND AND Vulkan_GLSLANG_VALIDATOR_EXECUTABLE AND DAA_SPIRV_VAL)
+  set(_daa_vk_found ON)
+endif()
+option(DAA_WITH_VULKAN "Build the Vulkan compute backend" ${_daa_vk_found})
+if(NOT DAA_WITH_VULKAN)
+  return()
+endif()
+if(NOT _daa_vk_found)
+  message(FATAL_ERROR "DAA_WITH_VULKAN=ON needs the Vulkan loader and headers, glslangValidator and spirv-val")
+endif()
+
+set(_kernels ${PROJECT_SOURCE_DIR}/kernels)
+set(_gen ${CMAKE_CURRENT_BINARY_DIR}/spirv)
+file(MAKE_DIRECTORY ${_gen})
+
+# daa_vulkan_shader(<name> <source>): <name>.spv -> spirv/<name>.h with kSpirv_<name>.
+set(_daa_vk_headers)
+function(daa_vulkan_shader name src)
+  set(spv ${_gen}/${name}.spv)
+  set(hdr ${_gen}/${name}.h)
+  add_custom_command(
+    OUTPUT ${hdr}
+    COMMAND ${Vulkan_GLSLANG_VALIDATOR_EXECUTABLE} -V --target-env vulkan1.1 --quiet -o ${spv} ${src}
+    COMMAND ${DAA_SPIRV_VAL} --target-env vulkan1.1 ${spv}
+    COMMAND ${CMAKE_COMMAND} -DSPV=${spv} -DHDR=${hdr} -DNAME=${name} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_spirv.cmake
+    DEPENDS ${src} ${CMAKE_CURRENT_SOURCE_DIR}/embed_spirv.cmake
+    COMMENT "SPIR-V ${name} (glslangValidator, spirv-val)"
+    VERBATIM)
+  set(_daa_vk_headers ${_daa_vk_headers} ${hdr} PARENT_SCOPE)
+endfunction()
+
+daa_vulkan_shader(morph ${_kernels}/morph/morph.comp)
+daa_vulkan_shader(select ${_kernels}/select/select.comp)
+daa_vulkan_shader(horn_schunck_derivatives ${_kernels}/horn_schunck/horn_schunck_derivatives.comp)
+daa_vulkan_shader(horn_schunck ${_kernels}/horn_schunck/horn_schunck.comp)
+daa_vulkan_shader(horn_schunck_fused ${_kernels}/horn_schunck/horn_schunck_fused.comp)
+daa_vulkan_shader(horn_schunck_finish ${_kernels}/horn_schunck/horn_schunck_finish.comp)
+
+add_custom_target(daa_vulkan_spirv DEPENDS ${_daa_vk_headers})
+add_dependencies(daa_core daa_vulkan_spirv)
+
+target_sources(daa_core PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/vk_device.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_backend.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/launch_morph.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/launch_select.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/launch_horn_schunck.cpp
+  ${_daa_vk_headers})
+target_include_directories(daa_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_compile_definitions(daa_core PRIVATE DAA_WITH_VULKAN=1)
+target_link_libraries(daa_core PRIVATE Vulkan::Vulkan)

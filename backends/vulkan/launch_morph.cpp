@@ -1,0 +1,26 @@
+// backends/vulkan/launch_morph.cpp - K1 launcher (kernels/morph/morph.comp).
+#include "vulkan_internal.h"
+
+namespace daa::vulkan {
+
+namespace {
+constexpr int kRun = 16;  // pixels per invocation, RUN in morph.comp
+struct MorphPush {
+  std::int32_t width, height, stride, runs;
+};
+}  // namespace
+
+void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w) {
+  const MorphPush push{in.width, in.height, in.stride, in.stride / kRun * in.height};
+  const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
+  batch.dispatch(morph_k_, {wg, w, pixel_code(in.type)}, {in.mem.get(), bright.mem.get(), dark.mem.get()}, &push,
+                 static_cast<std::uint32_t>(push.runs));
+}
+
+void VulkanBackend::morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) {
+  Batch batch(dev_);
+  record_morph(batch, image(in), image(bright), image(dark), p.w);
+  batch.submit();
+}
+
+}  // namespace daa::vulkan

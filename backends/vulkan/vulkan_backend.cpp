@@ -1,0 +1,141 @@
+// backends/vulkan/vulkan_backend.cpp - device images (upload/download), limits, the
+// registry row. The kernels are launched from launch_<kernel>.cpp.
+#include <algorithm>
+#include <cstring>
+
+#include "spirv/horn_schunck.h"
+#include "spirv/horn_schunck_derivatives.h"
+#include "spirv/horn_schunck_finish.h"
+#include "spirv/horn_schunck_fused.h"
+#include "spirv/morph.h"
+#include "spirv/select.h"
+#include "vulkan_internal.h"
+
+namespace daa::vulkan {
+
+VulkanBackend::VulkanBackend(const std::string& selector)
+    : dev_(selector, memory_),
+      morph_k_(dev_, kSpirv_morph, 3, 16, "morph"),
+      select_k_(dev_, kSpirv_select, 3, 28, "select"),
+      hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 16, "horn_schunck_derivatives"),
+      hs_step_k_(dev_, kSpirv_horn_schunck, 7, 24, "horn_schunck"),
+      hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 28, "horn_schunck_fused"),
+      hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 20, "horn_schunck_finish") {
+  dev_.check_messages();
+}
+
+VulkanBackend::~VulkanBackend() = default;
+
+detail::Limits VulkanBackend::limits() const {
+  // Each image is one storage buffer bound whole, so one buffer may not exceed the
+  // descriptor range limit (128 MiB on lavapipe) nor one allocation.
+  const auto& l = dev_.properties().limits;
+  return {std::min<std::size_t>(l.maxStorageBufferRange, 0x80000000u)};
+}
+
+std::unique_ptr<detail::Buffer> VulkanBackend::allocate(PixelType type, int width, int height) {
+  auto b = std::make_unique<ImageBuffer>();
+  b->type = type;
+  b->width = width;
+  b->height = height;
+  b->stride = (width + kRowAlign - 1) / kRowAlign * kRowAlign;
+  const std::size_t bytes = b->device_bytes();
+  // The host checked the unpadded size against limits(); row padding adds < 16 pixels a row.
+  if (bytes > limits().max_buffer_bytes)
+    throw Error(ErrorCategory::unsupported, "vulkan: a " + std::string(to_string(type)) + " " + std::to_string(width) +
+                                                "x" + std::to_string(height) + " image needs " + std::to_string(bytes) +
+                                                " bytes with rows padded to 16 pixels, above maxStorageBufferRange " +
+                                                std::to_string(dev_.properties().limits.maxStorageBufferRange));
+  b->mem = dev_.allocate(bytes);
+  return b;
+}
+
+namespace {
+template <class F>
+void for_rows(int height, F&& f) {
+  for (int y = 0; y < height; ++y) f(y);
+}
+}  // namespace
+
+void VulkanBackend::upload(ConstImageView src, detail::Buffer& dst) {
+  ImageBuffer& b = image(dst);
+  const std::size_t ps = pixel_size(src.type), row = ps * src.width, drow = ps * b.stride;
+  auto write = [&](unsigned char* p) {
+    for_rows(src.height, [&](int y) {
+      std::memcpy(p + y * drow, static_cast<const unsigned char*>(src.data) + y * src.stride * ps, row);
+    });
+  };
+  if (b.mem->mapped) {
+    write(static_cast<unsigned char*>(b.mem->mapped));
+  } else {
+    auto staging = dev_.allocate(b.device_bytes(), true);
+    write(static_cast<unsigned char*>(staging->mapped));
+    Batch batch(dev_);
+    batch.copy(*staging, *b.mem, b.device_bytes());
+    batch.submit();
+  }
+  dev_.check_messages();
+}
+
+void VulkanBackend::read(const Allocation& a, std::size_t bytes, void* dst) {
+  if (a.mapped) {
+    std::memcpy(dst, a.mapped, bytes);
+  } else {
+    auto staging = dev_.allocate(bytes, true);
+    Batch batch(dev_);
+    batch.copy(a, *staging, bytes);
+    batch.submit();
+    std::memcpy(dst, staging->mapped, bytes);
+  }
+}
+
+void VulkanBackend::download(const detail::Buffer& src, ImageView dst) {
+  const ImageBuffer& b = image(src);
+  const std::size_t ps = pixel_size(b.type), row = ps * b.width, drow = ps * b.stride;
+  auto take = [&](const unsigned char* p) {
+    for_rows(b.height, [&](int y) {
+      std::memcpy(static_cast<unsigned char*>(dst.data) + y * dst.stride * ps, p + y * drow, row);
+    });
+  };
+  if (b.mem->mapped) {
+    take(static_cast<const unsigned char*>(b.mem->mapped));
+  } else {
+    auto staging = dev_.allocate(b.device_bytes(), true);
+    Batch batch(dev_);
+    batch.copy(*b.mem, *staging, b.device_bytes());
+    batch.submit();
+    take(static_cast<const unsigned char*>(staging->mapped));
+  }
+  dev_.check_messages();
+}
+
+std::vector<Fit> VulkanBackend::fit(const detail::Buffer&, std::span<const Point>, const detail::FitTemplates&,
+                                    const void*) {
+  throw Error(ErrorCategory::unsupported, "vulkan: K3 (fit) is not built on this backend yet");
+}
+
+
+detail::BackendEntry registry_entry() {
+  detail::BackendEntry e;
+  e.name = "vulkan";
+  e.priority = 5;  // below a backend with every kernel: K3 is not built here yet
+  e.probe = [] { return Device::probe(); };
+  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
+    return std::make_unique<VulkanBackend>(selector);
+  };
+  return e;
+}
+
+}  // namespace daa::vulkan
+
+extern "C" std::size_t daa_vulkan_validation_message_count() { return daa::vulkan::total_validation_messages(); }
+
+extern "C" int daa_vulkan_test_allocate(void* backend, std::size_t bytes) {
+  auto& b = dynamic_cast<daa::vulkan::VulkanBackend&>(*static_cast<daa::detail::Backend*>(backend));
+  try {
+    auto a = b.dev().allocate(bytes);
+  } catch (const daa::Error& e) {
+    return static_cast<int>(e.category()) + 1;
+  }
+  return 0;
+}

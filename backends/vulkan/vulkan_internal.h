@@ -1,0 +1,74 @@
+// backends/vulkan/vulkan_internal.h - the backend class, shared by the launchers
+// (launch_<kernel>.cpp, one per kernel) and vulkan_backend.cpp.
+#pragma once
+
+#include <memory>
+
+#include "vk_device.h"
+#include "vulkan_backend.h"
+
+namespace daa::vulkan {
+
+/// Pixels per row on the device are padded to a multiple of this, so a run of 16 pixels of
+/// one row covers whole 32-bit words for u8 and u16 (the kernels store packed words and
+/// need no 8-bit or 16-bit storage feature).
+inline constexpr int kRowAlign = 16;
+
+/// Spec-constant code of a pixel type (the kernels' PIXEL constant).
+inline std::int32_t pixel_code(PixelType t) { return t == PixelType::u8 ? 0 : t == PixelType::u16 ? 1 : 2; }
+
+/// A device image: one storage buffer, rows `stride` elements apart.
+struct ImageBuffer final : detail::Buffer {
+  std::unique_ptr<Allocation> mem;
+  int stride = 0;
+  std::size_t device_bytes() const { return pixel_size(type) * static_cast<std::size_t>(stride) * height; }
+};
+
+inline const ImageBuffer& image(const detail::Buffer& b) { return static_cast<const ImageBuffer&>(b); }
+inline ImageBuffer& image(detail::Buffer& b) { return static_cast<ImageBuffer&>(b); }
+
+class VulkanBackend final : public detail::Backend {
+ public:
+  explicit VulkanBackend(const std::string& selector);
+  ~VulkanBackend() override;
+
+  std::string name() const override { return "vulkan"; }
+  DeviceInfo device() const override { return dev_.info(); }
+  detail::Limits limits() const override;
+  bool usable() const override { return !dev_.lost(); }
+
+  std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override;
+  void upload(ConstImageView src, detail::Buffer& dst) override;
+  void download(const detail::Buffer& src, ImageView dst) override;
+
+  void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override;
+  std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
+                                           const detail::SelectArgs& args) override;
+  std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
+                       const void* plan) override;
+  void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
+                    const detail::FlowArgs& args) override;
+
+  Device& dev() { return dev_; }
+
+  // Recording halves of the kernels (the frame pipeline records several into one batch).
+  void record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w);
+  /// Records K2 into `out` (8 + 8 * capacity bytes); returns the capacity.
+  void record_select(Batch& batch, const ImageBuffer& response, const ImageBuffer* mask, const detail::SelectArgs& args,
+                     const Allocation& out, std::uint32_t capacity);
+  /// Most candidates K2 can find on a width x height map with radius q (see select.comp).
+  static std::uint32_t select_capacity(int width, int height, int radius);
+  /// Reads `bytes` of `a` from offset 0 (through a staging copy where memory is separate).
+  void read(const Allocation& a, std::size_t bytes, void* dst);
+  /// Decodes K2's device list into the SPEC order, at most max_count.
+  static std::vector<detail::RawCandidate> finish_select(const std::uint32_t* items, std::uint32_t count, int width,
+                                                         PixelType type, int max_count);
+
+ private:
+  Device dev_;  // first: destroyed last
+  Kernel morph_k_, select_k_;
+  Kernel hs_derivatives_k_, hs_step_k_, hs_fused_k_, hs_finish_k_;
+  std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
+};
+
+}  // namespace daa::vulkan

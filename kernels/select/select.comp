@@ -1,0 +1,71 @@
+// kernels/select/select.comp - K2 (SPEC.md): p is a candidate iff mask(p) != 0, R(p) > T and
+// every other p' in the (2q+1)^2 window (inside the image) has R(p') < R(p), or R(p') == R(p)
+// with p' after p in raster order. One invocation per pixel; candidates are compacted with an
+// atomic counter into (linear index, R bits) pairs. Their order in the list depends on thread
+// timing, so the host sorts them by the SPEC key (R descending, y, x), which is total: the
+// result is deterministic. Capacity: two candidates never lie in each other's window (each
+// would have to beat the other), so a (q+1)x(q+1) block holds at most one and
+// ceil(W/(q+1)) * ceil(H/(q+1)) entries always suffice.
+// Storage as in morph.comp: uint words, rows padded to a multiple of 16 pixels. u8/u16 maps
+// compare exactly as float (integers below 2^24).
+#version 450
+
+layout(local_size_x_id = 0) in;
+layout(constant_id = 1) const int PIXEL = 0;     // 0 u8, 1 u16, 2 f32
+layout(constant_id = 2) const bool HAS_MASK = false;
+
+layout(std430, set = 0, binding = 0) readonly buffer Response { uint resp[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Mask { uint mask[]; };
+layout(std430, set = 0, binding = 2) buffer Out {
+  uint count;     // candidates found (may exceed capacity only through a bug; the host checks)
+  uint pad_;
+  uint items[];   // 2 per candidate: y * width + x, R as float bits
+} result;
+
+layout(push_constant) uniform Push {
+  int width;
+  int height;
+  int stride;
+  int radius;
+  float threshold_f32;   // f32 maps: R > threshold_f32
+  int threshold_int;     // u8/u16 maps: R > threshold_int (clamped by the host to [-1, 65536])
+  uint capacity;
+} pc;
+
+float value(int x, int y) {
+  const uint i = uint(y * pc.stride + x);
+  if (PIXEL == 0) return float((resp[i >> 2] >> ((i & 3u) * 8u)) & 0xffu);
+  if (PIXEL == 1) return float((resp[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu);
+  return uintBitsToFloat(resp[i]);
+}
+
+void main() {
+  const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
+  if (id >= uint(pc.width) * uint(pc.height)) return;
+  const int y = int(id / uint(pc.width));
+  const int x = int(id) - y * pc.width;
+  if (HAS_MASK) {
+    const uint i = uint(y * pc.stride + x);
+    if (((mask[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) == 0u) return;
+  }
+  const float r = value(x, y);
+  if (PIXEL == 2) {
+    if (!(r > pc.threshold_f32)) return;
+  } else if (!(r > float(pc.threshold_int))) {
+    return;
+  }
+  const int q = pc.radius;
+  for (int yy = max(0, y - q); yy <= min(pc.height - 1, y + q); ++yy) {
+    for (int xx = max(0, x - q); xx <= min(pc.width - 1, x + q); ++xx) {
+      const float r2 = value(xx, yy);
+      const bool after = yy > y || (yy == y && xx > x);
+      // (x, y) itself has r2 == r and is not after: skip it explicitly.
+      if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return;
+    }
+  }
+  const uint slot = atomicAdd(result.count, 1u);
+  if (slot < pc.capacity) {
+    result.items[2u * slot] = id;
+    result.items[2u * slot + 1u] = floatBitsToUint(r);
+  }
+}

@@ -1,0 +1,387 @@
+// The Vulkan backend's own checks (issue 4): validation layer on and silent, device
+// selection, allocation failure, both memory paths, no leaks, and K4's fused schedule
+// against the plain one and against a float64 reading of SPEC K4.
+// The generic kernel suites (test_morph.cpp, test_select.cpp, ...) run on "vulkan" too;
+// this file turns the validation layer on for the whole test binary before any context.
+#include <dlfcn.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+
+#include "backends/backend.h"
+#include "backends/reference/reference.h"
+#include "harness.h"
+
+namespace daa {
+namespace {
+
+// Before main(): every context of this process runs under VK_LAYER_KHRONOS_validation
+// unless the caller set DAA_VULKAN_VALIDATION explicitly.
+const bool kValidationOn = [] {
+  setenv("DAA_VULKAN_VALIDATION", "1", 0);
+  return true;
+}();
+
+// The backend's C hooks (backends/vulkan/vulkan_backend.h), absent when it is not built.
+using CountFn = std::size_t (*)();
+using AllocFn = int (*)(void*, std::size_t);
+CountFn message_count_fn() { return reinterpret_cast<CountFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_validation_message_count")); }
+AllocFn test_allocate_fn() { return reinterpret_cast<AllocFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_test_allocate")); }
+
+std::size_t messages() {
+  const CountFn f = message_count_fn();
+  return f ? f() : 0;
+}
+
+bool vulkan_built() {
+  for (const auto& b : list_backends())
+    if (b.name == "vulkan") return true;
+  return false;
+}
+
+#define VULKAN_OR_SKIP(ctx)                                                 \
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";  \
+  DAA_OPEN_OR_SKIP(ctx, "vulkan")
+
+// Any validation message in the whole run fails it, also one emitted while a context is
+// destroyed (the object tracker reports leaked handles at vkDestroyDevice/Instance).
+class ValidationSilent : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    EXPECT_TRUE(kValidationOn);
+    EXPECT_EQ(messages(), 0u) << "Vulkan validation messages were reported during the run";
+  }
+};
+const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new ValidationSilent);
+
+// ---------------------------------------------------------------- device and errors
+
+TEST(Vulkan, ProbeListsDevicesAndValidationIsOn) {
+  VULKAN_OR_SKIP(ctx);
+  const char* env = std::getenv("DAA_VULKAN_VALIDATION");
+  ASSERT_NE(env, nullptr);
+  EXPECT_NE(message_count_fn(), nullptr);
+  bool listed = false;
+  for (const auto& b : list_backends())
+    if (b.name == "vulkan") listed = b.available && !b.devices.empty();
+  EXPECT_TRUE(listed);
+  EXPECT_FALSE(ctx.device().name.empty());
+  EXPECT_TRUE(ctx.usable());
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(Vulkan, DeviceSelectors) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  DAA_OPEN_OR_SKIP(first, "vulkan:0");
+  const std::string name = first.device().name;
+  // A substring of the name, in another case, picks the same device.
+  std::string part = name.substr(0, std::min<std::size_t>(4, name.size()));
+  for (char& c : part) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  EXPECT_EQ(Context::open("vulkan:" + part).device().name, name);
+  EXPECT_FALSE(Context::open("vulkan").device().name.empty());
+  for (const char* bad : {"vulkan:99", "vulkan:no-such-device-here"}) {
+    try {
+      Context::open(bad);
+      ADD_FAILURE() << bad << " opened";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.category(), ErrorCategory::invalid_argument) << e.what();
+      // The message names the selector and lists the devices there are.
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(Vulkan, AllocationFailureIsOutOfMemoryAndContextStaysUsable) {
+  VULKAN_OR_SKIP(ctx);
+  const AllocFn alloc = test_allocate_fn();
+  ASSERT_NE(alloc, nullptr);
+  const std::size_t held = ctx.memory_stats().current;
+  // 1 PiB: more than any heap.
+  EXPECT_EQ(alloc(&ctx.backend(), std::size_t{1} << 50), static_cast<int>(ErrorCategory::out_of_memory) + 1);
+  EXPECT_EQ(alloc(&ctx.backend(), 4096), 0);
+  EXPECT_EQ(ctx.memory_stats().current, held);  // nothing half-allocated stays counted
+  // An image above the buffer limit is refused up front, naming the limit.
+  try {
+    ctx.create_image(PixelType::f32, 1 << 14, 1 << 14);
+    ADD_FAILURE() << "a 1 GiB image was created";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+    EXPECT_NE(std::string(e.what()).find("limit"), std::string::npos) << e.what();
+  }
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed));
+  std::mt19937_64 rng(seed);
+  const HostImage in = test::spotty_image(PixelType::u8, 45, 29, rng);
+  HostImage b(PixelType::u8, 45, 29), d(PixelType::u8, 45, 29);
+  reference::morph(in.view(), b.view(), d.view(), 2);
+  EXPECT_TRUE(ctx.usable());
+  EXPECT_EQ(test::bit_difference(ctx.download(ctx.morph(ctx.upload(in)).bright), b), "");
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(Vulkan, MemoryIsAccounted) {
+  VULKAN_OR_SKIP(ctx);
+  const std::size_t before = ctx.memory_stats().current;
+  {
+    Image a = ctx.create_image(PixelType::f32, 100, 50);
+    EXPECT_GE(ctx.memory_stats().current, before + 100 * 50 * 4);
+  }
+  EXPECT_EQ(ctx.memory_stats().current, before);
+  EXPECT_GE(ctx.memory_stats().peak, before + 100 * 50 * 4);
+}
+
+// Destroying a context that made images, plans and ran kernels leaves nothing for the
+// object tracker to report.
+TEST(Vulkan, NoLeakUnderObjectTracker) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const std::size_t before = messages();
+  {
+    DAA_OPEN_OR_SKIP(ctx, "vulkan");
+    std::mt19937_64 rng(test::fresh_seed());
+    const HostImage a = test::spotty_image(PixelType::u16, 70, 33, rng), b = test::spotty_image(PixelType::u16, 70, 33, rng);
+    const Image da = ctx.upload(a), db = ctx.upload(b);
+    const MorphMaps maps = ctx.morph(da);
+    ctx.select(maps.bright, Polarity::bright);
+    FlowParams fp;
+    fp.iterations = 3;
+    fp.want_mask = fp.want_magnitude = true;
+    const FlowResult f = ctx.horn_schunck(da, db, fp);
+    EXPECT_TRUE(f.mask.valid());
+  }
+  EXPECT_EQ(messages(), before);
+}
+
+// The staging path (device-local buffers, copies through host-visible ones) gives the same
+// bits as the unified path lavapipe takes by default.
+TEST(Vulkan, StagingPathMatchesReference) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  setenv("DAA_VULKAN_FORCE_STAGING", "1", 1);
+  std::optional<Context> opened;
+  test::open_or_skip("vulkan", opened);
+  unsetenv("DAA_VULKAN_FORCE_STAGING");
+  if (!opened) return;
+  Context& ctx = *opened;
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan(staging)", seed));
+  std::mt19937_64 rng(seed);
+  for (PixelType t : test::kAllTypes) {
+    const HostImage in = test::spotty_image(t, 131, 67, rng);
+    HostImage b(t, 131, 67), d(t, 131, 67);
+    reference::morph(in.view(), b.view(), d.view(), 3);
+    const MorphMaps maps = ctx.morph(ctx.upload(in), MorphParams{3});
+    EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
+    EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+    SelectParams sp;
+    sp.threshold = 0.01;
+    sp.radius = 2;
+    ConstImageView bv = b.view();
+    const auto expect = reference::select(bv, nullptr, detail::make_select_args(t, sp));
+    const auto got = ctx.select(maps.bright, Polarity::bright, sp);
+    ASSERT_EQ(got.size(), expect.size());
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].x, expect[i].x);
+      EXPECT_EQ(got[i].y, expect[i].y);
+    }
+  }
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
+  VULKAN_OR_SKIP(ctx);
+  HostImage a(PixelType::u8, 8, 8);
+  const Image d = ctx.upload(a);
+  FlowParams fp;
+  fp.variant = FlowVariant::gauss_seidel_lex;
+  try {
+    ctx.horn_schunck(d, d, fp);
+    ADD_FAILURE() << "gauss_seidel_lex ran";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+    EXPECT_NE(std::string(e.what()).find("gauss_seidel_lex"), std::string::npos) << e.what();
+  }
+}
+
+// ---------------------------------------------------------------- K4 schedules
+
+// SPEC K4 read literally, in float64 (independent of the reference backend's code).
+void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std::vector<double>& u,
+              std::vector<double>& v) {
+  const int W = i1.width(), H = i1.height();
+  auto E = [&](const HostImage& im, int x, int y) {
+    return reference::intensity_clamped(im.view(), x, y);
+  };
+  std::vector<double> Ix(W * H), Iy(W * H), It(W * H);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const double a00 = E(i1, x, y), a10 = E(i1, x + 1, y), a01 = E(i1, x, y + 1), a11 = E(i1, x + 1, y + 1);
+      const double b00 = E(i2, x, y), b10 = E(i2, x + 1, y), b01 = E(i2, x, y + 1), b11 = E(i2, x + 1, y + 1);
+      Ix[y * W + x] = 0.25 * (a10 - a00 + a11 - a01 + b10 - b00 + b11 - b01);
+      Iy[y * W + x] = 0.25 * (a01 - a00 + a11 - a10 + b01 - b00 + b11 - b10);
+      It[y * W + x] = 0.25 * (b00 - a00 + b10 - a10 + b01 - a01 + b11 - a11);
+    }
+  u.assign(W * H, 0.0);
+  v.assign(W * H, 0.0);
+  const double a2 = p.alpha * p.alpha;
+  auto at = [&](const std::vector<double>& f, int x, int y) {
+    return f[std::clamp(y, 0, H - 1) * W + std::clamp(x, 0, W - 1)];
+  };
+  auto mean = [&](const std::vector<double>& f, int x, int y) {
+    return (at(f, x - 1, y) + at(f, x + 1, y) + at(f, x, y - 1) + at(f, x, y + 1)) / 6.0 +
+           (at(f, x - 1, y - 1) + at(f, x + 1, y - 1) + at(f, x - 1, y + 1) + at(f, x + 1, y + 1)) / 12.0;
+  };
+  auto update = [&](const std::vector<double>& su, const std::vector<double>& sv, int x, int y, double& nu, double& nv) {
+    const double ub = mean(su, x, y), vb = mean(sv, x, y), gx = Ix[y * W + x], gy = Iy[y * W + x];
+    const double t = (gx * ub + gy * vb + It[y * W + x]) / (a2 + gx * gx + gy * gy);
+    nu = ub - gx * t;
+    nv = vb - gy * t;
+  };
+  const double omega = p.variant == FlowVariant::sor ? p.omega : 1.0;
+  for (int it = 0; it < p.iterations; ++it) {
+    if (p.variant == FlowVariant::jacobi) {
+      std::vector<double> nu(W * H), nv(W * H);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) update(u, v, x, y, nu[y * W + x], nv[y * W + x]);
+      u.swap(nu);
+      v.swap(nv);
+    } else {
+      for (int c = 0; c < 4; ++c)
+        for (int y = c >> 1; y < H; y += 2)
+          for (int x = c & 1; x < W; x += 2) {
+            double gu, gv;
+            update(u, v, x, y, gu, gv);
+            u[y * W + x] = (1 - omega) * u[y * W + x] + omega * gu;
+            v[y * W + x] = (1 - omega) * v[y * W + x] + omega * gv;
+          }
+    }
+  }
+}
+
+HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParams& p, const char* path, HostImage* v_out,
+                   double* ms = nullptr) {
+  setenv("DAA_VULKAN_HS_PATH", path, 1);
+  const auto t0 = std::chrono::steady_clock::now();
+  const FlowResult r = ctx.horn_schunck(a, b, p);
+  const HostImage u = ctx.download(r.u);
+  if (ms) *ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (v_out) *v_out = ctx.download(r.v);
+  unsetenv("DAA_VULKAN_HS_PATH");
+  return u;
+}
+
+double max_abs_diff(const HostImage& a, const HostImage& b) {
+  double m = 0;
+  for (int y = 0; y < a.height(); ++y)
+    for (int x = 0; x < a.width(); ++x) m = std::max(m, std::abs(double(a.at<float>(x, y)) - b.at<float>(x, y)));
+  return m;
+}
+
+// Tolerance, from the arithmetic: each update is a handful of float32 operations on values
+// of magnitude <= max(1, |u|); its rounding error is a few ulp (eps = 2^-24) and the
+// Horn-Schunck step is a contraction (ū is a convex average, the correction shrinks it), so
+// errors do not grow beyond their sum over N sweeps. The term Ix * t adds at most
+// |It| |Ix| / (α² + Ix²) <= 1 / (2α) = 25 ulp per sweep at α = 0.02. Budget: 64 eps per
+// sweep per unit magnitude. Fused and plain run the same operations in the same order, so
+// they differ only where the compiler contracts a multiply-add differently: the same bound
+// covers them.
+double flow_tolerance(int iterations, double magnitude) { return iterations * 64.0 * 0x1p-24 * std::max(1.0, magnitude); }
+
+TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  std::vector<std::pair<int, int>> sizes = test::odd_sizes();
+  sizes.push_back({97, 71});  // several fused tiles with partial ones at the edge
+  for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
+    for (auto [w, h] : sizes)
+      for (PixelType t : {PixelType::u8, PixelType::f32}) {
+        if (w * h > 5000 && t == PixelType::f32) continue;  // lean: the large sizes once per variant
+        SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(var)) + " " + to_string(t) + " " +
+                                                     std::to_string(w) + "x" + std::to_string(h)));
+        const HostImage a = test::spotty_image(t, w, h, rng);
+        HostImage b(t, w, h);
+        // The second frame: the first shifted by one pixel right (a known motion).
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            const int sx = std::max(0, x - 1);
+            if (t == PixelType::u8) b.at<std::uint8_t>(x, y) = a.at<std::uint8_t>(sx, y);
+            else b.at<float>(x, y) = a.at<float>(sx, y);
+          }
+        FlowParams p;
+        p.variant = var;
+        p.alpha = 0.05;
+        p.omega = 1.6;
+        p.iterations = 11;  // not a multiple of any fusion depth
+        const Image da = ctx.upload(a), db = ctx.upload(b);
+        HostImage fv, pv;
+        const HostImage fu = run_flow(ctx, da, db, p, "fused", &fv);
+        const HostImage pu = run_flow(ctx, da, db, p, "plain", &pv);
+        std::vector<double> ru, rv;
+        flow_f64(a, b, p, ru, rv);
+        double mag = 0, err = 0;
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            mag = std::max({mag, std::abs(ru[y * w + x]), std::abs(rv[y * w + x])});
+            err = std::max({err, std::abs(fu.at<float>(x, y) - ru[y * w + x]), std::abs(fv.at<float>(x, y) - rv[y * w + x]),
+                            std::abs(pu.at<float>(x, y) - ru[y * w + x]), std::abs(pv.at<float>(x, y) - rv[y * w + x])});
+          }
+        const double tol = flow_tolerance(p.iterations, mag);
+        EXPECT_LE(max_abs_diff(fu, pu), tol);
+        EXPECT_LE(max_abs_diff(fv, pv), tol);
+        EXPECT_LE(err, tol) << "max |u|,|v| = " << mag;
+      }
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(VulkanFlow, MagnitudeAndMask) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed));
+  std::mt19937_64 rng(seed);
+  const int w = 45, h = 23;
+  const HostImage a = test::random_image(PixelType::u8, w, h, rng), b = test::random_image(PixelType::u8, w, h, rng);
+  FlowParams p;
+  p.iterations = 5;
+  p.want_magnitude = p.want_mask = true;
+  p.tau = 0.01;
+  const FlowResult r = ctx.horn_schunck(ctx.upload(a), ctx.upload(b), p);
+  const HostImage u = ctx.download(r.u), v = ctx.download(r.v), m = ctx.download(r.magnitude), k = ctx.download(r.mask);
+  int set = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float m2 = u.at<float>(x, y) * u.at<float>(x, y) + v.at<float>(x, y) * v.at<float>(x, y);
+      EXPECT_EQ(m.at<float>(x, y), m2) << x << "," << y;
+      EXPECT_EQ(k.at<std::uint8_t>(x, y), m2 > p.tau ? 255 : 0) << x << "," << y;
+      set += k.at<std::uint8_t>(x, y) != 0;
+    }
+  EXPECT_GT(set, 0);
+  EXPECT_EQ(messages(), 0u);
+}
+
+// 16 MP once: fused against plain (the float64 check above covers the arithmetic).
+TEST(VulkanFlow, SixteenMegapixelFusedEqualsPlain) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "u8 4096x4096 jacobi"));
+  std::mt19937_64 rng(seed);
+  const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng), b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
+  FlowParams p;
+  p.variant = FlowVariant::jacobi;
+  p.iterations = 7;
+  const Image da = ctx.upload(a), db = ctx.upload(b);
+  double fms = 0, pms = 0;
+  const HostImage fu = run_flow(ctx, da, db, p, "fused", nullptr, &fms);
+  const HostImage pu = run_flow(ctx, da, db, p, "plain", nullptr, &pms);
+  double mag = 0;
+  for (int y = 0; y < 4096; ++y)
+    for (int x = 0; x < 4096; ++x) mag = std::max(mag, double(std::abs(pu.at<float>(x, y))));
+  EXPECT_LE(max_abs_diff(fu, pu), flow_tolerance(p.iterations, mag));
+  std::printf("[ vulkan  ] K4 jacobi 16 MP x %d: fused %.0f ms, plain %.0f ms\n", p.iterations, fms, pms);
+  EXPECT_EQ(messages(), 0u);
+}
+
+}  // namespace
+}  // namespace daa
