@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <numbers>
 
 #include "backends/backend.h"
 #include "backends/reference/reference.h"
@@ -203,6 +204,179 @@ TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
     EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
     EXPECT_NE(std::string(e.what()).find("gauss_seidel_lex"), std::string::npos) << e.what();
   }
+}
+
+
+// ---------------------------------------------------------------- K3
+
+// SPEC K3 (grid search, m = 0) read literally in float64, with the gap between the best and
+// the second-best cell so that parameters are compared only where the best is separated.
+struct Fit64 {
+  double b, s, sse, gap;
+  int kx, ky, u0, v0;
+  std::array<double, kDescriptorSize> d;
+};
+
+Fit64 fit_f64(const HostImage& img, Point c, const FitParams& p) {
+  const int r = p.r, side = 2 * r + 1, N = side * side, K = p.sigma_count;
+  std::vector<double> V(N);
+  double mu = 0;
+  for (int v = -r; v <= r; ++v)
+    for (int u = -r; u <= r; ++u) mu += V[(v + r) * side + u + r] = reference::intensity_clamped(img.view(), c.x + u, c.y + v);
+  mu /= N;
+  // Centre, first in raster order; for integer pixels compared exactly as |N I - Σ I| (a
+  // rounded μ, float or double, breaks exact ties V_i + V_j = 2μ at random).
+  int arg = 0;
+  const double scale = pixel_scale(img.type());
+  auto key = [&](int i) {
+    if (img.type() == PixelType::f32) return std::abs(V[i] - mu);
+    double isum = 0;
+    for (double x : V) isum += std::round(x * scale);
+    return std::abs(N * std::round(V[i] * scale) - isum);
+  };
+  for (int i = 0; i < N; ++i)
+    if (key(i) > key(arg)) arg = i;
+  const int u0 = arg % side - r, v0 = arg / side - r;
+  auto sig = [&](int k) { return p.sigma_min + k * p.sigma_step; };
+  auto T = [&](int kx, int ky, int u, int v) {
+    const double x = u - u0, y = v - v0, sx = sig(kx), sy = sig(ky);
+    return std::exp(-x * x / (2 * sx * sx) - y * y / (2 * sy * sy)) / (2 * std::numbers::pi * sx * sy);
+  };
+  Fit64 best{};
+  double second = INFINITY;
+  best.sse = INFINITY;
+  for (int kx = 0; kx < K; ++kx)
+    for (int ky = 0; ky < K; ++ky) {
+      double st = 0, stt = 0, stv = 0;
+      for (int v = -r; v <= r; ++v)
+        for (int u = -r; u <= r; ++u) {
+          const double t = T(kx, ky, u, v);
+          st += t;
+          stt += t * t;
+          stv += t * (V[(v + r) * side + u + r] - mu);
+        }
+      const double s = N * stv / (N * stt - st * st), bc = -st * s / N;
+      double sse = 0;
+      for (int v = -r; v <= r; ++v)
+        for (int u = -r; u <= r; ++u) {
+          const double d = bc + s * T(kx, ky, u, v) - (V[(v + r) * side + u + r] - mu);
+          sse += d * d;
+        }
+      if (sse < best.sse) {
+        second = best.sse;
+        best.sse = sse;
+        best.b = bc + mu;
+        best.s = s;
+        best.kx = kx;
+        best.ky = ky;
+      } else if (sse < second) {
+        second = sse;
+      }
+    }
+  best.gap = second - best.sse;
+  best.u0 = u0;
+  best.v0 = v0;
+  double sp[5] = {}, sm[5] = {};
+  for (int v = -r; v <= r; ++v)
+    for (int u = -r; u <= r; ++u) {
+      const double d = best.b + best.s * T(best.kx, best.ky, u, v) - V[(v + r) * side + u + r];
+      const int reg = u < 0 && v < 0 ? 0 : u > 0 && v < 0 ? 1 : u < 0 && v > 0 ? 2 : u > 0 && v > 0 ? 3 : -1;
+      for (int k : {reg, std::abs(u) <= r / 2 && std::abs(v) <= r / 2 ? 4 : -1})
+        if (k >= 0) sp[k] += std::max(0.0, d), sm[k] += std::max(0.0, -d);
+    }
+  const double bref = std::max(std::abs(best.b), 1e-6), sx = sig(best.kx), sy = sig(best.ky);
+  auto L = [&](double v) { return std::log(std::max(v, 1e-6) / bref); };
+  best.d = {best.b, best.s, sx, sy, (bref + std::abs(best.s) / (2 * std::numbers::pi * sx * sy)) / bref,
+            L(*std::min_element(sp, sp + 5)), L(*std::max_element(sp, sp + 5)), L(*std::min_element(sm, sm + 5)),
+            L(*std::max_element(sm, sm + 5)), L(sp[0]), L(sp[1]), L(sp[2]), L(sp[3]), L(sp[4]),
+            L(sm[0]), L(sm[1]), L(sm[2]), L(sm[3]), L(sm[4])};
+  return best;
+}
+
+// Tolerances, from the arithmetic: the device sums N = (2r+1)^2 float32 terms in a fixed
+// order, each of magnitude <= 1 (f(I) in [0, 1]), so a sum is off by at most ~N eps
+// (eps = 2^-24) of its terms' scale. SPEC: the achieved SSE may not be worse than the
+// reference's by more than a relative 1e-4 (plus N^2 eps^2 absolute for a near-perfect fit);
+// where the best cell leads the next by more than that, the cell must match, b and the
+// region sums S (recovered as exp(s_Y) max(|b|, eps)) agree within 8 N eps; b and s see
+// below.
+TEST(VulkanFit, GridSearchMatchesFloat64) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : test::kAllTypes)
+    for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 1}, {5, 3}, {61, 37}})
+      for (int r : {1, 3, 7}) {
+        SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
+                                                     std::to_string(h) + " r=" + std::to_string(r)));
+        const HostImage img = test::spotty_image(t, w, h, rng);
+        FitParams p;
+        p.r = r;
+        p.sigma_count = r == 3 ? 64 : 15;  // 64: the largest grid, one σ per thread of a group
+        std::vector<Point> at;
+        std::uniform_int_distribution<int> ux(0, w - 1), uy(0, h - 1);
+        for (int i = 0; i < 40; ++i) at.push_back({ux(rng), uy(rng)});
+        at.push_back({0, 0});
+        at.push_back({w - 1, h - 1});
+        const auto fits = ctx.fit(ctx.upload(img), at, ctx.make_fit_plan(p));
+        ASSERT_EQ(fits.size(), at.size());
+        const int N = (2 * r + 1) * (2 * r + 1);
+        const double tol = 8.0 * N * 0x1p-24;
+        for (std::size_t i = 0; i < at.size(); ++i) {
+          SCOPED_TRACE("candidate (" + std::to_string(at[i].x) + ", " + std::to_string(at[i].y) + ")");
+          const Fit64 ref = fit_f64(img, at[i], p);
+          const Fit& f = fits[i];
+          EXPECT_EQ(f.x, at[i].x);
+          EXPECT_EQ(f.y, at[i].y);
+          EXPECT_LE(f.sse, ref.sse * (1 + 1e-4) + N * N * 0x1p-48 + tol * tol) << "b " << f.descriptor[0] << " " << ref.b << " s " << f.descriptor[1] << " " << ref.s << " k " << f.sigma_x_index << "," << f.sigma_y_index << " vs " << ref.kx << "," << ref.ky;
+          EXPECT_EQ(f.u0, ref.u0);
+          EXPECT_EQ(f.v0, ref.v0);
+          if (ref.gap <= 1e-4 * ref.sse + tol * tol) continue;
+          ASSERT_EQ(f.sigma_x_index, ref.kx);
+          ASSERT_EQ(f.sigma_y_index, ref.ky);
+          // b and the model's peak s / (2π σx σy) are quotients of such sums (4 rounding
+          // sources), at the scale of the window plus the peak.
+          const double area = 2 * std::numbers::pi * ref.d[2] * ref.d[3], peak = std::abs(ref.s) / area;
+          EXPECT_NEAR(f.descriptor[0], ref.b, 4 * tol * (1 + peak));
+          EXPECT_NEAR(f.descriptor[1], ref.s, 4 * tol * (1 + peak) * area);
+          EXPECT_DOUBLE_EQ(f.descriptor[2], ref.d[2]);
+          EXPECT_DOUBLE_EQ(f.descriptor[3], ref.d[3]);
+          const double bref = std::max(std::abs(ref.b), 1e-6);
+          // A region sum of n <= N residuals D = b + sT - V moves by at most n |Δb| + |Δs| ΣT
+          // (ΣT <= 1: T is a normalised Gaussian) from the fit's own differences, plus its
+          // own summation error.
+          const double tol_sum = N * std::abs(f.descriptor[0] - ref.b) + std::abs(f.descriptor[1] - ref.s) + tol;
+          for (int k = 5; k < kDescriptorSize; ++k)
+            EXPECT_NEAR(std::exp(f.descriptor[k]) * bref, std::exp(ref.d[k]) * bref, tol_sum) << "descriptor " << k;
+        }
+      }
+  EXPECT_EQ(messages(), 0u);
+}
+
+TEST(VulkanFit, RefinementIsUnsupported) {
+  VULKAN_OR_SKIP(ctx);
+  HostImage img(PixelType::u8, 9, 9);
+  FitParams p;
+  p.refine = 3;
+  const std::vector<Point> at{{4, 4}};
+  try {
+    ctx.fit(ctx.upload(img), at, ctx.make_fit_plan(p));
+    ADD_FAILURE() << "refine ran";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+  }
+}
+
+// A plan outliving its context releases its device buffer first (no leak, no crash).
+TEST(VulkanFit, PlanOutlivesContext) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const std::size_t before = messages();
+  FitPlan plan;
+  {
+    DAA_OPEN_OR_SKIP(ctx, "vulkan");
+    plan = ctx.make_fit_plan({});
+  }
+  EXPECT_EQ(messages(), before);
 }
 
 // ---------------------------------------------------------------- K4 schedules

@@ -37,6 +37,7 @@ endfunction()
 
 daa_vulkan_shader(morph ${_kernels}/morph/morph.comp)
 daa_vulkan_shader(select ${_kernels}/select/select.comp)
+daa_vulkan_shader(fit ${_kernels}/fit/fit.comp)
 daa_vulkan_shader(horn_schunck_derivatives ${_kernels}/horn_schunck/horn_schunck_derivatives.comp)
 daa_vulkan_shader(horn_schunck ${_kernels}/horn_schunck/horn_schunck.comp)
 daa_vulkan_shader(horn_schunck_fused ${_kernels}/horn_schunck/horn_schunck_fused.comp)
@@ -50,6 +51,7 @@ target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_backend.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_morph.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_select.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/launch_fit.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_horn_schunck.cpp
   ${_daa_vk_headers})
 target_include_directories(daa_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

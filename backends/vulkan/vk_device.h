@@ -136,8 +136,14 @@ struct Allocation {
   detail::MemoryCounter* counter = nullptr;
   Allocation() = default;
   Allocation(const Allocation&) = delete;
-  ~Allocation() {
+  ~Allocation() { release(); }
+  /// Frees the Vulkan objects now (the object stays, empty).
+  void release() {
     if (counter) counter->remove(reserved);
+    counter = nullptr;
+    mapped = nullptr;
+    buffer.reset();
+    memory.reset();
   }
 };
 

@@ -7,6 +7,7 @@
 #include "spirv/horn_schunck_derivatives.h"
 #include "spirv/horn_schunck_finish.h"
 #include "spirv/horn_schunck_fused.h"
+#include "spirv/fit.h"
 #include "spirv/morph.h"
 #include "spirv/select.h"
 #include "vulkan_internal.h"
@@ -17,6 +18,7 @@ VulkanBackend::VulkanBackend(const std::string& selector)
     : dev_(selector, memory_),
       morph_k_(dev_, kSpirv_morph, 3, 16, "morph"),
       select_k_(dev_, kSpirv_select, 3, 28, "select"),
+      fit_k_(dev_, kSpirv_fit, 4, 16, "fit"),
       hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 16, "horn_schunck_derivatives"),
       hs_step_k_(dev_, kSpirv_horn_schunck, 7, 24, "horn_schunck"),
       hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 28, "horn_schunck_fused"),
@@ -24,7 +26,10 @@ VulkanBackend::VulkanBackend(const std::string& selector)
   dev_.check_messages();
 }
 
-VulkanBackend::~VulkanBackend() = default;
+VulkanBackend::~VulkanBackend() {
+  for (auto& weak : plan_allocations_)
+    if (auto a = weak.lock()) a->release();
+}
 
 detail::Limits VulkanBackend::limits() const {
   // Each image is one storage buffer bound whole, so one buffer may not exceed the
@@ -77,6 +82,18 @@ void VulkanBackend::upload(ConstImageView src, detail::Buffer& dst) {
   dev_.check_messages();
 }
 
+void VulkanBackend::write(const Allocation& a, const void* src, std::size_t bytes) {
+  if (a.mapped) {
+    std::memcpy(a.mapped, src, bytes);
+  } else {
+    auto staging = dev_.allocate(bytes, true);
+    std::memcpy(staging->mapped, src, bytes);
+    Batch batch(dev_);
+    batch.copy(*staging, a, bytes);
+    batch.submit();
+  }
+}
+
 void VulkanBackend::read(const Allocation& a, std::size_t bytes, void* dst) {
   if (a.mapped) {
     std::memcpy(dst, a.mapped, bytes);
@@ -109,16 +126,10 @@ void VulkanBackend::download(const detail::Buffer& src, ImageView dst) {
   dev_.check_messages();
 }
 
-std::vector<Fit> VulkanBackend::fit(const detail::Buffer&, std::span<const Point>, const detail::FitTemplates&,
-                                    const void*) {
-  throw Error(ErrorCategory::unsupported, "vulkan: K3 (fit) is not built on this backend yet");
-}
-
-
 detail::BackendEntry registry_entry() {
   detail::BackendEntry e;
   e.name = "vulkan";
-  e.priority = 5;  // below a backend with every kernel: K3 is not built here yet
+  e.priority = 5;
   e.probe = [] { return Device::probe(); };
   e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
     return std::make_unique<VulkanBackend>(selector);

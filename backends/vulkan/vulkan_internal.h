@@ -24,6 +24,13 @@ struct ImageBuffer final : detail::Buffer {
   std::size_t device_bytes() const { return pixel_size(type) * static_cast<std::size_t>(stride) * height; }
 };
 
+/// K3 plan: the templates on the device (fit.comp's Templates block).
+struct FitPlanImpl {
+  std::shared_ptr<Allocation> templates;
+  int r = 0;
+  int sigma_count = 0;
+};
+
 inline const ImageBuffer& image(const detail::Buffer& b) { return static_cast<const ImageBuffer&>(b); }
 inline ImageBuffer& image(detail::Buffer& b) { return static_cast<ImageBuffer&>(b); }
 
@@ -44,6 +51,7 @@ class VulkanBackend final : public detail::Backend {
   void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override;
   std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
                                            const detail::SelectArgs& args) override;
+  std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override;
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                        const void* plan) override;
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
@@ -58,6 +66,11 @@ class VulkanBackend final : public detail::Backend {
                      const Allocation& out, std::uint32_t capacity);
   /// Most candidates K2 can find on a width x height map with radius q (see select.comp).
   static std::uint32_t select_capacity(int width, int height, int radius);
+  void record_fit(Batch& batch, const ImageBuffer& frame, const Allocation& points, std::uint32_t count,
+                  const FitPlanImpl& plan, const Allocation& out);
+  static std::vector<Fit> decode_fits(const float* records, std::span<const Point> at);
+  /// Writes `bytes` into `a` from offset 0 (through a staging copy where memory is separate).
+  void write(const Allocation& a, const void* src, std::size_t bytes);
   /// Reads `bytes` of `a` from offset 0 (through a staging copy where memory is separate).
   void read(const Allocation& a, std::size_t bytes, void* dst);
   /// Decodes K2's device list into the SPEC order, at most max_count.
@@ -66,9 +79,12 @@ class VulkanBackend final : public detail::Backend {
 
  private:
   Device dev_;  // first: destroyed last
-  Kernel morph_k_, select_k_;
+  Kernel morph_k_, select_k_, fit_k_;
   Kernel hs_derivatives_k_, hs_step_k_, hs_fused_k_, hs_finish_k_;
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
+  // Plans may outlive the backend (FitPlan drops its context first): their buffers are
+  // released here, before the device goes.
+  std::vector<std::weak_ptr<Allocation>> plan_allocations_;
 };
 
 }  // namespace daa::vulkan
