@@ -379,6 +379,96 @@ TEST(VulkanFit, PlanOutlivesContext) {
   EXPECT_EQ(messages(), before);
 }
 
+
+// ---------------------------------------------------------------- frame pipeline
+
+// The device pipeline (K1 and K2 in one command buffer, K3 in a second) gives the same
+// candidates as the reference kernels and the same fits as this backend's own K3 call.
+TEST(VulkanPipeline, MatchesKernelsWithMask) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : test::kAllTypes) {
+    SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " 301x199"));
+    const int w = 301, h = 199;
+    const HostImage img = test::spotty_image(t, w, h, rng);
+    HostImage mask(PixelType::u8, w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) mask.at<std::uint8_t>(x, y) = y > h / 5 ? 1 : 0;  // a "horizon"
+    PipelineConfig cfg;
+    cfg.width = w;
+    cfg.height = h;
+    cfg.type = t;
+    cfg.select.max_count = 25;
+    FramePipeline pipe = ctx.make_pipeline(cfg);
+    const Image dmask = ctx.upload(mask);
+    const FrameResult r = pipe.run(img, &dmask);
+    HostImage b(t, w, h), d(t, w, h);
+    reference::morph(img.view(), b.view(), d.view(), cfg.morph.w);
+    const ConstImageView mv = mask.view();
+    std::vector<Candidate> expect;
+    for (Polarity pol : {Polarity::bright, Polarity::dark})
+      for (const auto& c : reference::select(pol == Polarity::bright ? b.view() : d.view(), &mv,
+                                             detail::make_select_args(t, cfg.select)))
+        expect.push_back({c.x, c.y, c.response / pixel_scale(t), pol});
+    ASSERT_FALSE(expect.empty());
+    EXPECT_EQ(r.candidates, expect);
+    ASSERT_EQ(r.fits.size(), r.candidates.size());
+    const auto fits = ctx.fit(ctx.upload(img), std::span<const Candidate>(r.candidates), ctx.make_fit_plan(cfg.fit));
+    for (std::size_t i = 0; i < fits.size(); ++i) {
+      EXPECT_EQ(r.fits[i].x, r.candidates[i].x);
+      EXPECT_EQ(r.fits[i].descriptor, fits[i].descriptor) << i;
+      EXPECT_EQ(r.fits[i].sse, fits[i].sse) << i;
+    }
+    // Nothing grows from frame to frame.
+    const std::size_t held = ctx.memory_stats().current;
+    pipe.run(img, &dmask);
+    EXPECT_EQ(ctx.memory_stats().current, held);
+  }
+  EXPECT_EQ(messages(), 0u);
+}
+
+// 16 MP u8: <= 3 bytes per pixel beyond the input, and the candidates of the kernel calls.
+TEST(VulkanPipeline, SixteenMegapixelBudget) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "u8 4096x4096"));
+  std::mt19937_64 rng(seed);
+  const HostImage img = test::spotty_image(PixelType::u8, 4096, 4096, rng);
+  PipelineConfig cfg;
+  cfg.width = cfg.height = 4096;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  EXPECT_LE(pipe.device_bytes_beyond_input(), 3u * 4096 * 4096);
+  const FrameResult r = pipe.run(img);
+  const MorphMaps maps = ctx.morph(ctx.upload(img), cfg.morph);
+  auto expect = ctx.select(maps.bright, Polarity::bright, cfg.select);
+  const auto dark = ctx.select(maps.dark, Polarity::dark, cfg.select);
+  expect.insert(expect.end(), dark.begin(), dark.end());
+  EXPECT_EQ(r.candidates, expect);
+  EXPECT_EQ(r.fits.size(), r.candidates.size());
+  std::printf("[ vulkan  ] pipeline u8 16 MP: %zu candidates, total %.0f ms (upload %.0f, K1+K2 %.0f, order %.0f, K3 %.0f)\n",
+              r.candidates.size(), r.times.total_ms, r.times.upload_ms, r.times.morph_ms, r.times.select_ms,
+              r.times.fit_ms);
+  EXPECT_EQ(messages(), 0u);
+}
+
+// A pipeline that outlives its context's handle releases its buffers before the device.
+TEST(VulkanPipeline, OutlivesContextHandle) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const std::size_t before = messages();
+  FramePipeline pipe;
+  {
+    DAA_OPEN_OR_SKIP(ctx, "vulkan");
+    PipelineConfig cfg;
+    cfg.width = 40;
+    cfg.height = 30;
+    pipe = ctx.make_pipeline(cfg);
+  }
+  pipe.run(HostImage(PixelType::u8, 40, 30));
+  pipe = FramePipeline();
+  EXPECT_EQ(messages(), before);
+}
+
 // ---------------------------------------------------------------- K4 schedules
 
 // SPEC K4 read literally, in float64 (independent of the reference backend's code).

@@ -22,7 +22,6 @@ std::shared_ptr<const void> VulkanBackend::make_fit_plan(std::shared_ptr<const d
   host.insert(host.end(), t->g.begin(), t->g.end());
   plan->templates = dev_.allocate(host.size() * sizeof(float));
   write(*plan->templates, host.data(), host.size() * sizeof(float));
-  plan_allocations_.push_back(plan->templates);
   return plan;
 }
 

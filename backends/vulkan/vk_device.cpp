@@ -301,6 +301,7 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
 
 Device::~Device() {
   if (device_.get()) vkDeviceWaitIdle(device_.get());
+  while (!live_.empty()) (*live_.begin())->release();
   cmd_pool_.reset();
 }
 
@@ -337,6 +338,8 @@ std::unique_ptr<Allocation> Device::allocate(VkDeviceSize bytes, bool host) {
   a->reserved = req.size;
   a->counter = &counter_;
   counter_.add(a->reserved);
+  a->live = &live_;
+  live_.insert(a.get());
   return a;
 }
 

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <span>
 #include <string>
 #include <utility>
@@ -134,11 +135,14 @@ struct Allocation {
   VkDeviceSize size = 0;      ///< requested bytes
   VkDeviceSize reserved = 0;  ///< VkDeviceMemory bytes (accounted)
   detail::MemoryCounter* counter = nullptr;
+  std::set<Allocation*>* live = nullptr;  ///< the device's registry of live allocations
   Allocation() = default;
   Allocation(const Allocation&) = delete;
   ~Allocation() { release(); }
   /// Frees the Vulkan objects now (the object stays, empty).
   void release() {
+    if (live) live->erase(this);
+    live = nullptr;
     if (counter) counter->remove(reserved);
     counter = nullptr;
     mapped = nullptr;
@@ -218,7 +222,10 @@ class Device {
   bool lost_ = false;
   std::uint32_t wg_size_ = 64;
   std::size_t seen_messages_ = 0;
-  CommandPool cmd_pool_;  // last: destroyed first
+  CommandPool cmd_pool_;
+  // Allocations still alive when the device goes (a FitPlan or FramePipeline drops its
+  // context before its own state) are released first, so nothing outlives the VkDevice.
+  std::set<Allocation*> live_;
 };
 
 /// Records dispatches and copies into one command buffer; submit() runs them and waits.

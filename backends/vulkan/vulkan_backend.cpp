@@ -26,10 +26,7 @@ VulkanBackend::VulkanBackend(const std::string& selector)
   dev_.check_messages();
 }
 
-VulkanBackend::~VulkanBackend() {
-  for (auto& weak : plan_allocations_)
-    if (auto a = weak.lock()) a->release();
-}
+VulkanBackend::~VulkanBackend() = default;
 
 detail::Limits VulkanBackend::limits() const {
   // Each image is one storage buffer bound whole, so one buffer may not exceed the

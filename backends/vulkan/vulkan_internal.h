@@ -57,6 +57,8 @@ class VulkanBackend final : public detail::Backend {
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override;
 
+  std::unique_ptr<detail::PipelineImpl> make_pipeline(const PipelineConfig& config) override;
+
   Device& dev() { return dev_; }
 
   // Recording halves of the kernels (the frame pipeline records several into one batch).
@@ -82,9 +84,6 @@ class VulkanBackend final : public detail::Backend {
   Kernel morph_k_, select_k_, fit_k_;
   Kernel hs_derivatives_k_, hs_step_k_, hs_fused_k_, hs_finish_k_;
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
-  // Plans may outlive the backend (FitPlan drops its context first): their buffers are
-  // released here, before the device goes.
-  std::vector<std::weak_ptr<Allocation>> plan_allocations_;
 };
 
 }  // namespace daa::vulkan
