@@ -1,5 +1,5 @@
 // backends/vulkan/launch_horn_schunck.cpp - K4 launcher (kernels/horn_schunck/*.comp).
-// Two schedules of the same update: "fused" (default) runs K iterations per dispatch in
+// Two schedules of the same update: "fused" (default on GPUs) runs K iterations per dispatch in
 // shared-memory tiles with halo K (Jacobi) or 4K (four-colour); "plain" runs one Jacobi
 // sweep or one colour step per dispatch. DAA_VULKAN_HS_PATH=plain|fused picks one (the
 // tests compare them).
@@ -33,9 +33,14 @@ static_assert(sizeof(FinishPush) == 20 && sizeof(FusedPush) == 28 && sizeof(Step
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
 
-bool fused_path() {
+// Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
+// 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
+// 10.5 s against 3.2 s for Gauss-Seidel: its work-group barriers and halo recomputation
+// cost more there than the memory traffic they save.
+bool fused_path(bool cpu_device) {
   const char* p = std::getenv("DAA_VULKAN_HS_PATH");
-  if (!p || !*p || std::strcmp(p, "fused") == 0) return true;
+  if (!p || !*p) return !cpu_device;
+  if (std::strcmp(p, "fused") == 0) return true;
   if (std::strcmp(p, "plain") == 0) return false;
   throw Error(ErrorCategory::invalid_argument,
               std::string("DAA_VULKAN_HS_PATH = '") + p + "' is unknown (plain, fused)");
@@ -55,7 +60,7 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
   if (p.variant == FlowVariant::gauss_seidel_lex)
     throw Error(ErrorCategory::unsupported,
                 "variant = gauss_seidel_lex runs on the reference backend only (raster order is sequential)");
-  const bool fused = fused_path();
+  const bool fused = fused_path(dev_.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU);
   const ImageBuffer &i1 = image(i1b), &i2 = image(i2b);
   ImageBuffer &u = image(ub), &v = image(vb);
   const int W = i1.width, H = i1.height, stride = u.stride;
