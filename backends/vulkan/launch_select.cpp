@@ -35,7 +35,7 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
   // Without a mask the response buffer stands in for binding 1, which the shader skips.
   batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0},
                  {response.mem.get(), mask ? mask->mem.get() : response.mem.get(), &out}, &push,
-                 static_cast<std::uint32_t>(response.width) * static_cast<std::uint32_t>(response.height));
+                 static_cast<std::uint32_t>(response.stride / kRowAlign) * static_cast<std::uint32_t>(response.height));
 }
 
 std::vector<detail::RawCandidate> VulkanBackend::finish_select(const std::uint32_t* items, std::uint32_t count,

@@ -1,6 +1,6 @@
 // kernels/select/select.comp - K2 (SPEC.md): p is a candidate iff mask(p) != 0, R(p) > T and
 // every other p' in the (2q+1)^2 window (inside the image) has R(p') < R(p), or R(p') == R(p)
-// with p' after p in raster order. One invocation per pixel; candidates are compacted with an
+// with p' after p in raster order. Candidates are compacted with an
 // atomic counter into (linear index, R bits) pairs. Their order in the list depends on thread
 // timing, so the host sorts them by the SPEC key (R descending, y, x), which is total: the
 // result is deterministic. Capacity: two candidates never lie in each other's window (each
@@ -39,33 +39,57 @@ float value(int x, int y) {
   return uintBitsToFloat(resp[i]);
 }
 
-void main() {
-  const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-  if (id >= uint(pc.width) * uint(pc.height)) return;
-  const int y = int(id / uint(pc.width));
-  const int x = int(id) - y * pc.width;
+// Whether (x, y) is a candidate (SPEC K2); r is its response.
+bool candidate(int x, int y, float r) {
   if (HAS_MASK) {
     const uint i = uint(y * pc.stride + x);
-    if (((mask[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) == 0u) return;
+    if (((mask[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) == 0u) return false;
   }
-  const float r = value(x, y);
   if (PIXEL == 2) {
-    if (!(r > pc.threshold_f32)) return;
+    if (!(r > pc.threshold_f32)) return false;
   } else if (!(r > float(pc.threshold_int))) {
-    return;
+    return false;
   }
   const int q = pc.radius;
+  // The 3x3 ring first: most pixels above the threshold lose to a direct neighbour (same
+  // test as the full scan below, which repeats these pixels: the result is unchanged).
+  for (int yy = max(0, y - 1); yy <= min(pc.height - 1, y + 1); ++yy) {
+    for (int xx = max(0, x - 1); xx <= min(pc.width - 1, x + 1); ++xx) {
+      const float r2 = value(xx, yy);
+      const bool after = yy > y || (yy == y && xx > x);
+      if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return false;
+    }
+  }
   for (int yy = max(0, y - q); yy <= min(pc.height - 1, y + q); ++yy) {
     for (int xx = max(0, x - q); xx <= min(pc.width - 1, x + q); ++xx) {
       const float r2 = value(xx, yy);
       const bool after = yy > y || (yy == y && xx > x);
       // (x, y) itself has r2 == r and is not after: skip it explicitly.
-      if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return;
+      if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return false;
     }
   }
-  const uint slot = atomicAdd(result.count, 1u);
-  if (slot < pc.capacity) {
-    result.items[2u * slot] = id;
-    result.items[2u * slot + 1u] = floatBitsToUint(r);
+  return true;
+}
+
+// One invocation per run of RUN pixels of a row (per-invocation overhead dominated one
+// pixel per invocation on lavapipe: 0.8 s for a 16 MP map with no pixel above threshold).
+const int RUN = 16;
+
+void main() {
+  const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
+  const int runs_per_row = pc.stride / RUN;
+  if (id >= uint(runs_per_row) * uint(pc.height)) return;
+  const int y = int(id) / runs_per_row;
+  const int x0 = (int(id) - y * runs_per_row) * RUN;
+  for (int k = 0; k < RUN; ++k) {
+    const int x = x0 + k;
+    if (x >= pc.width) break;
+    const float r = value(x, y);
+    if (!candidate(x, y, r)) continue;
+    const uint slot = atomicAdd(result.count, 1u);
+    if (slot < pc.capacity) {
+      result.items[2u * slot] = uint(y * pc.width + x);
+      result.items[2u * slot + 1u] = floatBitsToUint(r);
+    }
   }
 }
