@@ -32,6 +32,7 @@ struct FinishPush {
 static_assert(sizeof(FinishPush) == 20 && sizeof(FusedPush) == 28 && sizeof(StepPush) == 24);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
+constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp
 
 // Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
@@ -113,8 +114,9 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     }
   } else if (jacobi) {
     const StepPush sp{W, H, stride, -1, alpha2, omega};
+    const std::uint32_t runs = static_cast<std::uint32_t>((W + kRun - 1) / kRun) * static_cast<std::uint32_t>(H);
     for (int it = 0; it < p.iterations; ++it) {
-      batch.dispatch(hs_step_k_, {wg}, {gx.get(), gy.get(), gt.get(), a_u, a_v, b_u, b_v}, &sp, pixels);
+      batch.dispatch(hs_step_k_, {wg}, {gx.get(), gy.get(), gt.get(), a_u, a_v, b_u, b_v}, &sp, runs);
       std::swap(a_u, b_u);
       std::swap(a_v, b_v);
       flush();
@@ -123,7 +125,8 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     for (int it = 0; it < p.iterations; ++it)
       for (int c = 0; c < 4; ++c) {
         const int cx = c & 1, cy = c >> 1;
-        const std::uint32_t n = static_cast<std::uint32_t>((W - cx + 1) / 2) * static_cast<std::uint32_t>((H - cy + 1) / 2);
+        const std::uint32_t nx = static_cast<std::uint32_t>((W - cx + 1) / 2);
+        const std::uint32_t n = (nx + kRun - 1) / kRun * static_cast<std::uint32_t>((H - cy + 1) / 2);
         if (n == 0) continue;
         const StepPush sp{W, H, stride, c, alpha2, omega};
         batch.dispatch(hs_step_k_, {wg}, {gx.get(), gy.get(), gt.get(), a_u, a_v, a_u, a_v}, &sp, n);

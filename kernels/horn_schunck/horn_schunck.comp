@@ -37,21 +37,7 @@ float mean(bool of_u, int x, int y) {
          (v_in[ym + xm] + v_in[ym + xp] + v_in[yp + xm] + v_in[yp + xp]) / 12.0;
 }
 
-void main() {
-  const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-  int x, y;
-  if (pc.colour < 0) {
-    if (id >= uint(pc.width) * uint(pc.height)) return;
-    y = int(id / uint(pc.width));
-    x = int(id) - y * pc.width;
-  } else {
-    const int cx = pc.colour & 1, cy = pc.colour >> 1;
-    const int nx = (pc.width - cx + 1) / 2, ny = (pc.height - cy + 1) / 2;
-    if (id >= uint(nx) * uint(ny)) return;
-    const int j = int(id / uint(nx));
-    x = cx + 2 * (int(id) - j * nx);
-    y = cy + 2 * j;
-  }
+void update(int x, int y) {
   const int o = y * pc.stride + x;
   const float ub = mean(true, x, y), vb = mean(false, x, y);
   const float gx = ix[o], gy = iy[o];
@@ -63,5 +49,28 @@ void main() {
   } else {
     u_out[o] = (1.0 - pc.omega) * u_in[o] + pc.omega * u_gs;
     v_out[o] = (1.0 - pc.omega) * v_in[o] + pc.omega * v_gs;
+  }
+}
+
+// RUN pixels of one row per invocation (Jacobi: consecutive; a colour: every other one):
+// one pixel per invocation was dominated by per-invocation overhead on lavapipe.
+const int RUN = 16;
+
+void main() {
+  const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
+  if (pc.colour < 0) {
+    const int runs = (pc.width + RUN - 1) / RUN;
+    if (id >= uint(runs) * uint(pc.height)) return;
+    const int y = int(id) / runs;
+    const int x0 = (int(id) - y * runs) * RUN;
+    for (int k = 0; k < RUN && x0 + k < pc.width; ++k) update(x0 + k, y);
+  } else {
+    const int cx = pc.colour & 1, cy = pc.colour >> 1;
+    const int nx = (pc.width - cx + 1) / 2, ny = (pc.height - cy + 1) / 2;
+    const int runs = (nx + RUN - 1) / RUN;
+    if (id >= uint(runs) * uint(ny)) return;
+    const int j = int(id) / runs;
+    const int i0 = (int(id) - j * runs) * RUN;
+    for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), cy + 2 * j);
   }
 }
