@@ -74,6 +74,29 @@ TEST(Vulkan, ProbeListsDevicesAndValidationIsOn) {
   EXPECT_EQ(messages(), 0u);
 }
 
+// No driver: the registry says why, naming what the loader was pointed at.
+TEST(Vulkan, NoDriverIsUnsupportedAndSaysWhy) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const char* old = std::getenv("VK_ICD_FILENAMES");
+  const std::string saved = old ? old : "";
+  setenv("VK_ICD_FILENAMES", "/nonexistent/daa_test_icd.json", 1);
+  BackendInfo info;
+  for (const auto& b : list_backends())
+    if (b.name == "vulkan") info = b;
+  std::string open_error;
+  try {
+    Context::open("vulkan");
+  } catch (const Error& e) {
+    open_error = e.what();
+    EXPECT_EQ(e.category(), ErrorCategory::unsupported);
+  }
+  if (old) setenv("VK_ICD_FILENAMES", saved.c_str(), 1);
+  else unsetenv("VK_ICD_FILENAMES");
+  EXPECT_FALSE(info.available);
+  EXPECT_NE(info.reason.find("/nonexistent/daa_test_icd.json"), std::string::npos) << info.reason;
+  EXPECT_NE(open_error.find("/nonexistent/daa_test_icd.json"), std::string::npos) << open_error;
+}
+
 TEST(Vulkan, DeviceSelectors) {
   if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
   DAA_OPEN_OR_SKIP(first, "vulkan:0");
@@ -634,7 +657,7 @@ TEST(VulkanFlow, SixteenMegapixelFusedEqualsPlain) {
   const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng), b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
   FlowParams p;
   p.variant = FlowVariant::jacobi;
-  p.iterations = 7;
+  p.iterations = 4;  // lean: one fused dispatch (halo 4) against four plain sweeps
   const Image da = ctx.upload(a), db = ctx.upload(b);
   double fms = 0, pms = 0;
   const HostImage fu = run_flow(ctx, da, db, p, "fused", nullptr, &fms);

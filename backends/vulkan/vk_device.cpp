@@ -23,6 +23,9 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT
                                           VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
                                           void* user) {
   if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
+  // The loader reports through the same messenger (e.g. "Found no drivers" when probing a
+  // machine without one): that is the probe's answer, not a validation finding.
+  if (data && data->pMessageIdName && std::strcmp(data->pMessageIdName, "Loader Message") == 0) return VK_FALSE;
   auto* sink = static_cast<Messages*>(user);
   g_total_messages.fetch_add(1);
   if (sink) {
