@@ -4,14 +4,15 @@
 namespace daa::vulkan {
 
 namespace {
-constexpr int kRun = 16;  // pixels per invocation, RUN in morph.comp
+constexpr int kRun = 16;  // pixels per invocation and row, RUN in morph.comp
+constexpr int kRows = 4;  // rows per invocation, ROWS in morph.comp
 struct MorphPush {
   std::int32_t width, height, stride, runs;
 };
 }  // namespace
 
 void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w) {
-  const MorphPush push{in.width, in.height, in.stride, in.stride / kRun * in.height};
+  const MorphPush push{in.width, in.height, in.stride, in.stride / kRun * ((in.height + kRows - 1) / kRows)};
   const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
   batch.dispatch(morph_k_, {wg, w, pixel_code(in.type)}, {in.mem.get(), bright.mem.get(), dark.mem.get()}, &push,
                  static_cast<std::uint32_t>(push.runs));
