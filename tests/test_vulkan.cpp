@@ -214,6 +214,28 @@ TEST(Vulkan, StagingPathMatchesReference) {
   EXPECT_EQ(messages(), 0u);
 }
 
+// The widest verified window is bit-exact; a wider one is refused, not silently wrong.
+TEST(Vulkan, MorphWindowLimit) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "f32 113x71 w=24"));
+  std::mt19937_64 rng(seed);
+  const HostImage in = test::random_image(PixelType::f32, 113, 71, rng);
+  HostImage b(PixelType::f32, 113, 71), d(PixelType::f32, 113, 71);
+  reference::morph(in.view(), b.view(), d.view(), 24);
+  const Image dev = ctx.upload(in);
+  const MorphMaps maps = ctx.morph(dev, MorphParams{24});
+  EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
+  EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+  try {
+    ctx.morph(dev, MorphParams{25});
+    ADD_FAILURE() << "w = 25 ran";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+    EXPECT_NE(std::string(e.what()).find("w = 25"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
   VULKAN_OR_SKIP(ctx);
   HostImage a(PixelType::u8, 8, 8);

@@ -11,7 +11,15 @@ struct MorphPush {
 };
 }  // namespace
 
+// Known bug, open: for w >= 25 the maps differ from the reference on lavapipe (checked up to
+// w = 24 bit for bit, w in {25, 28, 33, 64} differ; a direct O(w^2) loop variant differed
+// the same way, so the cause is not the private arrays). Refused until found.
+constexpr int kMaxW = 24;
+
 void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w) {
+  if (w > kMaxW)
+    throw Error(ErrorCategory::unsupported, "morph w = " + std::to_string(w) + " is above the vulkan backend's [1, " +
+                                                std::to_string(kMaxW) + "] (wider windows are not verified there)");
   const MorphPush push{in.width, in.height, in.stride, in.stride / kRun * ((in.height + kRows - 1) / kRows)};
   const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
   batch.dispatch(morph_k_, {wg, w, pixel_code(in.type)}, {in.mem.get(), bright.mem.get(), dark.mem.get()}, &push,
