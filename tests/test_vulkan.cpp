@@ -398,17 +398,28 @@ TEST(VulkanFit, GridSearchMatchesFloat64) {
   EXPECT_EQ(messages(), 0u);
 }
 
-TEST(VulkanFit, RefinementIsUnsupported) {
+// Refinement (m > 0) runs on the host in float64 from the device's grid cell, in Context::fit
+// and inside the frame pipeline alike: both must give the same fits for the same candidates.
+TEST(VulkanFit, PipelineRefinesLikeFit) {
   VULKAN_OR_SKIP(ctx);
-  HostImage img(PixelType::u8, 9, 9);
-  FitParams p;
-  p.refine = 3;
-  const std::vector<Point> at{{4, 4}};
-  try {
-    ctx.fit(ctx.upload(img), at, ctx.make_fit_plan(p));
-    ADD_FAILURE() << "refine ran";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed));
+  std::mt19937_64 rng(seed);
+  const HostImage img = test::spotty_image(PixelType::u16, 211, 97, rng);
+  PipelineConfig cfg;
+  cfg.width = img.width();
+  cfg.height = img.height();
+  cfg.type = PixelType::u16;
+  cfg.select.threshold = 0.05;
+  cfg.fit.refine = 5;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  const FrameResult r = pipe.run(img);
+  ASSERT_FALSE(r.candidates.empty());
+  const auto fits = ctx.fit(ctx.upload(img), r.candidates, ctx.make_fit_plan(cfg.fit));
+  ASSERT_EQ(fits.size(), r.fits.size());
+  for (std::size_t i = 0; i < fits.size(); ++i) {
+    EXPECT_EQ(fits[i].descriptor, r.fits[i].descriptor) << "fit " << i;
+    EXPECT_EQ(fits[i].sse, r.fits[i].sse) << "fit " << i;
   }
 }
 

@@ -25,6 +25,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
+#include <cstdint>
+#include <cstdlib>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -100,6 +102,8 @@ Model refine(const Window& w, int u0, int v0, Model cur, double cur_sse, int ste
   return cur;
 }
 
+Fit finish(const Window& w, Point at, int u0, int v0, Model best, int best_kx, int best_ky, const FitParams& p);
+
 }  // namespace
 
 Fit fit(ConstImageView frame, Point at, const detail::FitTemplates& t) {
@@ -126,14 +130,38 @@ Fit fit(ConstImageView frame, Point at, const detail::FitTemplates& t) {
     vc2 += value * value;
   }
 
-  // Centre: first (raster order) argmax |V - mu|.
+  // Centre: first (raster order) argmax |V - mu|. For integer frames the comparison is made
+  // exactly, as |N I - sum I| in integers: two pixels equally far from the mean are a tie
+  // that SPEC gives to the first, which float rounding of V - mu would decide by accident.
   int u0 = -r, v0 = -r;
-  for (int v = -r; v <= r; ++v)
-    for (int u = -r; u <= r; ++u)
-      if (std::abs(w.at(u, v)) > std::abs(w.at(u0, v0))) {
-        u0 = u;
-        v0 = v;
+  if (frame.type == PixelType::f32) {
+    for (int v = -r; v <= r; ++v)
+      for (int u = -r; u <= r; ++u)
+        if (std::abs(w.at(u, v)) > std::abs(w.at(u0, v0))) {
+          u0 = u;
+          v0 = v;
+        }
+  } else {
+    auto raw = [&](int u, int v) {
+      const int x = std::clamp(at.x + u, 0, frame.width - 1), y = std::clamp(at.y + v, 0, frame.height - 1);
+      return frame.type == PixelType::u8 ? static_cast<long long>(frame.row<std::uint8_t>(y)[x])
+                                         : static_cast<long long>(frame.row<std::uint16_t>(y)[x]);
+    };
+    long long total = 0;
+    for (int v = -r; v <= r; ++v)
+      for (int u = -r; u <= r; ++u) total += raw(u, v);
+    const long long nn = static_cast<long long>(n) * n;
+    long long best_dev = -1;
+    for (int v = -r; v <= r; ++v)
+      for (int u = -r; u <= r; ++u) {
+        const long long dev = std::llabs(nn * raw(u, v) - total);
+        if (dev > best_dev) {
+          best_dev = dev;
+          u0 = u;
+          v0 = v;
+        }
       }
+  }
 
   // 1-D template value of grid sigma k at offset d in [-2r, 2r].
   auto g = [&](int k, int d) { return t.g[static_cast<std::size_t>(k) * span + (d + 2 * r)]; };
@@ -187,7 +215,15 @@ Fit fit(ConstImageView frame, Point at, const detail::FitTemplates& t) {
       }
     }
 
-  // The winner's SSE from its residuals, then the optional refinement.
+  return finish(w, at, u0, v0, best, best_kx, best_ky, p);
+}
+
+namespace {
+
+// The float64 end of every K3 fit: the winner's SSE from its residuals, the optional
+// refinement, the residual descriptor.
+Fit finish(const Window& w, Point at, int u0, int v0, Model best, int best_kx, int best_ky, const FitParams& p) {
+  const int r = w.r, kcount = p.sigma_count;
   double sse = residual_sse(w, u0, v0, best);
   if (p.refine > 0) {
     const double sigma_max = p.sigma_min + (kcount - 1) * p.sigma_step;
@@ -247,6 +283,48 @@ Fit fit(ConstImageView frame, Point at, const detail::FitTemplates& t) {
   out.sigma_x_index = best_kx;
   out.sigma_y_index = best_ky;
   return out;
+}
+
+}  // namespace
+
+void refine_fit(std::span<const double> window, Fit& f, const detail::FitTemplates& t) {
+  const FitParams& p = t.params;
+  const int r = p.r, n = 2 * r + 1;
+  Window w;
+  w.r = r;
+  w.n = n;
+  w.vc.assign(window.begin(), window.end());
+  double sum = 0.0;
+  for (double value : w.vc) sum += value;
+  w.mu = sum / (static_cast<double>(n) * n);
+  for (double& value : w.vc) value -= w.mu;
+  // The grid cell's closed-form (bc, s) again, in float64 (SPEC's 2x2 normal equations).
+  Model m{t.sigmas[f.sigma_x_index], t.sigmas[f.sigma_y_index], 0.0, 0.0};
+  double st = 0, stt = 0, stv = 0;
+  for (int v = -r; v <= r; ++v)
+    for (int u = -r; u <= r; ++u) {
+      const double tv = template_value(u - f.u0, v - f.v0, m.sx, m.sy);
+      st += tv;
+      stt += tv * tv;
+      stv += tv * w.at(u, v);
+    }
+  const double count = static_cast<double>(n) * n, det = count * stt - st * st;
+  if (det > 0) {
+    m.s = count * stv / det;
+    m.bc = -m.s * st / count;
+  }
+  f = finish(w, Point{f.x, f.y}, f.u0, f.v0, m, f.sigma_x_index, f.sigma_y_index, p);
+}
+
+void refine_fits(ConstImageView frame, std::span<Fit> fits, const detail::FitTemplates& t) {
+  const int r = t.params.r, n = 2 * r + 1;
+  std::vector<double> window(static_cast<std::size_t>(n) * n);
+  for (Fit& f : fits) {
+    for (int v = -r; v <= r; ++v)
+      for (int u = -r; u <= r; ++u)
+        window[static_cast<std::size_t>(v + r) * n + (u + r)] = intensity_clamped(frame, f.x + u, f.y + v);
+    refine_fit(window, f, t);
+  }
 }
 
 }  // namespace daa::reference

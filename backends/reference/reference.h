@@ -20,6 +20,16 @@ std::vector<detail::RawCandidate> select(ConstImageView response, const ConstIma
 /// K3 (fit.cpp): grid search, optional LM refinement, descriptor, for one window centre.
 Fit fit(ConstImageView frame, Point at, const detail::FitTemplates& templates);
 
+/// The float64 end of K3 from a grid cell chosen elsewhere (fit.cpp): re-solves the cell's
+/// (b, s) in float64, then SSE, FitParams::refine LM steps and the descriptor, overwriting f.
+/// `window` holds f(Ĩ) over the (2r+1)^2 window around (f.x, f.y), row-major; f.u0, f.v0 and
+/// the sigma indices must be set. Device backends that search the grid in float32 finish
+/// refined fits with it: near the optimum LM resolves SSE differences below float32's rounding.
+void refine_fit(std::span<const double> window, Fit& f, const detail::FitTemplates& templates);
+
+/// refine_fit for each fit, with the windows read from a host copy of the frame.
+void refine_fits(ConstImageView frame, std::span<Fit> fits, const detail::FitTemplates& templates);
+
 /// K4 (horn_schunck.cpp): u, v hold the initial flow on entry, the result on return.
 /// Computes in float64 (see the function's comment).
 void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v, const FlowParams& params);

@@ -2,6 +2,7 @@
 // once per plan, one work group per candidate, float32 on the device.
 #include <cstring>
 
+#include "../reference/reference.h"
 #include "vulkan_internal.h"
 
 namespace daa::vulkan {
@@ -53,9 +54,6 @@ std::vector<Fit> VulkanBackend::decode_fits(const float* rec, std::span<const Po
 
 std::vector<Fit> VulkanBackend::fit(const detail::Buffer& frame, std::span<const Point> at,
                                     const detail::FitTemplates& t, const void* plan_ptr) {
-  if (t.params.refine > 0)
-    throw Error(ErrorCategory::unsupported, "fit refine = " + std::to_string(t.params.refine) +
-                                                ": Levenberg-Marquardt refinement is not built on vulkan (refine 0 is)");
   const auto* plan = static_cast<const FitPlanImpl*>(plan_ptr);
   if (at.empty()) return {};
   const std::uint32_t n = static_cast<std::uint32_t>(at.size());
@@ -72,7 +70,15 @@ std::vector<Fit> VulkanBackend::fit(const detail::Buffer& frame, std::span<const
   batch.submit();
   std::vector<float> rec(static_cast<std::size_t>(kFitFloats) * n);
   read(*out, rec.size() * sizeof(float), rec.data());
-  return decode_fits(rec.data(), at);
+  std::vector<Fit> fits = decode_fits(rec.data(), at);
+  if (t.params.refine > 0) {
+    // LM runs on the host in float64 from the device's grid cell (as on OpenCL): near the
+    // optimum it resolves SSE differences below float32's rounding of the residuals.
+    HostImage host(frame.type, frame.width, frame.height);
+    download(frame, host.view());
+    reference::refine_fits(host.view(), fits, t);
+  }
+  return fits;
 }
 
 }  // namespace daa::vulkan

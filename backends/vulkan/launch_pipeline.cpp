@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstring>
 
+#include "../reference/reference.h"
 #include "vulkan_internal.h"
 
 namespace daa::vulkan {
@@ -93,6 +94,8 @@ class VulkanPipeline final : public detail::PipelineImpl {
       std::vector<float> rec(24 * at.size());
       b_.read(*fits_, rec.size() * 4, rec.data());
       out.fits = VulkanBackend::decode_fits(rec.data(), at);
+      // Refinement on the host, from the caller's frame (see VulkanBackend::fit).
+      if (config.fit.refine > 0) reference::refine_fits(frame, out.fits, *templates_);
     }
     out.times.fit_ms = ms_since(t);
     out.times.total_ms = ms_since(t0);
@@ -121,9 +124,6 @@ class VulkanPipeline final : public detail::PipelineImpl {
 }  // namespace
 
 std::unique_ptr<detail::PipelineImpl> VulkanBackend::make_pipeline(const PipelineConfig& config) {
-  if (config.fit.refine > 0)
-    throw Error(ErrorCategory::unsupported, "config.fit.refine = " + std::to_string(config.fit.refine) +
-                                                ": Levenberg-Marquardt refinement is not built on vulkan (refine 0 is)");
   return std::make_unique<VulkanPipeline>(*this, config);
 }
 
