@@ -1,0 +1,145 @@
+# backends/halide - Halide AOT backends. Generators (kernels/<kernel>/*_generator.cpp) run on
+# the build host and emit static libraries; libdaa links those and one Halide runtime, never
+# libHalide (no JIT in a process that also loads PoCL: their LLVMs clash).
+#
+# Halide: the pip wheel halide==21.0.0 that scripts/bootstrap installs into .venv ships the
+# C++ SDK (Halide.h, libHalide.so, libHalide_GenGen.a, the autoscheduler plugins). Its CMake
+# package (HalideConfig.cmake, add_halide_library) needs CMake >= 3.28 and Debian 12 has
+# 3.25, so this file drives the generators itself (daa_halide_library below does what
+# add_halide_library does for our case: multi-target static library + header, one shared
+# runtime). -DHalide_DIR=<prefix>/lib64/cmake/Halide (or -DDAA_HALIDE_ROOT=<prefix>) picks
+# another installation.
+file(GLOB _daa_halide_hints ${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/halide)
+if(Halide_DIR)
+  get_filename_component(_hd "${Halide_DIR}/../../.." ABSOLUTE)
+  list(PREPEND _daa_halide_hints ${_hd})
+endif()
+find_path(DAA_HALIDE_ROOT include/Halide.h HINTS ${_daa_halide_hints} NO_DEFAULT_PATH)
+set(_found OFF)
+if(DAA_HALIDE_ROOT AND EXISTS ${DAA_HALIDE_ROOT}/lib64/libHalide.so AND EXISTS ${DAA_HALIDE_ROOT}/lib64/libHalide_GenGen.a)
+  set(_found ON)
+endif()
+option(DAA_WITH_HALIDE "Build the Halide backends (needs Halide 21's SDK)" ${_found})
+if(NOT DAA_WITH_HALIDE)
+  return()
+endif()
+if(NOT _found)
+  message(FATAL_ERROR "DAA_WITH_HALIDE=ON but no Halide SDK found (set DAA_HALIDE_ROOT or Halide_DIR)")
+endif()
+message(STATUS "Halide SDK: ${DAA_HALIDE_ROOT}")
+set(_hl_lib ${DAA_HALIDE_ROOT}/lib64)
+set(_k ${PROJECT_SOURCE_DIR}/kernels)
+set(_out ${CMAKE_CURRENT_BINARY_DIR}/generated)
+file(MAKE_DIRECTORY ${_out})
+
+# ---------------------------------------------------------------- generators (build host)
+foreach(gen morph select fit horn_schunck)
+  add_executable(daa_${gen}.generator ${_k}/${gen}/${gen}_generator.cpp)
+  target_include_directories(daa_${gen}.generator SYSTEM PRIVATE ${DAA_HALIDE_ROOT}/include)
+  target_link_libraries(daa_${gen}.generator PRIVATE daa_warnings ${_hl_lib}/libHalide_GenGen.a ${_hl_lib}/libHalide.so
+                        ${CMAKE_DL_LIBS} Threads::Threads)
+  # The generators load libHalide.so from the SDK's lib64.
+  set_target_properties(daa_${gen}.generator PROPERTIES BUILD_RPATH "${_hl_lib}" CXX_STANDARD 17)
+endforeach()
+
+# ---------------------------------------------------------------- host CPU targets
+# One multi-target library per kernel: Halide's wrapper picks the first target the CPU can
+# run (halide_can_use_target_features), so one binary runs AVX-512 where the CPU has it,
+# AVX2 elsewhere, plain x86-64 as the last resort. Every pipeline takes a user_context (the
+# error handler reports into the launcher's call) and shares one runtime.
+set(DAA_HALIDE_CPU_TARGETS x86-64-linux-avx512_skylake x86-64-linux-avx2 x86-64-linux
+    CACHE STRING "Halide targets of the 'halide' backend, most specific first")
+set(_features user_context-no_runtime)
+
+set(DAA_HALIDE_ARCHIVES "")
+# daa_halide_library(<name> <kernel folder> <generator> [TARGETS ...] [PARAMS ...] [AUTOSCHEDULER <name>])
+function(daa_halide_library name kernel gen)
+  cmake_parse_arguments(A "" "AUTOSCHEDULER" "TARGETS;PARAMS" ${ARGN})
+  if(NOT A_TARGETS)
+    set(A_TARGETS ${DAA_HALIDE_CPU_TARGETS})
+  endif()
+  list(TRANSFORM A_TARGETS APPEND "-${_features}")
+  list(JOIN A_TARGETS "," targets)
+  set(plugin "")
+  if(A_AUTOSCHEDULER)
+    string(TOLOWER ${A_AUTOSCHEDULER} lower)
+    set(plugin -p ${_hl_lib}/libautoschedule_${lower}.so autoscheduler=${A_AUTOSCHEDULER})
+  endif()
+  add_custom_command(
+    OUTPUT ${_out}/${name}.a ${_out}/${name}.h
+    COMMAND daa_${kernel}.generator -g ${gen} -f ${name} -o ${_out} -e static_library,c_header
+            target=${targets} ${plugin} ${A_PARAMS}
+    DEPENDS daa_${kernel}.generator
+    COMMENT "Halide: ${name} (${gen} ${A_PARAMS} ${A_AUTOSCHEDULER})" VERBATIM)
+  set(DAA_HALIDE_ARCHIVES ${DAA_HALIDE_ARCHIVES} ${_out}/${name}.a PARENT_SCOPE)
+endfunction()
+
+# The one runtime (thread pool, allocator, error reporting) every CPU pipeline links.
+list(GET DAA_HALIDE_CPU_TARGETS -1 _base)
+add_custom_command(OUTPUT ${_out}/daa_halide_runtime.a
+                   COMMAND daa_morph.generator -r daa_halide_runtime -o ${_out} -e static_library target=${_base}-user_context
+                   DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_base})" VERBATIM)
+
+foreach(t u8:uint8 u16:uint16 f32:float32)
+  string(REPLACE ":" ";" t ${t})
+  list(GET t 0 s)
+  list(GET t 1 ht)
+  daa_halide_library(daa_hl_morph_${s} morph morph PARAMS input.type=${ht})
+  daa_halide_library(daa_hl_select_${s} select select PARAMS response.type=${ht})
+  daa_halide_library(daa_hl_hs_derivs_${s} horn_schunck hs_derivs PARAMS i1.type=${ht} i2.type=${ht})
+  daa_halide_library(daa_hl_fit_${s} fit fit PARAMS frame.type=${ht})
+endforeach()
+# K4 sweeps: `fused` sweeps per call in tiles with a halo of fused (jacobi) or 4*fused
+# (colour orders) pixels; fused=1 is the untiled definition the tests compare against.
+foreach(v jacobi gauss_seidel sor)
+  daa_halide_library(daa_hl_hs_${v}_1 horn_schunck hs_iterate PARAMS variant=${v} fused=1)
+endforeach()
+daa_halide_library(daa_hl_hs_jacobi_f horn_schunck hs_iterate PARAMS variant=jacobi fused=8)
+daa_halide_library(daa_hl_hs_gauss_seidel_f horn_schunck hs_iterate PARAMS variant=gauss_seidel fused=2)
+daa_halide_library(daa_hl_hs_sor_f horn_schunck hs_iterate PARAMS variant=sor fused=2)
+
+add_custom_target(daa_halide_kernels DEPENDS ${DAA_HALIDE_ARCHIVES} ${_out}/daa_halide_runtime.a)
+add_dependencies(daa_core daa_halide_kernels)
+target_sources(daa_core PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/halide_backend.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/halide_launchers.cpp)
+target_include_directories(daa_core SYSTEM PRIVATE ${_out} ${DAA_HALIDE_ROOT}/include)
+target_compile_definitions(daa_core PRIVATE DAA_WITH_HALIDE=1
+                           INTERFACE $<BUILD_INTERFACE:DAA_HALIDE_TEST_HOOKS=1>)  # tests/test_halide.cpp
+target_link_libraries(daa_core PRIVATE ${DAA_HALIDE_ARCHIVES} ${_out}/daa_halide_runtime.a ${CMAKE_DL_LIBS} Threads::Threads)
+
+# ---------------------------------------------------------------- autoscheduled baselines
+# The same generators scheduled by the autoschedulers shipped in the wheel (Mullapudi2016,
+# Adams2019; Li2018 is aimed at gradient pipelines, Anderson2021 at GPUs), for this machine's target only, and a timing
+# program comparing them with the hand schedules. Not part of `all`:
+#   cmake --build build --target halide_autoschedule_bench && build/halide_autoschedule_bench
+set(_auto_libs "")
+set(_auto_target x86-64-linux-avx512_skylake)
+function(daa_halide_auto name kernel gen sched)
+  set(extra "")
+  if(sched STREQUAL "Mullapudi2016")
+    set(extra autoscheduler.parallelism=2 autoscheduler.last_level_cache_size=2000000)
+  elseif(sched STREQUAL "Adams2019" OR sched STREQUAL "Li2018")
+    set(extra autoscheduler.parallelism=2)
+  endif()
+  daa_halide_library(${name}_${sched} ${kernel} ${gen} TARGETS ${_auto_target} AUTOSCHEDULER ${sched}
+                     PARAMS ${ARGN} ${extra})
+  set(DAA_HALIDE_ARCHIVES ${DAA_HALIDE_ARCHIVES} PARENT_SCOPE)
+  set(_auto_libs ${_auto_libs} ${_out}/${name}_${sched}.a PARENT_SCOPE)
+endfunction()
+set(_hand_archives ${DAA_HALIDE_ARCHIVES})
+foreach(sched Mullapudi2016 Adams2019)
+  daa_halide_auto(daa_hl_auto_morph_u8 morph morph ${sched} input.type=uint8)
+  daa_halide_auto(daa_hl_auto_morph_f32 morph morph ${sched} input.type=float32)
+  daa_halide_auto(daa_hl_auto_select_u8 select select ${sched} response.type=uint8)
+  daa_halide_auto(daa_hl_auto_hs_jacobi_8 horn_schunck hs_iterate ${sched} variant=jacobi fused=8)
+  daa_halide_auto(daa_hl_auto_fit_u8 fit fit ${sched} frame.type=uint8)
+endforeach()
+add_custom_target(daa_halide_auto_kernels DEPENDS ${_auto_libs})
+add_executable(halide_autoschedule_bench EXCLUDE_FROM_ALL
+               ${PROJECT_SOURCE_DIR}/bench/halide_autoschedule/halide_autoschedule_bench.cpp)
+target_include_directories(halide_autoschedule_bench SYSTEM PRIVATE ${_out} ${DAA_HALIDE_ROOT}/include)
+target_link_libraries(halide_autoschedule_bench PRIVATE daa_warnings ${_hand_archives} ${_auto_libs}
+                      ${_out}/daa_halide_runtime.a ${CMAKE_DL_LIBS} Threads::Threads)
+add_dependencies(halide_autoschedule_bench daa_halide_kernels daa_halide_auto_kernels)
+set_target_properties(halide_autoschedule_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,25 @@
+// backends/halide/halide_backend.h - the Halide AOT backends: registry rows, and the few
+// internals the tests reach (the fused/untiled K4 switch, the error handler).
+#pragma once
+
+#include <vector>
+
+#include "../backend.h"
+
+namespace daa::halide {
+
+/// The registry rows of every Halide backend built: "halide" (host CPU, AVX-512/AVX2/x86-64
+/// chosen at run time, multithreaded).
+std::vector<detail::BackendEntry> registry_entries();
+
+/// Test hooks (not for callers of the library).
+namespace testing {
+/// K4 through the untiled libraries only (one sweep per call, every colour a full pass):
+/// the definition the fused tiles must reproduce. Applies to backends opened afterwards.
+void set_flow_untiled(bool untiled);
+/// Calls a generated pipeline with an argument its own checks reject (w = 0); the installed
+/// error handler must turn that into daa::Error carrying Halide's message.
+void call_pipeline_with_bad_argument();
+}  // namespace testing
+
+}  // namespace daa::halide

@@ -1,0 +1,24 @@
+// backends/halide/halide_launchers.h - one launcher per kernel for the host-CPU Halide
+// backend: each picks the generated library of the pixel type, wraps the buffers and checks
+// the result.
+#pragma once
+
+#include "halide_runtime.h"
+
+namespace daa::halide {
+
+void launch_morph(const HostBuffer& in, HostBuffer& bright, HostBuffer& dark, const MorphParams& p);
+std::vector<detail::RawCandidate> launch_select(detail::MemoryCounter& memory, const HostBuffer& response,
+                                                const HostBuffer* mask, const detail::SelectArgs& args);
+/// K3 grid search and descriptor (refine = 0); templates converted to float once per plan.
+struct FitPlan {
+  std::vector<float> templates;  ///< span x K, row k = exp(-t^2 / (2 sigma_k^2)), t in [-2r, 2r]
+  std::vector<float> sigmas;
+};
+std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t);
+std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
+                            const FitPlan& plan);
+void launch_horn_schunck(detail::MemoryCounter& memory, const HostBuffer& i1, const HostBuffer& i2, HostBuffer& u,
+                         HostBuffer& v, const detail::FlowArgs& args, bool untiled);
+
+}  // namespace daa::halide

@@ -1,0 +1,163 @@
+// kernels/fit/fit_generator.cpp - K3 (SPEC.md), the template grid search and the 19-value
+// descriptor, as a Halide AOT generator. One output column per candidate:
+//   out(j, i), j = 0..18 the descriptor in SPEC order, 19 SSE, 20 u0, 21 v0, 22/23 the grid
+//   cell (sigma_x, sigma_y index).
+//
+// Algorithm (float32):
+//   V(u,v) = f(Ĩ(cx+u, cy+v)), u,v in [-r, r];  mu = mean V;  Vc = V - mu
+//   (u0, v0) = argmax |Vc| (first in raster order)
+//   gx_k(u) = exp(-(u-u0)^2 / (2 sigma_k^2)): a slice of the host's 1-D template row k
+//   P(k, v) = sum_u gx_k(u) Vc(u, v);  Q(kx, ky) = sum_v gy_ky(v) P(kx, v)  (two small
+//   matrix-vector passes: T is separable, no 2-D template is ever formed)
+//   S1_k = sum gx_k, S2_k = sum gx_k^2 (and the same along v)
+// With c = 1 / (2 pi sx sy) and T = c gx gy, the 2x2 normal equations on the centred window
+// ([N, ST; ST, STT] [b'; s] = [0; STV], since sum Vc = 0) give
+//   D = N S2x S2y - (S1x S1y)^2,  s = N Q / (c D),  b' = -S1x S1y Q / D,  b = b' + mu,
+//   SSE = sum Vc^2 - N Q^2 / D:  the cell with the largest N Q^2 / D wins (ties: the first in
+//   sigma_x-major order, as SPEC says). The winner's SSE and region sums are then summed from
+//   its residuals D(u,v) = b' + s c gx gy - Vc (not from the expanded formula, which cancels).
+#include <cmath>
+
+#include "Halide.h"
+
+using namespace Halide;
+
+namespace {
+
+class Fit : public Generator<Fit> {
+ public:
+  Input<Buffer<void, 2>> frame{"frame"};            // frame.type = uint8|uint16|float32
+  Input<Buffer<int32_t, 2>> points{"points"};       // (0, i) = x, (1, i) = y, inside the frame
+  Input<Buffer<float, 2>> templates{"templates"};   // (t + 2r, k) = exp(-t^2 / (2 sigma_k^2))
+  Input<Buffer<float, 1>> sigmas{"sigmas"};         // the grid, K values
+  Input<int> r{"r", 7, 1, 32};
+  Output<Buffer<float, 2>> out{"out"};
+
+  Var j{"j"}, i{"i"}, u{"u"}, v{"v"}, k{"k"}, k2{"k2"};
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    Expr K = sigmas.width();
+    Expr n = 2 * r + 1;
+    Expr N = cast<float>(n * n);
+    Func in = BoundaryConditions::repeat_edge(frame);
+    const Type t = frame.type();
+    auto f = [&](Expr e) {
+      if (t.is_float()) return e;
+      return cast<float>(e) / (t.bits() == 8 ? 255.0f : 65535.0f);
+    };
+    V(u, v, i) = f(in(points(0, i) + u, points(1, i) + v));
+    RDom w(-r, n, -r, n, "w");
+    mu(i) = sum(V(w.x, w.y, i)) / N;
+    centre(i) = argmax(w, abs(V(w.x, w.y, i) - mu(i)));  // (u0, v0, value); first max in raster order
+    Expr u0 = centre(i)[0], v0 = centre(i)[1];
+    Vc(u, v, i) = V(u, v, i) - mu(i);
+    q0(i) = sum(Vc(w.x, w.y, i) * Vc(w.x, w.y, i));
+
+    // Template slices at this centre (u - u0 is in [-2r, 2r]; the clamp only tells bounds
+    // inference so).
+    gx(k, u, i) = templates(clamp(u - u0 + 2 * r, 0, 4 * r), k);
+    gy(k, v, i) = templates(clamp(v - v0 + 2 * r, 0, 4 * r), k);
+    RDom a(-r, n, "a");
+    P(k, v, i) = 0.0f;
+    P(k, v, i) += gx(k, a, i) * Vc(a, v, i);
+    Q(k, k2, i) = 0.0f;  // k: sigma_x index, k2: sigma_y index
+    Q(k, k2, i) += gy(k2, a, i) * P(k, a, i);
+    s1x(k, i) = sum(gx(k, a, i));
+    s2x(k, i) = sum(gx(k, a, i) * gx(k, a, i));
+    s1y(k, i) = sum(gy(k, a, i));
+    s2y(k, i) = sum(gy(k, a, i) * gy(k, a, i));
+    Expr Dk = N * s2x(k, i) * s2y(k2, i) - s1x(k, i) * s1x(k, i) * s1y(k2, i) * s1y(k2, i);
+    det(k, k2, i) = Dk;
+    gain(k, k2, i) = select(Dk > 0, N * Q(k, k2, i) * Q(k, k2, i) / Dk, 0.0f);
+
+    RDom g(0, K, 0, K, "g");  // g.x = sigma_y index (inner), g.y = sigma_x index: sigma_x-major
+    best(i) = argmax(g, gain(g.y, g.x, i));
+    Expr kx = clamp(best(i)[1], 0, K - 1), ky = clamp(best(i)[0], 0, K - 1);
+    Expr Qb = Q(kx, ky, i), Db = det(kx, ky, i);
+    Expr sx = sigmas(kx), sy = sigmas(ky);
+    Expr c = 1.0f / (2.0f * float(M_PI) * sx * sy);
+    Expr ok = Db > 0;
+    Expr s_amp = select(ok, N * Qb / (c * Db), 0.0f);
+    Expr b_rel = select(ok, -s1x(kx, i) * s1y(ky, i) * Qb / Db, 0.0f);
+    Expr b = b_rel + mu(i);
+    fit_params(i) = Tuple(b_rel, s_amp, kx, ky);
+
+    // Residuals of the winner and their half-sign sums per region.
+    Expr kxw = fit_params(i)[2], kyw = fit_params(i)[3];
+    Expr model = fit_params(i)[0] + fit_params(i)[1] * (1.0f / (2.0f * float(M_PI) * sigmas(kxw) * sigmas(kyw))) *
+                                        gx(kxw, u, i) * gy(kyw, v, i);
+    resid(u, v, i) = model - Vc(u, v, i);
+    Expr d = resid(w.x, w.y, i);
+    Expr pos = max(d, 0.0f), neg = max(-d, 0.0f);
+    Expr hr = r / 2;
+    Expr inUL = w.x < 0 && w.y < 0, inUR = w.x > 0 && w.y < 0, inLL = w.x < 0 && w.y > 0, inLR = w.x > 0 && w.y > 0;
+    Expr inC = abs(w.x) <= hr && abs(w.y) <= hr;
+    std::vector<Expr> zero(11, 0.0f);
+    sums(i) = Tuple(zero);
+    std::vector<Expr> upd;
+    upd.push_back(sums(i)[0] + d * d);
+    Expr regions[5] = {inUL, inUR, inLL, inLR, inC};
+    for (int q = 0; q < 5; ++q) upd.push_back(sums(i)[1 + q] + select(regions[q], pos, 0.0f));
+    for (int q = 0; q < 5; ++q) upd.push_back(sums(i)[6 + q] + select(regions[q], neg, 0.0f));
+    sums(i) = Tuple(upd);
+
+    const float eps = 1e-6f;
+    Expr bb = max(abs(b), eps);
+    auto lg = [&](Expr S) { return log(max(S, eps) / bb); };
+    Expr sp[5], sm[5];
+    for (int q = 0; q < 5; ++q) sp[q] = sums(i)[1 + q], sm[q] = sums(i)[6 + q];
+    Expr spmin = sp[0], spmax = sp[0], smmin = sm[0], smmax = sm[0];
+    for (int q = 1; q < 5; ++q) {
+      spmin = min(spmin, sp[q]), spmax = max(spmax, sp[q]);
+      smmin = min(smmin, sm[q]), smmax = max(smmax, sm[q]);
+    }
+    Expr sbr = (bb + abs(s_amp) * c) / bb;
+    std::vector<Expr> cols = {b,        s_amp,     sx,        sy,        sbr,       lg(spmin), lg(spmax), lg(smmin),
+                              lg(smmax), lg(sp[0]), lg(sp[1]), lg(sp[2]), lg(sp[3]), lg(sp[4]), lg(sm[0]), lg(sm[1]),
+                              lg(sm[2]), lg(sm[3]), lg(sm[4]), sums(i)[0], cast<float>(u0), cast<float>(v0),
+                              cast<float>(kx),      cast<float>(ky)};
+    out(j, i) = mux(j, cols);
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      frame.set_estimates({{0, 4096}, {0, 4096}});
+      points.set_estimates({{0, 2}, {0, 4096}});
+      templates.set_estimates({{0, 29}, {0, 15}});
+      sigmas.set_estimates({{0, 15}});
+      r.set_estimate(7);
+      out.set_estimates({{0, 24}, {0, 4096}});
+      return;
+    }
+    // CPU: candidates in parallel, one window at a time in L1. Inside a window the two
+    // matrix-vector passes (K x n x n multiply-adds each) are vectorised along the sigma
+    // index k (K = 15 fits one 16-lane AVX-512 vector) and the window sums along u.
+    const Target tg = get_target();
+    const int vec = tg.natural_vector_size<float>();
+    out.bound(j, 0, 24).unroll(j).parallel(i, 8);
+    for (Func fn : {mu, q0, s1x, s2x, s1y, s2y}) fn.compute_at(out, i);
+    centre.compute_at(out, i);
+    best.compute_at(out, i);
+    fit_params.compute_at(out, i);
+    sums.compute_at(out, i);
+    V.compute_at(out, i).vectorize(u, vec, TailStrategy::GuardWithIf);
+    Vc.compute_at(out, i).vectorize(u, vec, TailStrategy::GuardWithIf);
+    gx.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    gy.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    P.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    P.update().vectorize(k, vec, TailStrategy::GuardWithIf);
+    Q.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    Q.update().vectorize(k, vec, TailStrategy::GuardWithIf);
+    det.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    gain.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+  }
+
+ private:
+  Func V{"V"}, mu{"mu"}, centre{"centre"}, Vc{"Vc"}, q0{"q0"}, gx{"gx"}, gy{"gy"}, P{"P"}, Q{"Q"};
+  Func s1x{"s1x"}, s2x{"s2x"}, s1y{"s1y"}, s2y{"s2y"}, det{"det"}, gain{"gain"}, best{"best"};
+  Func fit_params{"fit_params"}, resid{"resid"}, sums{"sums"};
+};
+
+}  // namespace
+
+HALIDE_REGISTER_GENERATOR(Fit, fit)

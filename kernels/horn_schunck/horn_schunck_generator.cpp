@@ -1,0 +1,192 @@
+// kernels/horn_schunck/horn_schunck_generator.cpp - K4 (SPEC.md), Horn-Schunck optical flow,
+// as two Halide AOT generators:
+//
+//   hs_derivs   E = f(I); Ix, Iy, It over the 2x2x2 cube (replicate) and
+//               rden = 1 / (alpha^2 + Ix^2 + Iy^2), once per frame pair
+//   hs_iterate  `fused` sweeps of one variant, u/v in, u/v out:
+//               ū = 1/6 [u(x±1,y) + u(x,y±1)] + 1/12 [u(x±1,y±1)]   (replicate)
+//               t = (Ix ū + Iy v̄ + It) rden;  u <- ū - Ix t;  v <- v̄ - Iy t
+//     jacobi        one stage per sweep, every pixel reads the previous sweep
+//     gauss_seidel  four stages per sweep, colour c = (x mod 2) + 2 (y mod 2) in order 0..3,
+//                   a stage updates its colour from the newest values, copies the others
+//     sor           as gauss_seidel with u <- (1 - omega) u + omega u_GS
+//
+// Every stage reads the previous one through repeat_edge at the image bounds, so a tile's
+// intermediate sweeps are clamped where the definition clamps, and nowhere else: the fused
+// result is the untiled one (the halo, fused or 4*fused pixels, comes from bounds inference).
+#include "Halide.h"
+
+using namespace Halide;
+
+namespace {
+
+Expr intensity(const Expr& v) {
+  const Type t = v.type();
+  if (t.is_float()) return v;
+  return cast<float>(v) / (t.bits() == 8 ? 255.0f : 65535.0f);  // f(I) = I / 255 or I / 65535
+}
+
+class HsDerivs : public Generator<HsDerivs> {
+ public:
+  Input<Buffer<void, 2>> i1{"i1"};  // i1.type = i2.type = uint8|uint16|float32
+  Input<Buffer<void, 2>> i2{"i2"};
+  Input<float> alpha{"alpha"};
+  Output<Func> coeffs{"coeffs", 2};  // Tuple (Ix, Iy, It, rden), float32
+
+  Var x{"x"}, y{"y"};
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    Func a = BoundaryConditions::repeat_edge(i1), b = BoundaryConditions::repeat_edge(i2);
+    Func e1("e1"), e2("e2");
+    e1(x, y) = intensity(a(x, y));
+    e2(x, y) = intensity(b(x, y));
+    Expr ix = 0.25f * (e1(x + 1, y) - e1(x, y) + e1(x + 1, y + 1) - e1(x, y + 1) + e2(x + 1, y) - e2(x, y) +
+                       e2(x + 1, y + 1) - e2(x, y + 1));
+    Expr iy = 0.25f * (e1(x, y + 1) - e1(x, y) + e1(x + 1, y + 1) - e1(x + 1, y) + e2(x, y + 1) - e2(x, y) +
+                       e2(x + 1, y + 1) - e2(x + 1, y));
+    Expr it = 0.25f * (e2(x, y) - e1(x, y) + e2(x + 1, y) - e1(x + 1, y) + e2(x, y + 1) - e1(x, y + 1) +
+                       e2(x + 1, y + 1) - e1(x + 1, y + 1));
+    Func d("d");
+    d(x, y) = Tuple(ix, iy, it);
+    coeffs(x, y) = Tuple(d(x, y)[0], d(x, y)[1], d(x, y)[2],
+                         1.0f / (alpha * alpha + d(x, y)[0] * d(x, y)[0] + d(x, y)[1] * d(x, y)[1]));
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      i1.set_estimates({{0, 4096}, {0, 4096}});
+      i2.set_estimates({{0, 4096}, {0, 4096}});
+      alpha.set_estimate(0.02f);
+      coeffs.set_estimates({{0, 4096}, {0, 4096}});
+      return;
+    }
+    const Target t = get_target();
+    if (t.has_gpu_feature()) {
+      Var xo, yo, xi, yi;
+      coeffs.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      return;
+    }
+    // CPU: once per frame pair and memory bound; strips in parallel, vectorised.
+    Var yo{"yo"}, yi{"yi"};
+    coeffs.split(y, yo, yi, 32, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, t.natural_vector_size<float>(),
+                                                                                  TailStrategy::GuardWithIf);
+  }
+};
+
+enum class Variant { jacobi, gauss_seidel, sor };
+
+class HsIterate : public Generator<HsIterate> {
+ public:
+  GeneratorParam<Variant> variant{"variant", Variant::jacobi,
+                                  {{"jacobi", Variant::jacobi}, {"gauss_seidel", Variant::gauss_seidel}, {"sor", Variant::sor}}};
+  GeneratorParam<int> fused{"fused", 1};  // sweeps per call; 1 = the untiled definition
+
+  Input<Buffer<float, 2>> ix{"ix"}, iy{"iy"}, it{"it"}, rden{"rden"};
+  Input<Buffer<float, 2>> u_in{"u_in"}, v_in{"v_in"};
+  Input<float> omega{"omega"};  // sor only
+  Output<Func> flow{"flow", {Float(32), Float(32)}, 2};
+
+  Var x{"x"}, y{"y"};
+
+  // One update of (u, v) at (x, y) from the sweep `prev` (clamped at the image bounds).
+  Tuple update(Func prev, bool relax) {
+    Func p = BoundaryConditions::repeat_edge(prev, {{0, u_in.width()}, {0, u_in.height()}});
+    Func ix = coef[0], iy = coef[1], it = coef[2], rden = coef[3];
+    Expr ub[2];
+    for (int k = 0; k < 2; ++k) {
+      Expr edges = p(x - 1, y)[k] + p(x + 1, y)[k] + p(x, y - 1)[k] + p(x, y + 1)[k];
+      Expr corners = p(x - 1, y - 1)[k] + p(x + 1, y - 1)[k] + p(x - 1, y + 1)[k] + p(x + 1, y + 1)[k];
+      ub[k] = edges * (1.0f / 6.0f) + corners * (1.0f / 12.0f);
+    }
+    Expr tt = (ix(x, y) * ub[0] + iy(x, y) * ub[1] + it(x, y)) * rden(x, y);
+    Expr un = ub[0] - ix(x, y) * tt, vn = ub[1] - iy(x, y) * tt;
+    if (relax) {
+      un = (1.0f - omega) * prev(x, y)[0] + omega * un;
+      vn = (1.0f - omega) * prev(x, y)[1] + omega * vn;
+    }
+    return Tuple(un, vn);
+  }
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    coef[0] = BoundaryConditions::repeat_edge(ix);
+    coef[1] = BoundaryConditions::repeat_edge(iy);
+    coef[2] = BoundaryConditions::repeat_edge(it);
+    coef[3] = BoundaryConditions::repeat_edge(rden);
+    Func uc = BoundaryConditions::repeat_edge(u_in), vc = BoundaryConditions::repeat_edge(v_in);
+    Func f("uv0");
+    f(x, y) = Tuple(uc(x, y), vc(x, y));
+    const bool colour_order = variant != Variant::jacobi;
+    for (int s = 0; s < int(fused); ++s) {
+      if (!colour_order) {
+        Func g("jacobi_" + std::to_string(s));
+        g(x, y) = update(f, false);
+        stages.push_back(g);
+        f = g;
+        continue;
+      }
+      Expr colour = (x & 1) + 2 * (y & 1);
+      for (int c = 0; c < 4; ++c) {
+        Func g("sweep" + std::to_string(s) + "_colour" + std::to_string(c));
+        Tuple upd = update(f, variant == Variant::sor);
+        g(x, y) = select(colour == c, upd, f(x, y));
+        stages.push_back(g);
+        f = g;
+      }
+    }
+    flow(x, y) = f(x, y);
+    stages.pop_back();  // the last stage is `flow` itself
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      for (auto* b : {&ix, &iy, &it, &rden, &u_in, &v_in}) b->set_estimates({{0, 4096}, {0, 4096}});
+      omega.set_estimate(1.9f);
+      flow.set_estimates({{0, 4096}, {0, 4096}});
+      return;
+    }
+    const Target t = get_target();
+    if (t.has_gpu_feature()) {
+      // One kernel per stage: a GPU has no cheap way to keep a fused tile's sweeps in fast
+      // memory without hand-staged halos; each stage is a full-image pass.
+      Var xo, yo, xi, yi;
+      for (Func& g : stages) g.compute_root().gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      flow.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      return;
+    }
+    const int vec = t.natural_vector_size<float>();
+    Var yo{"yo"}, yi{"yi"}, xo{"xo"}, xi{"xi"}, tile{"tile"};
+    if (int(fused) == 1) {
+      // The untiled definition: every stage (a jacobi sweep, or one colour) is a full-image
+      // pass, strips in parallel.
+      for (Func& g : stages)
+        g.compute_root().split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec,
+                                                                                          TailStrategy::GuardWithIf);
+      flow.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
+      return;
+    }
+    // Temporal blocking: output tiles in parallel; every intermediate sweep of a tile (its
+    // region grows by one pixel per stage towards the tile's halo) is computed into a
+    // tile-sized scratch buffer that stays in L2, so a call reads the coefficients and u, v
+    // from memory about once for `fused` sweeps. Tile 256 x 64: the scratch of 8 jacobi sweeps
+    // is (256+16) x (64+16) x 8 B = 174 KB, and the halo recomputation costs about 30%.
+    const int tw = 256, th = 64;
+    flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
+        .fuse(xo, yo, tile)
+        .parallel(tile)
+        .vectorize(xi, vec, TailStrategy::GuardWithIf);
+    // A stage's region is rounded up to whole vectors, so near the image edge it reaches
+    // outside the image: the coefficients and u, v are read clamped (see `coef`), and those
+    // extra values are never read back (the next stage reads its input through the clamp).
+    // (GuardWithIf instead made code generation of the 8-stage pipelines take > 10 min.)
+    for (Func& g : stages) g.compute_at(flow, tile).vectorize(x, vec);
+  }
+
+ private:
+  std::vector<Func> stages;
+  Func coef[4];  // ix, iy, it, rden read through repeat_edge
+};
+
+}  // namespace
+
+HALIDE_REGISTER_GENERATOR(HsDerivs, hs_derivs)
+HALIDE_REGISTER_GENERATOR(HsIterate, hs_iterate)

@@ -1,0 +1,94 @@
+// kernels/morph/morph_generator.cpp - K1 (SPEC.md): directional line openings/closings and
+// the two top-hat maps, as a Halide AOT generator.
+//
+//   O_h(x,y) = max_{|i|<=w} min_{|j|<=w} Ĩ(x+i+j, y)     C_h: min/max swapped; _v along y
+//   M+ = I - max(O_h, O_v)      M- = min(C_h, C_v) - I
+//
+// Ĩ is the input through repeat_edge: the inner min (an erosion) is evaluated on the
+// unbounded domain of Ĩ, so the outer max reads the erosion at x+i beyond the image without
+// clamping it again; that is exactly "pad once, read Ĩ at the summed offset". min/max and
+// the final subtraction are exact in every type, so the maps are bit-exact.
+#include "Halide.h"
+
+using namespace Halide;
+
+namespace {
+
+class Morph : public Generator<Morph> {
+ public:
+  Input<Buffer<void, 2>> input{"input"};  // type set by the build: input.type=uint8|uint16|float32
+  Input<int> w{"w", 2, 1, 64};
+  Output<Func> maps{"maps", 2};  // Tuple (M+, M-): two output buffers of the input's type
+
+  Var x{"x"}, y{"y"};
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    Func in = BoundaryConditions::repeat_edge(input);
+    // Running min and max over 2w+1 taps, as a pure first tap plus an update over the rest,
+    // so the schedule can vectorise both along x.
+    RDom r(-w + 1, 2 * w, "r");
+    // Horizontal erosion/dilation (Tuple: min, max) and their outer max/min.
+    ed_h(x, y) = Tuple(in(x - w, y), in(x - w, y));
+    ed_h(x, y) = Tuple(min(ed_h(x, y)[0], in(x + r, y)), max(ed_h(x, y)[1], in(x + r, y)));
+    oc_h(x, y) = Tuple(ed_h(x - w, y)[0], ed_h(x - w, y)[1]);
+    oc_h(x, y) = Tuple(max(oc_h(x, y)[0], ed_h(x + r, y)[0]), min(oc_h(x, y)[1], ed_h(x + r, y)[1]));
+    // Vertical.
+    ed_v(x, y) = Tuple(in(x, y - w), in(x, y - w));
+    ed_v(x, y) = Tuple(min(ed_v(x, y)[0], in(x, y + r)), max(ed_v(x, y)[1], in(x, y + r)));
+    oc_v(x, y) = Tuple(ed_v(x, y - w)[0], ed_v(x, y - w)[1]);
+    oc_v(x, y) = Tuple(max(oc_v(x, y)[0], ed_v(x, y + r)[0]), min(oc_v(x, y)[1], ed_v(x, y + r)[1]));
+
+    Expr I = input(x, y);
+    // An opening never exceeds I and a closing is never below it: both maps are >= 0.
+    maps(x, y) = Tuple(I - max(oc_h(x, y)[0], oc_v(x, y)[0]), min(oc_h(x, y)[1], oc_v(x, y)[1]) - I);
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      input.set_estimates({{0, 4096}, {0, 4096}});
+      w.set_estimate(2);
+      maps.set_estimates({{0, 4096}, {0, 4096}});
+      return;
+    }
+    const Target t = get_target();
+    if (t.has_gpu_feature()) {
+      // GPU: 2-D blocks; each stage in shared/register memory per block would need the halo
+      // staged by hand; the row/column stages are cheap, so they are recomputed inline-ish
+      // per block at the thread level.
+      Var xo, yo, xi, yi;
+      maps.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      ed_v.compute_at(maps, xo).gpu_threads(x, y);
+      ed_v.update().gpu_threads(x, y);
+      ed_h.compute_at(maps, xo).gpu_threads(x, y);
+      ed_h.update().gpu_threads(x, y);
+      oc_h.compute_at(maps, xi);
+      oc_v.compute_at(maps, xi);
+      return;
+    }
+    // CPU (x86, ARM; HVX uses the same shape with 128-byte vectors): strips of rows in
+    // parallel. The vertical erosion of a strip (its rows plus a 2w halo) is computed once
+    // per strip and stays in L2; the horizontal stages run row by row inside the strip and
+    // stay in L1. Each input pixel is read from memory about once (strip halo: 4w/rows), each
+    // output written once.
+    // Measured on the 2-core Xeon (AVX-512) of the build machine, 16 MP u8: see README.md.
+    const int vec = t.natural_vector_size(input.type());
+    const int rows = 32;
+    Var yo{"yo"}, yi{"yi"};
+    maps.split(y, yo, yi, rows, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
+    ed_v.compute_at(maps, yo).vectorize(x, vec);
+    ed_v.update().reorder(x, r).vectorize(x, vec);
+    oc_v.compute_at(maps, yi).vectorize(x, vec);
+    oc_v.update().reorder(x, r).vectorize(x, vec);
+    ed_h.compute_at(maps, yi).vectorize(x, vec);
+    ed_h.update().reorder(x, r).vectorize(x, vec);
+    oc_h.compute_at(maps, yi).vectorize(x, vec);
+    oc_h.update().reorder(x, r).vectorize(x, vec);
+  }
+
+ private:
+  Func ed_h{"ed_h"}, oc_h{"oc_h"}, ed_v{"ed_v"}, oc_v{"oc_v"};
+};
+
+}  // namespace
+
+HALIDE_REGISTER_GENERATOR(Morph, morph)

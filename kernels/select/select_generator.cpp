@@ -1,0 +1,91 @@
+// kernels/select/select_generator.cpp - the per-pixel part of K2 (SPEC.md) as a Halide AOT
+// generator: a u8 map, 1 where p is a candidate, 0 elsewhere. The host collects the marked
+// pixels in raster order and sorts them (R descending, then y, then x), so the list is the
+// reference's.
+//
+// p is a candidate iff mask(p) != 0, R(p) > T, and every other p' of the (2q+1)^2 window
+// inside the image has R(p') < R(p), or R(p') == R(p) with p' after p in raster order.
+// Split the window at p: the pixels before p (rows above, and the left part of p's row) must
+// be strictly lower, the pixels after p (rows below, the right part) lower or equal. Outside
+// the image reads a value below every pixel (-1 for integer maps widened to int32, -inf for
+// f32: the host rejects non-finite input), so it never suppresses anything.
+#include <limits>
+
+#include "Halide.h"
+
+using namespace Halide;
+
+namespace {
+
+class Select : public Generator<Select> {
+ public:
+  Input<Buffer<void, 2>> response{"response"};  // response.type=uint8|uint16|float32
+  Input<Buffer<uint8_t, 2>> mask{"mask"};       // any size >= 1x1 when has_mask is false
+  Input<bool> has_mask{"has_mask"};
+  Input<int> threshold_int{"threshold_int"};    // integer maps: R > threshold_int
+  Input<float> threshold_f32{"threshold_f32"};  // f32 maps: R > threshold_f32
+  Input<int> q{"q", 7, 1, 256};
+  Output<Buffer<uint8_t, 2>> candidates{"candidates"};
+
+  Var x{"x"}, y{"y"};
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    const bool fp = response.type().is_float();
+    const Type wide = fp ? Float(32) : Int(32);
+    Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : Expr(-1);
+    Func R("R");
+    R(x, y) = cast(wide, response(x, y));
+    Func Rx = BoundaryConditions::constant_exterior(R, below_all, {{0, response.width()}, {0, response.height()}});
+
+    // Row maximum over |dx| <= q, then the half windows built from it.
+    RDom d(1, q, "d");
+    row_max(x, y) = Rx(x, y);
+    row_max(x, y) = max(row_max(x, y), max(Rx(x - d, y), Rx(x + d, y)));
+    before(x, y) = Rx(x - 1, y);  // left part of p's row, then the rows above
+    before(x, y) = max(before(x, y), max(Rx(x - d, y), row_max(x, y - d)));
+    after(x, y) = Rx(x + 1, y);
+    after(x, y) = max(after(x, y), max(Rx(x + d, y), row_max(x, y + d)));
+
+    Expr c = R(x, y);
+    Expr thr = fp ? Expr(threshold_f32) : Expr(threshold_int);
+    Expr m = mask(clamp(x, 0, mask.width() - 1), clamp(y, 0, mask.height() - 1));
+    Expr pass = (!has_mask || m != 0) && c > thr && before(x, y) < c && after(x, y) <= c;
+    candidates(x, y) = select(pass, cast<uint8_t>(1), cast<uint8_t>(0));
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      response.set_estimates({{0, 4096}, {0, 4096}});
+      mask.set_estimates({{0, 4096}, {0, 4096}});
+      q.set_estimate(7);
+      candidates.set_estimates({{0, 4096}, {0, 4096}});
+      return;
+    }
+    const Target t = get_target();
+    if (t.has_gpu_feature()) {
+      Var xo, yo, xi, yi;
+      candidates.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      row_max.compute_at(candidates, xo).gpu_threads(x, y);
+      row_max.update().gpu_threads(x, y);
+      return;
+    }
+    // CPU: strips of rows in parallel; the row maxima of a strip (plus the q-row halo) once
+    // per strip in L2, the half windows per row in L1, all vectorised along x in 32-bit lanes.
+    const int vec = t.natural_vector_size(wide);
+    Var yo{"yo"}, yi{"yi"};
+    candidates.split(y, yo, yi, 32, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
+    row_max.compute_at(candidates, yo).vectorize(x, vec);
+    row_max.update().reorder(x, d).vectorize(x, vec);
+    before.compute_at(candidates, yi).vectorize(x, vec);
+    before.update().reorder(x, d).vectorize(x, vec);
+    after.compute_at(candidates, yi).vectorize(x, vec);
+    after.update().reorder(x, d).vectorize(x, vec);
+  }
+
+ private:
+  Func row_max{"row_max"}, before{"before"}, after{"after"};
+};
+
+}  // namespace
+
+HALIDE_REGISTER_GENERATOR(Select, select)
