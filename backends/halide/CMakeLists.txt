@@ -131,9 +131,16 @@ set(_hand_archives ${DAA_HALIDE_ARCHIVES})
 foreach(sched Mullapudi2016 Adams2019)
   daa_halide_auto(daa_hl_auto_morph_u8 morph morph ${sched} input.type=uint8)
   daa_halide_auto(daa_hl_auto_morph_f32 morph morph ${sched} input.type=float32)
-  daa_halide_auto(daa_hl_auto_select_u8 select select ${sched} response.type=uint8)
+  # Mullapudi2016 fails on select with an empty "Error:" (Halide 21.0.0).
+  if(NOT sched STREQUAL "Mullapudi2016")
+    daa_halide_auto(daa_hl_auto_select_u8 select select ${sched} response.type=uint8)
+  endif()
   daa_halide_auto(daa_hl_auto_hs_jacobi_8 horn_schunck hs_iterate ${sched} variant=jacobi fused=8)
-  daa_halide_auto(daa_hl_auto_fit_u8 fit fit ${sched} frame.type=uint8)
+  # Adams2019 rejects fit: "Unbounded producer->consumer relationship: repeat_edge -> V"
+  # (the window position is data: points(i) + u).
+  if(NOT sched STREQUAL "Adams2019")
+    daa_halide_auto(daa_hl_auto_fit_u8 fit fit ${sched} frame.type=uint8)
+  endif()
 endforeach()
 add_custom_target(daa_halide_auto_kernels DEPENDS ${_auto_libs})
 add_executable(halide_autoschedule_bench EXCLUDE_FROM_ALL

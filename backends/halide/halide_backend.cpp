@@ -114,11 +114,12 @@ class HalideCpuBackend final : public detail::Backend {
   }
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    launch_horn_schunck(memory_, host(i1), host(i2), host(u), host(v), args, untiled_);
+    launch_horn_schunck(memory_, flow_scratch_, host(i1), host(i2), host(u), host(v), args, untiled_);
   }
 
  private:
   bool untiled_;
+  std::unique_ptr<FlowScratch> flow_scratch_;
 };
 
 }  // namespace

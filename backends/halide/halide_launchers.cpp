@@ -144,8 +144,9 @@ constexpr int kFusedColour = 2;
 
 }  // namespace
 
-void launch_horn_schunck(detail::MemoryCounter& memory, const HostBuffer& i1, const HostBuffer& i2, HostBuffer& u,
-                         HostBuffer& v, const detail::FlowArgs& args, bool untiled) {
+void launch_horn_schunck(detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch, const HostBuffer& i1,
+                         const HostBuffer& i2, HostBuffer& u, HostBuffer& v, const detail::FlowArgs& args,
+                         bool untiled) {
   const FlowParams& p = args.params;
   IterateFn one = nullptr, fused = nullptr;
   int per_call = 1;
@@ -164,9 +165,12 @@ void launch_horn_schunck(detail::MemoryCounter& memory, const HostBuffer& i1, co
   const int w = u.width, h = u.height;
   Call call;
 
-  // Coefficients once per frame pair; scratch of this call.
-  HostBuffer ix(memory, PixelType::f32, w, h), iy(memory, PixelType::f32, w, h), it(memory, PixelType::f32, w, h),
-      rden(memory, PixelType::f32, w, h);
+  // Coefficients once per frame pair.
+  if (!scratch || scratch->ix.width != w || scratch->ix.height != h) {
+    scratch.reset();
+    scratch = std::make_unique<FlowScratch>(memory, w, h);
+  }
+  HostBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
   {
     auto a = i1.hb(), b = i2.hb(), cx = ix.hb(), cy = iy.hb(), ct = it.hb(), cr = rden.hb();
     auto* fn = i1.type == PixelType::u8    ? &daa_hl_hs_derivs_u8
@@ -177,8 +181,7 @@ void launch_horn_schunck(detail::MemoryCounter& memory, const HostBuffer& i1, co
 
   // Ping-pong between the caller's u, v and a second pair (a sweep reads its neighbours, so
   // it cannot write in place).
-  HostBuffer u2(memory, PixelType::f32, w, h), v2(memory, PixelType::f32, w, h);
-  HostBuffer *su = &u, *sv = &v, *du = &u2, *dv = &v2;
+  HostBuffer *su = &u, *sv = &v, *du = &scratch->u2, *dv = &scratch->v2;
   auto bx = ix.hb(), by = iy.hb(), bt = it.hb(), br = rden.hb();
   const float omega = static_cast<float>(p.omega);
   int left = p.iterations;

@@ -18,7 +18,17 @@ struct FitPlan {
 std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t);
 std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                             const FitPlan& plan);
-void launch_horn_schunck(detail::MemoryCounter& memory, const HostBuffer& i1, const HostBuffer& i2, HostBuffer& u,
-                         HostBuffer& v, const detail::FlowArgs& args, bool untiled);
+/// K4 scratch: the coefficients and the second u, v of the ping-pong. Kept by the backend
+/// between calls of one frame size (a fresh 6 x 4 x W x H bytes per call cost more in page
+/// faults than a few sweeps), counted in its memory.
+struct FlowScratch {
+  FlowScratch(detail::MemoryCounter& m, int w, int h)
+      : ix(m, PixelType::f32, w, h), iy(m, PixelType::f32, w, h), it(m, PixelType::f32, w, h),
+        rden(m, PixelType::f32, w, h), u2(m, PixelType::f32, w, h), v2(m, PixelType::f32, w, h) {}
+  HostBuffer ix, iy, it, rden, u2, v2;
+};
+void launch_horn_schunck(detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch, const HostBuffer& i1,
+                         const HostBuffer& i2, HostBuffer& u, HostBuffer& v, const detail::FlowArgs& args,
+                         bool untiled);
 
 }  // namespace daa::halide

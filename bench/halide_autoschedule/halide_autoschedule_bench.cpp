@@ -19,7 +19,6 @@
 #include <string>
 #include <vector>
 
-#include "daa_hl_auto_fit_u8_Adams2019.h"
 #include "daa_hl_auto_fit_u8_Mullapudi2016.h"
 #include "daa_hl_auto_hs_jacobi_8_Adams2019.h"
 #include "daa_hl_auto_hs_jacobi_8_Mullapudi2016.h"
@@ -28,7 +27,6 @@
 #include "daa_hl_auto_morph_u8_Adams2019.h"
 #include "daa_hl_auto_morph_u8_Mullapudi2016.h"
 #include "daa_hl_auto_select_u8_Adams2019.h"
-#include "daa_hl_auto_select_u8_Mullapudi2016.h"
 #include "daa_hl_fit_u8.h"
 #include "daa_hl_hs_jacobi_f.h"
 #include "daa_hl_morph_f32.h"
@@ -55,7 +53,12 @@ const char* kNames[] = {"hand", "Mullapudi2016", "Adams2019"};
 
 void row(const char* kernel, const std::vector<double>& ms, const char* unit, double work) {
   std::printf("%-26s", kernel);
-  for (double m : ms) std::printf(" %10.2f ms", m);
+  for (double m : ms) {
+    if (m >= 0)
+      std::printf(" %10.2f ms", m);
+    else
+      std::printf(" %13s", m == -1 ? "failed" : "n/a");
+  }
   std::printf("   (hand: %.3g %s)\n", work / ms[0] / 1e3, unit);
 }
 
@@ -98,7 +101,7 @@ int main() {
       "Mpixel/s", double(W) * H);
   row("K2 select map u8 (q=7)",
       {median_ms([&] { return daa_hl_select_u8(uc, b8, one, false, 5, 0.0f, 7, map); }),
-       median_ms([&] { return daa_hl_auto_select_u8_Mullapudi2016(uc, b8, one, false, 5, 0.0f, 7, map); }),
+       -2.0 /* Mullapudi2016 fails on select (empty error) */,
        median_ms([&] { return daa_hl_auto_select_u8_Adams2019(uc, b8, one, false, 5, 0.0f, 7, map); })},
       "Mpixel/s", double(W) * H);
 
@@ -126,7 +129,7 @@ int main() {
   Buffer<float, 2> out(24, n);
   row("K3 fit, 20000 windows", {median_ms([&] { return daa_hl_fit_u8(uc, in8, pts, tpl, sig, r, out); }),
                                 median_ms([&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); }),
-                                median_ms([&] { return daa_hl_auto_fit_u8_Adams2019(uc, in8, pts, tpl, sig, r, out); })},
+                                -2.0 /* Adams2019 rejects fit: data-dependent (unbounded) window reads */},
       "M fits/s", double(n));
   return 0;
 }

@@ -132,6 +132,10 @@ class Fit : public Generator<Fit> {
     // CPU: candidates in parallel, one window at a time in L1. Inside a window the two
     // matrix-vector passes (K x n x n multiply-adds each) are vectorised along the sigma
     // index k (K = 15 fits one 16-lane AVX-512 vector) and the window sums along u.
+    // Measured (2-core AVX-512 Xeon, shared, load ~9): 20000 fits in 745 ms = 0.03 M fits/s,
+    // far below the 1 M fits/s target: the per-candidate loops are short (15) and scalar
+    // around the vectors; vectorising across candidates (16 windows per vector) is the next
+    // step.
     const Target tg = get_target();
     const int vec = tg.natural_vector_size<float>();
     out.bound(j, 0, 24).unroll(j).parallel(i, 8);

@@ -169,6 +169,9 @@ class HsIterate : public Generator<HsIterate> {
     // tile-sized scratch buffer that stays in L2, so a call reads the coefficients and u, v
     // from memory about once for `fused` sweeps. Tile 256 x 64: the scratch of 8 jacobi sweeps
     // is (256+16) x (64+16) x 8 B = 174 KB, and the halo recomputation costs about 30%.
+    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP jacobi x16: fused 5.8 s vs
+    // untiled 8.0 s (0.05 vs 0.03 Gpixel-it/s) - far from the 1 Gpixel-it/s target; the
+    // per-stage clamps and Tuple stores are the suspects, not yet profiled on a quiet CPU.
     const int tw = 256, th = 64;
     flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
         .fuse(xo, yo, tile)

@@ -70,7 +70,9 @@ class Morph : public Generator<Morph> {
     // per strip and stays in L2; the horizontal stages run row by row inside the strip and
     // stay in L1. Each input pixel is read from memory about once (strip halo: 4w/rows), each
     // output written once.
-    // Measured on the 2-core Xeon (AVX-512) of the build machine, 16 MP u8: see README.md.
+    // Measured (2-core Xeon with AVX-512, shared with other builds: load 8-13), 16 MP, w = 2:
+    // u8 185 ms wall / 75 ms CPU, f32 233 ms wall / 122 ms CPU (tests' [halide timing]);
+    // hand vs autoschedulers: backends/halide/README.md. Not yet tuned on a quiet machine.
     const int vec = t.natural_vector_size(input.type());
     const int rows = 32;
     Var yo{"yo"}, yi{"yi"};

@@ -58,6 +58,9 @@ class Select : public Generator<Select> {
       response.set_estimates({{0, 4096}, {0, 4096}});
       mask.set_estimates({{0, 4096}, {0, 4096}});
       q.set_estimate(7);
+      has_mask.set_estimate(false);
+      threshold_int.set_estimate(5);
+      threshold_f32.set_estimate(0.02f);
       candidates.set_estimates({{0, 4096}, {0, 4096}});
       return;
     }
@@ -71,6 +74,8 @@ class Select : public Generator<Select> {
     }
     // CPU: strips of rows in parallel; the row maxima of a strip (plus the q-row halo) once
     // per strip in L2, the half windows per row in L1, all vectorised along x in 32-bit lanes.
+    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP u8 q = 7, the whole K2 call
+    // with the host's collection: 991 ms wall / 433 ms CPU.
     const int vec = t.natural_vector_size(wide);
     Var yo{"yo"}, yi{"yi"};
     candidates.split(y, yo, yi, 32, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
