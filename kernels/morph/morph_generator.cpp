@@ -65,26 +65,23 @@ class Morph : public Generator<Morph> {
       oc_v.compute_at(maps, xi);
       return;
     }
-    // CPU (x86, ARM; HVX uses the same shape with 128-byte vectors): strips of rows in
-    // parallel. The vertical erosion of a strip (its rows plus a 2w halo) is computed once
-    // per strip and stays in L2; the horizontal stages run row by row inside the strip and
-    // stay in L1. Each input pixel is read from memory about once (strip halo: 4w/rows), each
-    // output written once.
-    // Measured (2-core Xeon with AVX-512, shared with other builds: load 8-13), 16 MP, w = 2:
-    // u8 185 ms wall / 75 ms CPU, f32 233 ms wall / 122 ms CPU (tests' [halide timing]);
-    // hand vs autoschedulers: backends/halide/README.md. Not yet tuned on a quiet machine.
+    // CPU (x86, ARM; HVX uses the same shape with 128-byte vectors): 256 x 32 output tiles,
+    // rows of tiles in parallel; every stage (vertical erosion/dilation with its 2w-row halo,
+    // then the outer max/min, then the horizontal pair) is computed per tile and stays in
+    // L1/L2; each input pixel is read from memory about once, each output written once.
+    // Measured (2-core AVX-512 Xeon, shared with other builds, load ~9), 16 MP u8, w = 2,
+    // median of 7: this schedule 30-36 ms; the first one (full-width strips of 32 rows, the
+    // update loops reordered tap-outermost) 100-120 ms; Adams2019 24-36 ms, Mullapudi2016
+    // 36 ms (bench/halide_autoschedule). Tiles 512 x 16 and 128 x 64: 42 ms.
     const int vec = t.natural_vector_size(input.type());
-    const int rows = 32;
-    Var yo{"yo"}, yi{"yi"};
-    maps.split(y, yo, yi, rows, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
-    ed_v.compute_at(maps, yo).vectorize(x, vec);
-    ed_v.update().reorder(x, r).vectorize(x, vec);
-    oc_v.compute_at(maps, yi).vectorize(x, vec);
-    oc_v.update().reorder(x, r).vectorize(x, vec);
-    ed_h.compute_at(maps, yi).vectorize(x, vec);
-    ed_h.update().reorder(x, r).vectorize(x, vec);
-    oc_h.compute_at(maps, yi).vectorize(x, vec);
-    oc_h.update().reorder(x, r).vectorize(x, vec);
+    Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
+    maps.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
+        .parallel(yo)
+        .vectorize(xi, vec, TailStrategy::GuardWithIf);
+    for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
+      f.compute_at(maps, xo).vectorize(x, vec);
+      f.update().vectorize(x, vec);
+    }
   }
 
  private:

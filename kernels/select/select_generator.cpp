@@ -36,7 +36,7 @@ class Select : public Generator<Select> {
     Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : Expr(-1);
     Func R("R");
     R(x, y) = cast(wide, response(x, y));
-    Func Rx = BoundaryConditions::constant_exterior(R, below_all, {{0, response.width()}, {0, response.height()}});
+    Rx = BoundaryConditions::constant_exterior(R, below_all, {{0, response.width()}, {0, response.height()}});
 
     // Row maximum over |dx| <= q, then the half windows built from it.
     RDom d(1, q, "d");
@@ -72,23 +72,27 @@ class Select : public Generator<Select> {
       row_max.update().gpu_threads(x, y);
       return;
     }
-    // CPU: strips of rows in parallel; the row maxima of a strip (plus the q-row halo) once
-    // per strip in L2, the half windows per row in L1, all vectorised along x in 32-bit lanes.
-    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP u8 q = 7, the whole K2 call
-    // with the host's collection: 991 ms wall / 433 ms CPU.
+    // CPU: 256 x 32 output tiles, rows of tiles in parallel; the row maxima of a tile (plus
+    // the q-row halo) and the half windows are computed per tile in L1/L2, vectorised along
+    // x in 32-bit lanes (the same shape that made K1 3-4x faster than full-width strips).
+    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP u8 q = 7, map only: the first
+    // strip schedule 719 ms, Adams2019 91 ms; this one: see backends/halide/README.md.
     const int vec = t.natural_vector_size(wide);
-    Var yo{"yo"}, yi{"yi"};
-    candidates.split(y, yo, yi, 32, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
-    row_max.compute_at(candidates, yo).vectorize(x, vec);
-    row_max.update().reorder(x, d).vectorize(x, vec);
-    before.compute_at(candidates, yi).vectorize(x, vec);
-    before.update().reorder(x, d).vectorize(x, vec);
-    after.compute_at(candidates, yi).vectorize(x, vec);
-    after.update().reorder(x, d).vectorize(x, vec);
+    Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
+    candidates.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
+        .parallel(yo)
+        .vectorize(xi, vec, TailStrategy::GuardWithIf);
+    // The widened map with its exterior, once per tile: the 4q + 2 taps per pixel then
+    // read a plain buffer instead of each evaluating the boundary select.
+    Rx.compute_at(candidates, xo).vectorize(x, vec);
+    for (Func f : {row_max, before, after}) {
+      f.compute_at(candidates, xo).vectorize(x, vec);
+      f.update().vectorize(x, vec);
+    }
   }
 
  private:
-  Func row_max{"row_max"}, before{"before"}, after{"after"};
+  Func Rx, row_max{"row_max"}, before{"before"}, after{"after"};
 };
 
 }  // namespace
