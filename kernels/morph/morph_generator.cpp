@@ -24,7 +24,7 @@ class Morph : public Generator<Morph> {
 
   void generate() {
     // ---------------------------------------------------------------- algorithm
-    Func in = BoundaryConditions::repeat_edge(input);
+    in = BoundaryConditions::repeat_edge(input);
     // Running min and max over 2w+1 taps, as a pure first tap plus an update over the rest,
     // so the schedule can vectorise both along x.
     RDom r(-w + 1, 2 * w, "r");
@@ -78,6 +78,8 @@ class Morph : public Generator<Morph> {
     maps.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
         .parallel(yo)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
+    // Ĩ (the clamped input) once per tile: the 8w + 4 taps per pixel read a plain buffer.
+    in.compute_at(maps, xo).vectorize(in.args()[0], vec);
     for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
       f.compute_at(maps, xo).vectorize(x, vec);
       f.update().vectorize(x, vec);
@@ -85,7 +87,7 @@ class Morph : public Generator<Morph> {
   }
 
  private:
-  Func ed_h{"ed_h"}, oc_h{"oc_h"}, ed_v{"ed_v"}, oc_v{"oc_v"};
+  Func in, ed_h{"ed_h"}, oc_h{"oc_h"}, ed_v{"ed_v"}, oc_v{"oc_v"};
 };
 
 }  // namespace
