@@ -70,9 +70,10 @@ class Morph : public Generator<Morph> {
     // then the outer max/min, then the horizontal pair) is computed per tile and stays in
     // L1/L2; each input pixel is read from memory about once, each output written once.
     // Measured (2-core AVX-512 Xeon, shared with other builds, load ~9), 16 MP u8, w = 2,
-    // median of 7: this schedule 30-36 ms; the first one (full-width strips of 32 rows, the
-    // update loops reordered tap-outermost) 100-120 ms; Adams2019 24-36 ms, Mullapudi2016
-    // 36 ms (bench/halide_autoschedule). Tiles 512 x 16 and 128 x 64: 42 ms.
+    // median of 7: this schedule 14.5 ms (f32 49-159 ms, noisy; Adams2019 26 ms); without
+    // materialising Ĩ per tile 30-36 ms; the first one (full-width strips of 32 rows, the
+    // update loops reordered tap-outermost) 100-120 ms; Adams2019 9.8 ms, Mullapudi2016
+    // 12 ms (bench/halide_autoschedule). Tiles 512 x 16 and 128 x 64: 42 vs 36 ms.
     const int vec = t.natural_vector_size(input.type());
     Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
     maps.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)

@@ -76,7 +76,7 @@ class Select : public Generator<Select> {
     // the q-row halo) and the half windows are computed per tile in L1/L2, vectorised along
     // x in 32-bit lanes (the same shape that made K1 3-4x faster than full-width strips).
     // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP u8 q = 7, map only: the first
-    // strip schedule 719 ms, Adams2019 91 ms; this one: see backends/halide/README.md.
+    // strip schedule 719 ms, 2-D tiles 434 ms, with Rx per tile 89-98 ms; Adams2019 65-103 ms.
     const int vec = t.natural_vector_size(wide);
     Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
     candidates.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
