@@ -16,7 +16,7 @@ option(DAA_BUILD_TESTS "Build the test suite" ON)
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio ml calib3d video)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
@@ -43,6 +43,9 @@ add_library(daa_core SHARED
   backends/reference/select.cpp
   backends/reference/fit.cpp
   backends/reference/horn_schunck.cpp
+  host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp
+  host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp
+  host/src/detect/flow_detector.cpp host/src/detect/eval.cpp
 )
 add_library(daa::daa ALIAS daa_core)
 set_target_properties(daa_core PROPERTIES OUTPUT_NAME daa VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -1,0 +1,339 @@
+// daa/detect.h - the two detectors of the papers, end to end, as host-side pipelines over the
+// kernels: the three-stage cascade (Dey et al. 2011, sections 4.1-4.3) and the optical-flow
+// detector (IDAAS, section 2), plus their parts (horizon, assignment, tracker, SVM + LUT) and
+// the evaluation against ground truth. Backend-neutral: every kernel runs on the Context the
+// detector was given.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "daa/context.h"
+#include "daa/image.h"
+#include "daa/kernels.h"
+
+namespace daa {
+
+// ---------------------------------------------------------------- detections
+
+/// An axis-aligned box: top-left corner and size, pixels.
+struct Box {
+  double x = 0, y = 0, w = 0, h = 0;
+};
+
+/// What a detection's polarity field says: the K1 map it came from, or "motion" (flow).
+enum class DetectionKind : std::uint8_t { bright, dark, motion };
+const char* to_string(DetectionKind kind);
+
+/// One detection in one frame.
+struct Detection {
+  double x = 0, y = 0;  ///< centre, pixels
+  Box box;
+  /// The score of the last stage that kept it: K2 response (stage 1), log-likelihood ratio
+  /// (stage 2), track log-likelihood ratio (stage 3); flow: residual motion magnitude (px).
+  double score = 0;
+  DetectionKind kind = DetectionKind::bright;
+  int track_id = -1;     ///< -1 when not on a track
+  int track_length = 0;  ///< frames the track has been seen in (0 when not on a track)
+  bool moving = false;   ///< the track has moved more than TrackerParams::stationary_px
+  int stage = 1;         ///< the highest stage that kept it: 1, 2 or 3
+  double response = 0;   ///< stage 1 value (cascade: K2 response; flow: residual magnitude)
+  double llr = 0;        ///< stage 2 log-likelihood ratio (cascade only)
+  bool above_horizon = true;
+};
+
+/// Everything a detector reports for one frame.
+struct FrameDetections {
+  int frame = 0;
+  int width = 0, height = 0;  ///< frame size
+  std::vector<Detection> detections;
+  double ms = 0;  ///< wall-clock time of this frame
+};
+
+// ---------------------------------------------------------------- horizon
+
+/// Horizon estimator parameters: per column strip, the sky/ground boundary is the row that
+/// best splits the strip's row means into two classes; a RANSAC line through those points is
+/// the horizon.
+struct HorizonParams {
+  int strips = 32;              ///< column strips, [4, 4096]
+  double min_contrast = 0.05;   ///< sky/ground mean difference (f units) a strip needs
+  double inlier_px = 0.0;       ///< RANSAC inlier distance; 0: 1% of the height (>= 2 px)
+  double min_inliers = 0.5;     ///< fraction of strips on the line for a horizon to exist
+  int margin = 0;               ///< rows above the line also masked as ground
+};
+
+/// An estimated horizon: row(x) = intercept + slope * x. Rows at or below it are ground.
+struct Horizon {
+  bool found = false;  ///< false: no horizon in view (everything is sky)
+  double intercept = 0;
+  double slope = 0;
+  double row(double x) const { return intercept + slope * x; }
+};
+
+/// Estimates the horizon of a frame (any pixel type).
+Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params = {});
+/// The mask both detectors use: u8, 255 above the horizon (sky, searched), 0 at or below
+/// it (and `margin` rows above it). All 255 when no horizon was found.
+HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin = 0);
+
+// ---------------------------------------------------------------- assignment
+
+/// Assignment on a rows x cols cost matrix (row-major; any shape). Entries that are +infinity
+/// are forbidden pairings. Among the assignments with the most allowed pairings, returns one
+/// of minimum total cost: per row, the column it gets or -1. Hungarian algorithm (shortest
+/// augmenting paths with potentials), O(n^2 m) for n = min(rows, cols).
+std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int cols);
+
+// ---------------------------------------------------------------- tracker (stage 3)
+
+/// Tracker parameters (all in pixels and frames).
+struct TrackerParams {
+  double gate_px = 25.0;        ///< search radius around a target's predicted position
+  double position_sigma = 3.0;  ///< position error of a pairing (Gaussian), pixels
+  double descriptor_weight = 1.0;  ///< weight of descriptor similarity in the pairing LLR
+  int min_track_length = 10;    ///< frames seen before a target is declared (paper: 10)
+  int max_missed = 5;  ///< frames a target may go unseen before it is dropped (shorter than 3: none)
+  /// Stationary removal: a track that moved less than this many pixels over at least
+  /// `stationary_frames` frames is a dead pixel or dust and is suppressed.
+  double stationary_px = 1.0;
+  int stationary_frames = 20;
+  double dead_pixel_radius = 2.0;  ///< detections this close to a listed dead pixel are dropped
+};
+
+/// What the tracker is given for one detection.
+struct TrackInput {
+  double x = 0, y = 0;
+  std::vector<double> descriptor;  ///< standardised descriptor (may be empty)
+  double llr = 0;                  ///< stage 2 evidence
+};
+
+/// What it says about it.
+struct TrackOutput {
+  int track_id = -1;        ///< -1: dropped (dead pixel / stationary)
+  int track_length = 0;
+  /// The track is a target: long enough, has moved more than stationary_px, not stationary.
+  bool declared = false;
+  double track_llr = 0;     ///< accumulated evidence of the track
+  bool moving = false;      ///< moved more than stationary_px since it was born
+};
+
+/// Multi-target tracker: constant-velocity prediction, gating, pairing log-likelihoods of
+/// position and descriptor similarity, Hungarian assignment, track birth and death, dead
+/// pixel / dust removal.
+class Tracker {
+ public:
+  explicit Tracker(const TrackerParams& params = {}, std::vector<Point> dead_pixels = {});
+  /// One frame's detections; returns one output per input, in order.
+  std::vector<TrackOutput> update(const std::vector<TrackInput>& detections);
+  /// Live targets (for drawing): id, and the trail of positions.
+  struct Track {
+    int id = 0;
+    std::vector<std::array<double, 2>> trail;
+    bool declared = false;
+    bool stationary = false;
+  };
+  std::vector<Track> tracks() const;
+  const TrackerParams& params() const { return params_; }
+
+ private:
+  struct State {
+    int id = 0;
+    double x = 0, y = 0, vx = 0, vy = 0;
+    std::vector<double> descriptor;  ///< running mean of the paired descriptors
+    std::vector<std::array<double, 2>> trail;
+    int length = 0, missed = 0;
+    double llr = 0;
+    double x0 = 0, y0 = 0, max_excursion = 0;  ///< for stationary detection
+    bool stationary = false;
+  };
+  TrackerParams params_;
+  std::vector<Point> dead_;
+  std::vector<State> live_;
+  int next_id_ = 0;
+  std::vector<std::array<double, 3>> stationary_sites_;  ///< x, y, radius of removed sites
+  void drop_dead(std::vector<bool>& dropped, const std::vector<TrackInput>& d) const;
+};
+
+// ---------------------------------------------------------------- stage 2: SVM + LUT
+
+/// Look-up table from SVM decision value x to log-likelihood ratio l(x) = log p+(x)/p-(x),
+/// from Gaussian-kernel densities of the two classes with the smallest bandwidth (on a
+/// doubling ladder) that makes l monotonically non-decreasing.
+class ScoreLut {
+ public:
+  ScoreLut() = default;
+  /// Builds from the training decision values of positives and negatives (each non-empty).
+  static ScoreLut build(const std::vector<double>& positives, const std::vector<double>& negatives, int bins = 256);
+  double llr(double x) const;  ///< linear interpolation, clamped at the ends
+  double lo() const { return lo_; }
+  double hi() const { return hi_; }
+  double bandwidth() const { return bandwidth_; }
+  const std::vector<double>& table() const { return table_; }
+  /// For serialisation.
+  static ScoreLut from_table(double lo, double hi, double bandwidth, std::vector<double> table);
+
+ private:
+  double lo_ = 0, hi_ = 1, bandwidth_ = 0;
+  std::vector<double> table_;
+};
+
+/// The stage 2 model: descriptor standardisation + RBF SVM (OpenCV) + LUT.
+class CascadeModel {
+ public:
+  CascadeModel();
+  ~CascadeModel();
+  CascadeModel(CascadeModel&&) noexcept;
+  CascadeModel& operator=(CascadeModel&&) noexcept;
+  /// Trains on descriptors (19 values each) with labels (true: target). Both classes needed.
+  static CascadeModel train(const std::vector<std::array<double, kDescriptorSize>>& descriptors,
+                            const std::vector<bool>& labels, std::uint64_t seed = 1);
+  /// Writes PATH (JSON: standardisation, LUT, training summary) and PATH's stem + ".svm.yml".
+  void save(const std::string& path) const;
+  /// Reads what save() wrote; daa::Error (io) naming the file when unreadable.
+  static CascadeModel load(const std::string& path);
+  bool trained() const;
+  /// Standardised features of a descriptor (what the SVM and the tracker see).
+  std::vector<double> features(const std::array<double, kDescriptorSize>& descriptor) const;
+  /// Signed distance to the boundary (positive: target side).
+  double decision(const std::array<double, kDescriptorSize>& descriptor) const;
+  /// LUT(decision(d)).
+  double llr(const std::array<double, kDescriptorSize>& descriptor) const;
+  const ScoreLut& lut() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------- the cascade
+
+/// Cascade parameters.
+struct CascadeParams {
+  MorphParams morph;
+  SelectParams select{0.02, 7, 200};
+  FitParams fit;
+  bool use_horizon = true;
+  HorizonParams horizon;
+  int horizon_every = 10;  ///< re-estimate the horizon every n frames
+  double p_min = 0.0;      ///< stage 2 keeps candidates with LLR >= p_min
+  TrackerParams tracker;
+  std::vector<Point> dead_pixels;  ///< known dead pixels (never detections)
+};
+
+/// The three-stage cascade. Takes frames one by one (same size and type throughout).
+class CascadeDetector {
+ public:
+  /// `model` may be untrained: then stage 2 keeps every candidate (llr = 0).
+  CascadeDetector(Context& context, CascadeModel model, const CascadeParams& params = {});
+  ~CascadeDetector();
+  CascadeDetector(CascadeDetector&&) noexcept;
+  /// Every stage 1 candidate of the frame, each marked with the highest stage that kept it.
+  FrameDetections process(ConstImageView frame);
+  /// The stage 1 candidates and their fits of the last frame (for training).
+  const FrameResult& last_stage1() const;
+  const Horizon& horizon() const;
+  const Tracker& tracker() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------- the flow detector
+
+/// Flow detector parameters.
+struct FlowDetectorParams {
+  FlowParams flow{0.02, 60};
+  int downscale = 1;           ///< run K4 on frames reduced by this factor (1, 2, 4)
+  double ransac_px = 0.5;      ///< RANSAC reprojection threshold of the background fit
+  bool homography = false;     ///< false: affine background motion; true: homography
+  int grid = 16;               ///< background fit samples one flow vector per grid cell
+  double residual_px = 0.6;    ///< residual motion magnitude threshold, pixels per frame
+  int open_px = 1;             ///< morphological opening radius (0: none)
+  int close_px = 2;            ///< morphological closing radius (0: none)
+  int min_area = 3;            ///< smallest blob kept, pixels (at K4 resolution)
+  int max_area = 2000;         ///< largest blob kept
+  bool use_horizon = true;
+  HorizonParams horizon;
+  int horizon_every = 10;
+  bool below_horizon = false;  ///< also report objects below the horizon (stage 1 only)
+  int persist_frames = 3;      ///< temporal filter: seen in this many of the last window
+  int persist_window = 5;
+  double persist_px = 6.0;     ///< association radius of the temporal filter (per frame)
+};
+
+/// The IDAAS-style optical-flow detector. Detections of the first frame are empty (K4 needs
+/// two frames). Stage 1: residual-motion blobs; stage 3: those that persist.
+class FlowDetector {
+ public:
+  FlowDetector(Context& context, const FlowDetectorParams& params = {});
+  ~FlowDetector();
+  FlowDetector(FlowDetector&&) noexcept;
+  FrameDetections process(ConstImageView frame);
+  /// The last background motion fit (2x3 affine or 3x3 homography, row-major), frame k -> k+1.
+  std::vector<double> last_background_motion() const;
+  const Horizon& horizon() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------- evaluation
+
+/// One ground-truth target in one frame.
+struct TruthEntry {
+  int frame = 0;
+  int id = 0;
+  double x = 0, y = 0;
+  Box box;           ///< w = h = 0: a point target (match by radius)
+  double sbr = 0;    ///< signal-to-background ratio when known (synthetic), else 0
+};
+
+/// Ground truth of a sequence.
+struct GroundTruth {
+  int frames = 0;
+  int width = 0, height = 0;
+  std::vector<TruthEntry> truth;
+};
+
+/// Reads ground truth JSON: daa's synth truth (write_truth_json) or data/labels/*.json.
+GroundTruth read_ground_truth(const std::string& path);
+/// Reads a detections JSONL file (what `daa detect` writes).
+std::vector<FrameDetections> read_detections(const std::string& path);
+/// One detections line (no newline).
+std::string detections_json_line(const FrameDetections& frame);
+
+/// One operating point of a stage.
+struct RocPoint {
+  double threshold = 0;
+  double tp_rate = 0;        ///< fraction of truth entries matched
+  double fp_per_frame = 0;   ///< unmatched detections per frame
+};
+
+/// Evaluation of one detections file against truth.
+struct EvalResult {
+  int frames = 0;
+  int truth_count = 0;
+  /// ROC of each stage: stage 1 swept on `response`, stage 2 on `llr` (among stage >= 2
+  /// candidates of the sweep), stage 3 on track length.
+  std::array<std::vector<RocPoint>, 3> roc;
+  std::array<RocPoint, 3> at_default;  ///< each stage as the detector ran it
+};
+
+/// Matching: a detection matches a truth entry of its frame when its centre lies within
+/// `radius` px of the truth centre or inside the truth box grown by `radius`.
+/// Truth entries with 0 < sbr < min_sbr are "don't care": not counted, and detections on
+/// them are not false positives. Throws daa::Error when the detections do not fit the truth
+/// (a frame index past its end, a different frame size).
+EvalResult evaluate(const std::vector<FrameDetections>& detections, const GroundTruth& truth, double radius = 4.0,
+                    double min_sbr = 0.0);
+/// The lowest FP/frame among a stage's operating points with TP rate >= tp_rate (< 0: the
+/// stage never reaches it).
+double fp_at_tp(const std::vector<RocPoint>& roc, double tp_rate);
+
+}  // namespace daa

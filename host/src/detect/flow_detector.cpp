@@ -1,0 +1,248 @@
+// The optical-flow detector of the IDAAS paper (section 2): K4 between consecutive frames,
+// the background's own motion estimated from the flow by a RANSAC affine (or homography)
+// fit and removed, the residual motion magnitude thresholded, the mask cleaned by
+// morphology and labelled by connected components, objects split at the horizon, and a
+// temporal filter (the paper's proposed low-pass filtering) keeping those that persist.
+//
+// Horn-Schunck is a small-displacement method, so the previous frame is first warped by the
+// predicted background motion (the last estimate); K4 then sees only the residual of that
+// prediction, the fit corrects it, and the corrected motion predicts the next frame. When
+// the correction is large (the first pair, a manoeuvre), the pair is run again.
+#include <chrono>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "daa/detect.h"
+#include "daa/error.h"
+#include "detect_util.h"
+
+namespace daa {
+
+namespace {
+
+HostImage to_host(const cv::Mat& m) {
+  HostImage h(PixelType::f32, m.cols, m.rows);
+  for (int y = 0; y < m.rows; ++y) std::copy(m.ptr<float>(y), m.ptr<float>(y) + m.cols, h.row<float>(y));
+  return h;
+}
+
+cv::Mat to_mat(const HostImage& h) {
+  return cv::Mat(h.height(), h.width(), CV_32F, const_cast<void*>(h.data())).clone();
+}
+
+TrackerParams persistence_tracker(const FlowDetectorParams& p) {
+  TrackerParams t;
+  t.gate_px = p.persist_px;
+  t.position_sigma = std::max(1.0, p.persist_px / 2);
+  t.descriptor_weight = 0;
+  t.min_track_length = p.persist_frames;
+  t.max_missed = std::max(0, p.persist_window - p.persist_frames);
+  t.stationary_px = 1.0;
+  t.stationary_frames = 30;
+  return t;
+}
+
+}  // namespace
+
+struct FlowDetector::Impl {
+  Context& ctx;
+  FlowDetectorParams params;
+  Tracker persist;
+  cv::Mat prev;                          ///< previous frame at K4 resolution, f(I)
+  cv::Mat predict = cv::Mat::eye(3, 3, CV_64F);  ///< background motion prev -> cur, K4 coordinates
+  cv::Mat last = cv::Mat::eye(3, 3, CV_64F);
+  Horizon horizon;
+  int frame = 0, width = 0, height = 0;
+  PixelType type = PixelType::u8;
+
+  Impl(Context& c, const FlowDetectorParams& p) : ctx(c), params(p), persist(persistence_tracker(p)) {
+    auto bad = [](const std::string& what) { throw Error(ErrorCategory::invalid_argument, "FlowDetectorParams::" + what); };
+    if (p.downscale != 1 && p.downscale != 2 && p.downscale != 4) bad("downscale = " + std::to_string(p.downscale) + ", must be 1, 2 or 4");
+    if (!(p.ransac_px > 0)) bad("ransac_px must be > 0");
+    if (p.grid < 2 || p.grid > 512) bad("grid = " + std::to_string(p.grid) + ", allowed range [2, 512]");
+    if (!(p.residual_px > 0)) bad("residual_px must be > 0");
+    if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16) bad("open_px/close_px allowed range [0, 16]");
+    if (p.min_area < 1 || p.max_area < p.min_area) bad("min_area/max_area: need 1 <= min_area <= max_area");
+    if (p.persist_frames < 1 || p.persist_window < p.persist_frames) bad("persist_frames/persist_window: need 1 <= frames <= window");
+    if (p.horizon_every < 1) bad("horizon_every must be >= 1");
+  }
+};
+
+FlowDetector::FlowDetector(Context& context, const FlowDetectorParams& params)
+    : impl_(std::make_unique<Impl>(context, params)) {}
+FlowDetector::~FlowDetector() = default;
+FlowDetector::FlowDetector(FlowDetector&&) noexcept = default;
+const Horizon& FlowDetector::horizon() const { return impl_->horizon; }
+
+std::vector<double> FlowDetector::last_background_motion() const {
+  // K4 coordinates -> frame coordinates: x_small = (x - o) / s with o = (s - 1) / 2.
+  const double s = impl_->params.downscale, o = (s - 1) / 2;
+  const cv::Mat S = (cv::Mat_<double>(3, 3) << 1 / s, 0, -o / s, 0, 1 / s, -o / s, 0, 0, 1);
+  const cv::Mat A = S.inv() * impl_->last * S;
+  const int rows = impl_->params.homography ? 3 : 2;
+  std::vector<double> r;
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < 3; ++j) r.push_back(A.at<double>(i, j) / (rows == 3 ? A.at<double>(2, 2) : 1.0));
+  return r;
+}
+
+FrameDetections FlowDetector::process(ConstImageView frame) {
+  Impl& s = *impl_;
+  const FlowDetectorParams& p = s.params;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (s.frame == 0) {
+    s.width = frame.width;
+    s.height = frame.height;
+    s.type = frame.type;
+  } else if (frame.width != s.width || frame.height != s.height || frame.type != s.type) {
+    throw Error(ErrorCategory::invalid_argument,
+                "frame " + std::to_string(s.frame) + " is " + to_string(frame.type) + " " + std::to_string(frame.width) +
+                    "x" + std::to_string(frame.height) + ", the sequence started as " + to_string(s.type) + " " +
+                    std::to_string(s.width) + "x" + std::to_string(s.height));
+  }
+  cv::Mat cur = detail::to_float_mat(frame);
+  if (p.downscale > 1) {
+    cv::Mat small;
+    cv::resize(cur, small, cv::Size(cur.cols / p.downscale, cur.rows / p.downscale), 0, 0, cv::INTER_AREA);
+    cur = small;
+  }
+  if (p.use_horizon && s.frame % p.horizon_every == 0) s.horizon = estimate_horizon(frame, p.horizon);
+
+  FrameDetections out;
+  out.frame = s.frame;
+  out.width = s.width;
+  out.height = s.height;
+  if (s.prev.empty()) {
+    s.prev = cur;
+    ++s.frame;
+    out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+  const int W = cur.cols, H = cur.rows;
+  const double scale = p.downscale, off = (scale - 1) / 2;
+  const Image i2 = s.ctx.upload(to_host(cur));
+  cv::Mat grad_x, grad_y, grad;
+  cv::Sobel(cur, grad_x, CV_32F, 1, 0, 3, 0.125);
+  cv::Sobel(cur, grad_y, CV_32F, 0, 1, 3, 0.125);
+  cv::magnitude(grad_x, grad_y, grad);
+
+  cv::Mat u, v, valid, A = s.predict.clone(), C;
+  for (int pass = 0; pass < 3; ++pass) {
+    cv::Mat warped, ones(H, W, CV_8U, cv::Scalar(255));
+    const cv::Mat M = p.homography ? A : A.rowRange(0, 2);
+    if (p.homography) {
+      cv::warpPerspective(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      cv::warpPerspective(ones, valid, M, cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    } else {
+      cv::warpAffine(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      cv::warpAffine(ones, valid, M, cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    }
+    cv::erode(valid, valid, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(9, 9)));
+    cv::rectangle(valid, cv::Rect(0, 0, W, H), cv::Scalar(0), 4);
+    const Image i1 = s.ctx.upload(to_host(warped));
+    FlowParams fp = p.flow;
+    fp.want_magnitude = fp.want_mask = false;
+    const FlowResult fr = s.ctx.horn_schunck(i1, i2, fp);
+    u = to_mat(s.ctx.download(fr.u));
+    v = to_mat(s.ctx.download(fr.v));
+    // Samples for the background fit: the best-textured valid pixel of each grid cell (the
+    // flow is only determined where the image has gradient).
+    std::vector<cv::Point2f> src, dst;
+    for (int y0 = 0; y0 < H; y0 += p.grid)
+      for (int x0 = 0; x0 < W; x0 += p.grid) {
+        float best = 0.02f;  // f units per pixel: below this the flow is smoothing, not data
+        int bx = -1, by = -1;
+        for (int y = y0; y < std::min(H, y0 + p.grid); ++y)
+          for (int x = x0; x < std::min(W, x0 + p.grid); ++x)
+            if (valid.at<std::uint8_t>(y, x) && grad.at<float>(y, x) > best) {
+              best = grad.at<float>(y, x);
+              bx = x;
+              by = y;
+            }
+        if (bx < 0) continue;
+        src.emplace_back(static_cast<float>(bx), static_cast<float>(by));
+        dst.emplace_back(bx + u.at<float>(by, bx), by + v.at<float>(by, bx));
+      }
+    C = cv::Mat::eye(3, 3, CV_64F);
+    if (src.size() >= 8) {
+      if (p.homography) {
+        cv::Mat h = cv::findHomography(src, dst, cv::RANSAC, p.ransac_px / scale);
+        if (!h.empty()) C = h;
+      } else {
+        cv::Mat a = cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
+        if (!a.empty()) a.copyTo(C.rowRange(0, 2));
+      }
+    }
+    A = C * A;
+    // Large correction: the prediction was off by more than K4 measures well; run again.
+    const double shift = std::hypot(C.at<double>(0, 2) + (C.at<double>(0, 0) - 1) * W / 2 + C.at<double>(0, 1) * H / 2,
+                                    C.at<double>(1, 2) + C.at<double>(1, 0) * W / 2 + (C.at<double>(1, 1) - 1) * H / 2);
+    if (shift < 0.5 || pass == 2) break;
+  }
+  s.last = A;
+  s.predict = A;
+
+  // Residual motion: the flow minus the fitted background correction, where valid.
+  cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (!valid.at<std::uint8_t>(y, x)) continue;
+      double bx, by;
+      const double w = p.homography ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2) : 1.0;
+      bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
+      by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
+      const float r = static_cast<float>(std::hypot(u.at<float>(y, x) - bx, v.at<float>(y, x) - by) * scale);
+      residual.at<float>(y, x) = r;
+      if (r > p.residual_px) mask.at<std::uint8_t>(y, x) = 255;
+    }
+  if (p.open_px > 0)
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * p.open_px + 1, 2 * p.open_px + 1)));
+  if (p.close_px > 0)
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * p.close_px + 1, 2 * p.close_px + 1)));
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  std::vector<TrackInput> inputs;
+  std::vector<std::size_t> input_of;
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area < p.min_area || area > p.max_area) continue;
+    const int bx = stats.at<int>(i, cv::CC_STAT_LEFT), by = stats.at<int>(i, cv::CC_STAT_TOP);
+    const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    float peak = 0;
+    for (int y = by; y < by + bh; ++y)
+      for (int x = bx; x < bx + bw; ++x)
+        if (labels.at<int>(y, x) == i) peak = std::max(peak, residual.at<float>(y, x));
+    Detection d;
+    d.x = centroids.at<double>(i, 0) * scale + off;
+    d.y = centroids.at<double>(i, 1) * scale + off;
+    d.box = {bx * scale, by * scale, bw * scale, bh * scale};
+    d.kind = DetectionKind::motion;
+    d.response = d.score = peak;
+    d.stage = 1;
+    d.above_horizon = !s.horizon.found || d.y < s.horizon.row(d.x);
+    if (!d.above_horizon && !p.below_horizon) continue;
+    if (d.above_horizon) {
+      inputs.push_back({d.x, d.y, {}, 0.0});
+      input_of.push_back(out.detections.size());
+    }
+    out.detections.push_back(d);
+  }
+  const std::vector<TrackOutput> tracked = s.persist.update(inputs);
+  for (std::size_t k = 0; k < tracked.size(); ++k) {
+    Detection& d = out.detections[input_of[k]];
+    d.track_id = tracked[k].track_id;
+    d.track_length = tracked[k].track_length;
+    d.moving = tracked[k].moving;
+    if (tracked[k].declared) d.stage = 3;
+  }
+  s.prev = cur;
+  ++s.frame;
+  out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace daa

@@ -1,0 +1,159 @@
+// Stage 3 (Dey et al. 2011, section 4.3): targets predicted at constant velocity, candidates
+// gated around the prediction, pairings scored by a log-likelihood of position and
+// descriptor similarity, the assignment solved by the Hungarian algorithm; tracks are born
+// from unpaired detections, coast through short gaps, are declared after a minimum length,
+// and sites that never move (dead pixels, dust) are removed from further consideration.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "daa/detect.h"
+#include "daa/error.h"
+
+namespace daa {
+
+namespace {
+
+void check_params(const TrackerParams& p) {
+  auto bad = [](const std::string& name, double v, const std::string& range) {
+    throw Error(ErrorCategory::invalid_argument,
+                "TrackerParams::" + name + " = " + std::to_string(v) + ", allowed range " + range);
+  };
+  if (!(p.gate_px > 0)) bad("gate_px", p.gate_px, "> 0");
+  if (!(p.position_sigma > 0)) bad("position_sigma", p.position_sigma, "> 0");
+  if (!(p.descriptor_weight >= 0)) bad("descriptor_weight", p.descriptor_weight, ">= 0");
+  if (p.min_track_length < 1) bad("min_track_length", p.min_track_length, ">= 1");
+  if (p.max_missed < 0) bad("max_missed", p.max_missed, ">= 0");
+  if (!(p.stationary_px >= 0)) bad("stationary_px", p.stationary_px, ">= 0");
+  if (p.stationary_frames < 2) bad("stationary_frames", p.stationary_frames, ">= 2");
+  if (!(p.dead_pixel_radius >= 0)) bad("dead_pixel_radius", p.dead_pixel_radius, ">= 0");
+}
+
+}  // namespace
+
+Tracker::Tracker(const TrackerParams& params, std::vector<Point> dead_pixels)
+    : params_(params), dead_(std::move(dead_pixels)) {
+  check_params(params_);
+}
+
+void Tracker::drop_dead(std::vector<bool>& dropped, const std::vector<TrackInput>& d) const {
+  const double r2 = params_.dead_pixel_radius * params_.dead_pixel_radius;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    for (const Point& p : dead_)
+      if ((d[i].x - p.x) * (d[i].x - p.x) + (d[i].y - p.y) * (d[i].y - p.y) <= r2) dropped[i] = true;
+    for (const auto& s : stationary_sites_)
+      if ((d[i].x - s[0]) * (d[i].x - s[0]) + (d[i].y - s[1]) * (d[i].y - s[1]) <= s[2] * s[2]) dropped[i] = true;
+  }
+}
+
+std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
+  std::vector<TrackOutput> out(dets.size());
+  std::vector<bool> dropped(dets.size(), false);
+  drop_dead(dropped, dets);
+
+  // Pairing costs: -log likelihood of (position error, descriptor distance); +inf outside
+  // the gate. Each target also has its own "missed" column costing what a pairing at the
+  // gate's edge costs, so a target takes another's detection only when that is cheaper
+  // overall than going unseen.
+  const double inf = std::numeric_limits<double>::infinity();
+  const int rows = static_cast<int>(live_.size()), cols = static_cast<int>(dets.size());
+  const int wide = cols + rows;
+  const double miss_cost = 0.5 * (params_.gate_px / params_.position_sigma) * (params_.gate_px / params_.position_sigma);
+  std::vector<double> cost(static_cast<std::size_t>(rows) * wide, inf);
+  for (int t = 0; t < rows; ++t) {
+    const State& s = live_[t];
+    cost[static_cast<std::size_t>(t) * wide + cols + t] = miss_cost;
+    const double px = s.x + s.vx * (s.missed + 1), py = s.y + s.vy * (s.missed + 1);
+    // The gate widens while an established target coasts (its prediction gets less sure).
+    const double gate = params_.gate_px * (s.length >= 3 ? 1.0 + 0.25 * s.missed : 1.0);
+    for (int j = 0; j < cols; ++j) {
+      if (dropped[j]) continue;
+      const double dx = dets[j].x - px, dy = dets[j].y - py;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 > gate * gate) continue;
+      double c = std::min(d2 / (2 * params_.position_sigma * params_.position_sigma), miss_cost);
+      if (params_.descriptor_weight > 0 && !s.descriptor.empty() && s.descriptor.size() == dets[j].descriptor.size()) {
+        double e = 0;
+        for (std::size_t k = 0; k < s.descriptor.size(); ++k)
+          e += (s.descriptor[k] - dets[j].descriptor[k]) * (s.descriptor[k] - dets[j].descriptor[k]);
+        c += params_.descriptor_weight * 0.5 * e / static_cast<double>(s.descriptor.size());
+      }
+      cost[static_cast<std::size_t>(t) * wide + j] = c;
+    }
+  }
+  std::vector<int> match = solve_assignment(cost, rows, wide);
+  for (int& m : match)
+    if (m >= cols) m = -1;  // the "missed" column
+
+  std::vector<bool> used(dets.size(), false);
+  std::vector<State> next;
+  next.reserve(live_.size() + dets.size());
+  for (int t = 0; t < rows; ++t) {
+    State s = live_[t];
+    const int j = match[t];
+    if (j >= 0) {
+      used[j] = true;
+      const TrackInput& d = dets[j];
+      const double steps = s.missed + 1.0;
+      const double mvx = (d.x - s.x) / steps, mvy = (d.y - s.y) / steps;
+      // Alpha-beta style smoothing of the velocity: integer K2 positions are noisy.
+      s.vx = s.length == 1 ? mvx : 0.5 * s.vx + 0.5 * mvx;
+      s.vy = s.length == 1 ? mvy : 0.5 * s.vy + 0.5 * mvy;
+      s.x = d.x;
+      s.y = d.y;
+      s.missed = 0;
+      ++s.length;
+      s.llr += d.llr;
+      if (s.descriptor.size() == d.descriptor.size())
+        for (std::size_t k = 0; k < d.descriptor.size(); ++k) s.descriptor[k] = 0.8 * s.descriptor[k] + 0.2 * d.descriptor[k];
+      s.trail.push_back({d.x, d.y});
+      s.max_excursion = std::max(s.max_excursion, std::hypot(d.x - s.x0, d.y - s.y0));
+      if (!s.stationary && s.length >= params_.stationary_frames && s.max_excursion <= params_.stationary_px) {
+        s.stationary = true;
+        stationary_sites_.push_back({s.x0, s.y0, std::max(2.0, 2 * params_.stationary_px)});
+      }
+      TrackOutput& o = out[j];
+      o.track_id = s.id;
+      o.track_length = s.length;
+      o.declared = !s.stationary && s.length >= params_.min_track_length && s.max_excursion > params_.stationary_px;
+      o.track_llr = s.llr;
+      o.moving = s.max_excursion > params_.stationary_px;
+    } else {
+      ++s.missed;
+      // Gone: an established target after max_missed frames, a tentative one at once.
+      if (s.missed > (s.length >= 3 ? params_.max_missed : 0)) continue;
+    }
+    if (s.stationary) continue;  // removed from further consideration (its site is remembered)
+    if (s.trail.size() > 64) s.trail.erase(s.trail.begin(), s.trail.begin() + 32);
+    next.push_back(std::move(s));
+  }
+  for (int j = 0; j < cols; ++j) {
+    if (used[j] || dropped[j]) continue;
+    State s;
+    s.id = next_id_++;
+    s.x = s.x0 = dets[j].x;
+    s.y = s.y0 = dets[j].y;
+    s.length = 1;
+    s.llr = dets[j].llr;
+    s.descriptor = dets[j].descriptor;
+    s.trail.push_back({s.x, s.y});
+    out[j].track_id = s.id;
+    out[j].track_length = 1;
+    out[j].declared = false;  // a new track has not moved yet
+    out[j].track_llr = s.llr;
+    next.push_back(std::move(s));
+  }
+  live_ = std::move(next);
+  return out;
+}
+
+std::vector<Tracker::Track> Tracker::tracks() const {
+  std::vector<Track> r;
+  for (const State& s : live_)
+    r.push_back({s.id, s.trail, !s.stationary && s.length >= params_.min_track_length && s.max_excursion > params_.stationary_px,
+                 s.stationary});
+  return r;
+}
+
+}  // namespace daa

@@ -1,0 +1,82 @@
+// Horizon estimator: the fitted line matches the planted sky/ground boundary (tilted or
+// level, with clouds), no horizon is reported in an all-sky frame, and the mask is the line.
+#include <cmath>
+
+#include "daa/detect.h"
+#include "tests/harness.h"
+
+namespace daa {
+namespace {
+
+// A sky (gradient + bright cloud ellipses) over a textured ground below y = h0 + tilt x.
+HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.004 * 255);
+  struct Cloud { double x, y, a, b; };
+  std::vector<Cloud> clouds;
+  for (int i = 0; i < 6; ++i) clouds.push_back({u(rng) * w, u(rng) * h0 * 0.9, 20 + 60 * u(rng), 5 + 15 * u(rng)});
+  // Ground texture: random fields, piecewise constant in 24 x 8 cells.
+  const int cw = 24, ch = 8;
+  std::vector<double> field((w / cw + 2) * (h / ch + 2));
+  for (double& f : field) f = 0.2 + 0.26 * u(rng);
+  HostImage img(PixelType::u8, w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double v;
+      if (ground && y >= h0 + tilt * x) {
+        v = field[(y / ch) * (w / cw + 2) + x / cw];
+      } else {
+        v = 0.55 + 0.25 * y / h;
+        for (const Cloud& c : clouds) {
+          const double d = ((x - c.x) / c.a) * ((x - c.x) / c.a) + ((y - c.y) / c.b) * ((y - c.y) / c.b);
+          if (d < 1) v = std::max(v, 0.9 - 0.1 * d);
+        }
+      }
+      img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::clamp(v * 255 + noise(rng), 0.0, 255.0));
+    }
+  return img;
+}
+
+TEST(DetectHorizon, FindsLevelAndTiltedHorizons) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  for (const auto& [h0, tilt] : std::vector<std::pair<double, double>>{{360.0, 0.0}, {300.0, 0.1}, {420.0, -0.12}}) {
+    SCOPED_TRACE("h0 " + std::to_string(h0) + " tilt " + std::to_string(tilt));
+    const HostImage img = sky_ground(640, 480, h0, tilt, true, rng);
+    const Horizon hz = estimate_horizon(img);
+    ASSERT_TRUE(hz.found);
+    // The estimator works on a 256-row copy (1.9 px per row here) and picks the sharpest
+    // step of a 2 x 7-row band test: the line lies within 4 px of the truth everywhere.
+    for (int x : {0, 160, 320, 480, 639}) EXPECT_NEAR(hz.row(x), h0 + tilt * x, 4.0) << "column " << x;
+    const HostImage mask = horizon_mask(hz, 640, 480, 3);
+    for (int x : {5, 321, 634}) {
+      const int r = static_cast<int>(std::ceil(hz.row(x) - 3));
+      EXPECT_EQ(mask.at<std::uint8_t>(x, std::max(0, r - 2)), 255);
+      EXPECT_EQ(mask.at<std::uint8_t>(x, std::min(479, r + 1)), 0);
+    }
+  }
+}
+
+TEST(DetectHorizon, NoHorizonInAnAllSkyFrame) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  const HostImage img = sky_ground(640, 480, 480, 0, false, rng);
+  const Horizon hz = estimate_horizon(img);
+  EXPECT_FALSE(hz.found) << "line at " << hz.intercept << " + " << hz.slope << " x";
+  const HostImage mask = horizon_mask(hz, 64, 48);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) ASSERT_EQ(mask.at<std::uint8_t>(x, y), 255);
+}
+
+TEST(DetectHorizon, RejectsBadParameters) {
+  const HostImage img(PixelType::u8, 64, 64);
+  HorizonParams p;
+  p.strips = 2;
+  EXPECT_THROW(estimate_horizon(img, p), Error);
+  EXPECT_THROW(horizon_mask(Horizon{}, 8, 8, -1), Error);
+}
+
+}  // namespace
+}  // namespace daa

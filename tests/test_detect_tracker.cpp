@@ -1,0 +1,141 @@
+// Stage 3 tracker on scripted detections: gaps, crossings, clutter, dead pixels, dust.
+#include <cmath>
+
+#include "daa/detect.h"
+#include "tests/harness.h"
+
+namespace daa {
+namespace {
+
+struct Scripted {
+  double x0, y0, vx, vy;
+  double at_x(int k) const { return x0 + vx * k; }
+  double at_y(int k) const { return y0 + vy * k; }
+};
+
+TEST(DetectTracker, KeepsIdentitiesThroughGapsAndCrossings) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> jitter(0.0, 0.4);
+  std::uniform_real_distribution<double> anywhere(0.0, 600.0), unit(0.0, 1.0);
+  // Two targets cross at frame 10 (same point), a third flies apart; all have gaps.
+  const std::vector<Scripted> targets = {{100, 100, 3, 2}, {160, 100, -3, 2}, {400, 300, -1.5, -1}};
+  TrackerParams p;
+  p.descriptor_weight = 0;  // position only: the crossing must be solved by motion
+  Tracker tracker(p);
+  std::vector<int> id_of(targets.size(), -1);
+  int declared_frames = 0, declared_clutter = 0, switches = 0;
+  for (int k = 0; k < 40; ++k) {
+    std::vector<TrackInput> in;
+    std::vector<int> who;
+    for (std::size_t t = 0; t < targets.size(); ++t) {
+      // Gaps: target t is missed in frames where (k + 3t) % 7 == 0, and target 0 from 24 to 26.
+      if ((k + 3 * static_cast<int>(t)) % 7 == 0 || (t == 0 && k >= 24 && k <= 26)) continue;
+      in.push_back({targets[t].at_x(k) + jitter(rng), targets[t].at_y(k) + jitter(rng), {}, 1.0});
+      who.push_back(static_cast<int>(t));
+    }
+    for (int c = 0; c < 3;) {  // intermittent clutter, never in the same place twice, off the targets' gates
+      const double x = anywhere(rng), y = anywhere(rng);
+      bool near = false;
+      for (const auto& t : targets) near = near || std::hypot(x - t.at_x(k), y - t.at_y(k)) < 60;
+      if (near) continue;
+      in.push_back({x, y, {}, 0.0});
+      who.push_back(-1);
+      ++c;
+    }
+    const auto out = tracker.update(in);
+    ASSERT_EQ(out.size(), in.size());
+    for (std::size_t i = 0; i < in.size(); ++i) {
+      if (who[i] < 0) {
+        declared_clutter += out[i].declared;
+        continue;
+      }
+      ASSERT_GE(out[i].track_id, 0);
+      int& id = id_of[who[i]];
+      // A tentative track (< 3 frames) dies at its first gap: identities count from frame 3.
+      // At frame 10 targets 0 and 1 are at one point: which is which is undecidable there,
+      // so that frame is skipped; identities must be the same before and after it.
+      if (k == 10) continue;
+      if (k >= 3 && id >= 0 && id != out[i].track_id) ++switches;
+      id = out[i].track_id;
+      if (k >= 15) declared_frames += out[i].declared;
+    }
+  }
+  EXPECT_EQ(switches, 0) << "identity switches";
+  EXPECT_NE(id_of[0], id_of[1]);
+  EXPECT_EQ(declared_clutter, 0);
+  // Every target observation after frame 15 belongs to a declared track (tracks are long
+  // enough by then: 10 hits within the first 15 frames even with the gaps).
+  int observed = 0;
+  for (int k = 15; k < 40; ++k)
+    for (int t = 0; t < 3; ++t) observed += !((k + 3 * t) % 7 == 0 || (t == 0 && k >= 24 && k <= 26));
+  EXPECT_EQ(declared_frames, observed);
+}
+
+TEST(DetectTracker, DeclaresOnlyAfterMinimumLength) {
+  TrackerParams p;
+  p.min_track_length = 10;
+  Tracker tracker(p);
+  for (int k = 0; k < 12; ++k) {
+    const auto out = tracker.update({{50.0 + 2 * k, 60.0 + k, {}, 1.0}});
+    EXPECT_EQ(out[0].track_length, k + 1);
+    EXPECT_EQ(out[0].declared, k + 1 >= 10) << "frame " << k;
+  }
+}
+
+TEST(DetectTracker, RemovesDeadPixelsAndStationaryDust) {
+  TrackerParams p;
+  p.stationary_frames = 20;
+  Tracker tracker(p, {Point{10, 10}});
+  int dust_declared = 0, dead_kept = 0, mover_declared = 0;
+  for (int k = 0; k < 60; ++k) {
+    const auto out = tracker.update({{10.0, 11.0, {}, 1.0},           // at a listed dead pixel
+                                     {200.0, 200.0 + (k % 2), {}, 1.0},  // dust: never moves
+                                     {300.0 + k, 100.0, {}, 1.0}});     // a real target
+    dead_kept += out[0].track_id >= 0;
+    dust_declared += out[1].declared;
+    if (k >= 20) mover_declared += out[2].declared;
+    if (k >= 25) {
+      EXPECT_EQ(out[1].track_id, -1) << "dust still tracked at frame " << k;
+    }
+  }
+  EXPECT_EQ(dead_kept, 0);
+  EXPECT_EQ(dust_declared, 0);
+  EXPECT_EQ(mover_declared, 40);
+}
+
+TEST(DetectTracker, DescriptorSimilaritySeparatesNeighbours) {
+  // Two targets side by side on parallel paths 4 px apart; their predicted positions are
+  // equally close to both detections after a jump, only the descriptors tell them apart.
+  TrackerParams p;
+  p.position_sigma = 10.0;
+  p.descriptor_weight = 4.0;
+  Tracker tracker(p);
+  const std::vector<double> da(19, 1.0), db(19, -1.0);
+  std::vector<TrackOutput> out;
+  for (int k = 0; k < 15; ++k) {
+    // Order swaps every frame so index order carries no information.
+    if (k % 2)
+      out = tracker.update({{100.0 + k, 100.0, da, 1.0}, {100.0 + k, 104.0, db, 1.0}});
+    else
+      out = tracker.update({{100.0 + k, 104.0, db, 1.0}, {100.0 + k, 100.0, da, 1.0}});
+  }
+  const int a_id = out[1].track_id, b_id = out[0].track_id;  // k = 14: even order
+  // Now both jump to the midline: only descriptors decide.
+  out = tracker.update({{115.0, 102.0, db, 1.0}, {115.0, 102.5, da, 1.0}});
+  EXPECT_EQ(out[0].track_id, b_id);
+  EXPECT_EQ(out[1].track_id, a_id);
+}
+
+TEST(DetectTracker, RejectsBadParameters) {
+  TrackerParams p;
+  p.gate_px = 0;
+  EXPECT_THROW(Tracker{p}, Error);
+  p = {};
+  p.min_track_length = 0;
+  EXPECT_THROW(Tracker{p}, Error);
+}
+
+}  // namespace
+}  // namespace daa
