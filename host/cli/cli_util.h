@@ -56,5 +56,9 @@ int cmd_fit(const std::vector<std::string>& argv);
 int cmd_flow(const std::vector<std::string>& argv);
 int cmd_synth(const std::vector<std::string>& argv);
 int cmd_demo(const std::vector<std::string>& argv);
+int cmd_detect(const std::vector<std::string>& argv);
+int cmd_eval(const std::vector<std::string>& argv);
+int cmd_train(const std::vector<std::string>& argv);
+int cmd_horizon(const std::vector<std::string>& argv);
 
 }  // namespace daa::cli

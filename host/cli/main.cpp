@@ -19,6 +19,10 @@ const char* kUsage =
     "  flow        K4 Horn-Schunck optical flow between two frames\n"
     "  synth       write a synthetic sky sequence with ground truth\n"
     "  demo        the K1 -> K2 -> K3 pipeline on a built-in synthetic 4096x3000 scene\n"
+    "  detect      the cascade or the optical-flow detector on a video, sequence or synth:\n"
+    "  eval        per-stage TP rate and FP/frame of detections against ground truth, ROC\n"
+    "  train       the stage 2 model (SVM + LUT) from labelled sequences (closed loop)\n"
+    "  horizon     the horizon mask of a frame\n"
     "\n"
     "Run 'daa COMMAND --help' for a command's options. --backend B picks a backend\n"
     "(reference, ..., auto); DAA_BACKEND sets the default.\n";
@@ -50,6 +54,10 @@ int main(int argc, char** argv) {
     if (command == "flow") return cmd_flow(args);
     if (command == "synth") return cmd_synth(args);
     if (command == "demo") return cmd_demo(args);
+    if (command == "detect") return cmd_detect(args);
+    if (command == "eval") return cmd_eval(args);
+    if (command == "train") return cmd_train(args);
+    if (command == "horizon") return cmd_horizon(args);
     std::cerr << "daa: unknown command '" << command << "' (see daa --help)\n";
     return 2;
   } catch (const HelpShown&) {
