@@ -1,0 +1,230 @@
+// daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl [--annotate OUT]
+// One JSON line per frame, written and flushed as each frame completes, so an error
+// mid-stream keeps every line already written.
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <unistd.h>
+
+#include "cli_util.h"
+#include "frame_source.h"
+
+namespace daa::cli {
+
+const char* kDetectorOptionsHelp =
+    "cascade options:\n"
+    "  --model M        stage 2 model (default: models/default.json; 'none': stage 2 keeps all)\n"
+    "  --threshold T    K2 threshold in f(I) units (0.02)     --max N  candidates per polarity (200)\n"
+    "  --w W            K1 half-window (2)                    --radius Q  K2 suppression radius (7)\n"
+    "  --p-min L        stage 2 keeps LLR >= L (0)            --min-track N  stage 3 track length (10)\n"
+    "  --dead-pixels F  JSON list of [x, y] known dead pixels\n"
+    "flow options:\n"
+    "  --residual R     residual motion threshold, px/frame (0.6)\n"
+    "  --downscale S    K4 on frames reduced by 1, 2 or 4 (1)  --iterations N  K4 sweeps (60)\n"
+    "  --alpha A        K4 smoothness (0.02)                  --persist N  frames of the last 5 (3)\n"
+    "  --below-horizon  also report (stage 1) objects below the horizon\n"
+    "both:\n"
+    "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n";
+
+void add_detector_options(std::map<std::string, bool>& spec) {
+  for (const char* o : {"model", "threshold", "max", "w", "radius", "p-min", "min-track", "dead-pixels", "residual",
+                        "downscale", "iterations", "alpha", "persist", "margin"})
+    spec[o] = true;
+  spec["no-horizon"] = false;
+  spec["below-horizon"] = false;
+}
+
+CascadeParams cascade_params(const Args& a) {
+  CascadeParams p;
+  p.select.threshold = a.number("threshold", p.select.threshold);
+  p.select.max_count = a.integer("max", p.select.max_count);
+  p.select.radius = a.integer("radius", p.select.radius);
+  p.morph.w = a.integer("w", p.morph.w);
+  p.p_min = a.number("p-min", p.p_min);
+  p.tracker.min_track_length = a.integer("min-track", p.tracker.min_track_length);
+  p.use_horizon = !a.has("no-horizon");
+  p.horizon.margin = a.integer("margin", 8);
+  if (a.has("dead-pixels")) {
+    const std::string f = a.str("dead-pixels", "");
+    std::ifstream in(f);
+    if (!in) throw Error(ErrorCategory::io, "cannot open --dead-pixels '" + f + "'");
+    try {
+      for (const auto& xy : nlohmann::json::parse(in)) p.dead_pixels.push_back({xy.at(0).get<int>(), xy.at(1).get<int>()});
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' is not a JSON list of [x, y]: " + e.what());
+    }
+  }
+  return p;
+}
+
+FlowDetectorParams flow_params(const Args& a) {
+  FlowDetectorParams p;
+  p.residual_px = a.number("residual", p.residual_px);
+  p.downscale = a.integer("downscale", p.downscale);
+  p.flow.iterations = a.integer("iterations", p.flow.iterations);
+  p.flow.alpha = a.number("alpha", p.flow.alpha);
+  p.persist_frames = a.integer("persist", p.persist_frames);
+  p.use_horizon = !a.has("no-horizon");
+  p.horizon.margin = a.integer("margin", 8);
+  p.below_horizon = a.has("below-horizon");
+  return p;
+}
+
+std::string default_model_path() {
+  if (const char* e = std::getenv("DAA_MODEL")) return e;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return "";
+  for (const auto& rel : {"../models/default.json", "../share/daa/models/default.json", "models/default.json"}) {
+    const auto p = exe.parent_path() / rel;
+    if (std::filesystem::exists(p)) return p.lexically_normal().string();
+  }
+  return "";
+}
+
+namespace {
+
+// Boxes, track trails and the horizon on a colour copy of the frame.
+class Annotator {
+ public:
+  explicit Annotator(std::string out) : out_(std::move(out)) {
+    const std::string ext = std::filesystem::path(out_).extension().string();
+    video_ = ext == ".avi" || ext == ".mp4" || ext == ".mkv";
+    if (!video_) std::filesystem::create_directories(out_);
+  }
+  void add(const HostImage& frame, const FrameDetections& f, const Horizon& horizon) {
+    cv::Mat g(frame.height(), frame.width(), frame.type() == PixelType::u16 ? CV_16U : CV_8U,
+              const_cast<void*>(frame.data()));
+    cv::Mat g8, img;
+    if (frame.type() == PixelType::u16) g.convertTo(g8, CV_8U, 1.0 / 257);
+    else g8 = g;
+    cv::cvtColor(g8, img, cv::COLOR_GRAY2BGR);
+    if (horizon.found)
+      cv::line(img, cv::Point(0, static_cast<int>(horizon.row(0))),
+               cv::Point(img.cols - 1, static_cast<int>(horizon.row(img.cols - 1))), cv::Scalar(255, 128, 0), 1);
+    for (const Detection& d : f.detections) {
+      if (d.stage >= 3 && d.track_id >= 0) trails_[d.track_id].push_back(cv::Point(int(d.x), int(d.y)));
+      const cv::Scalar colour = d.stage >= 3 ? cv::Scalar(0, 255, 0) : d.stage == 2 ? cv::Scalar(0, 200, 255) : cv::Scalar(0, 0, 200);
+      if (d.stage == 1 && d.kind != DetectionKind::motion) continue;  // stage 1 clutter would hide the picture
+      const int grow = d.stage >= 3 ? 4 : 1;
+      cv::rectangle(img, cv::Rect(int(d.box.x) - grow, int(d.box.y) - grow, int(d.box.w) + 2 * grow, int(d.box.h) + 2 * grow),
+                    colour, d.stage >= 3 ? 2 : 1);
+      if (d.stage >= 3)
+        cv::putText(img, std::to_string(d.track_id), cv::Point(int(d.box.x + d.box.w) + 6, int(d.box.y)),
+                    cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1);
+    }
+    for (auto& [id, trail] : trails_) {
+      if (trail.size() > 200) trail.erase(trail.begin(), trail.begin() + 100);
+      for (std::size_t i = 1; i < trail.size(); ++i) cv::line(img, trail[i - 1], trail[i], cv::Scalar(0, 255, 0), 1);
+    }
+    if (video_) {
+      if (!writer_.isOpened()) {
+        const int fourcc = out_.size() > 4 && out_.substr(out_.size() - 4) == ".avi" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+                                                                                      : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+        writer_.open(out_, fourcc, 30.0, img.size(), true);
+        if (!writer_.isOpened()) throw Error(ErrorCategory::io, "cannot write annotated video '" + out_ + "'");
+      }
+      writer_.write(img);
+    } else {
+      char name[32];
+      std::snprintf(name, sizeof name, "/frame_%05d.png", f.frame);
+      if (!cv::imwrite(out_ + name, img)) throw Error(ErrorCategory::io, "cannot write '" + out_ + name + "'");
+    }
+  }
+
+ private:
+  std::string out_;
+  bool video_ = false;
+  cv::VideoWriter writer_;
+  std::map<int, std::vector<cv::Point>> trails_;
+};
+
+}  // namespace
+
+int cmd_detect(const std::vector<std::string>& argv) {
+  std::map<std::string, bool> spec = {{"backend", true}, {"method", true}, {"output", true}, {"annotate", true},
+                                      {"frames", true},  {"write-truth", true}, {"quiet", false}};
+  add_detector_options(spec);
+  Args args(expand_short_output(argv), spec,
+            std::string("usage: daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl\n"
+                        "                  [--annotate OUT] [--frames N] [--write-truth T.json] [options]\n\n"
+                        "Runs a detector frame by frame and writes one JSON line per frame: each detection\n"
+                        "with centre, box, score, polarity, track id, track length and the stage that kept\n"
+                        "it (1, 2 or 3). INPUT is a video file, an image sequence (frame_%04d.png or\n"
+                        "'dir/*.png') or a generated scene:\n") +
+                kSynthSpecHelp +
+                "--annotate OUT writes OUT as a video (.avi, .mp4) or a folder of PNGs with boxes (green:\n"
+                "stage 3, orange: stage 2) and track trails. --write-truth writes a synth: scene's truth.\n\n" +
+                kDetectorOptionsHelp);
+  args.expect_positional(1, "one INPUT");
+  if (!args.has("output")) throw UsageError("-o detections.jsonl is required");
+  const std::string method = args.str("method", "cascade");
+  if (method != "cascade" && method != "flow") throw UsageError("--method = '" + method + "' is not one of cascade, flow");
+  const std::string input = args.positional()[0], output = args.str("output", "");
+  const int max_frames = args.integer("frames", 0);
+  if (max_frames < 0) throw UsageError("--frames must be >= 0");
+
+  Context ctx = open_context(args);
+  auto source = FrameSource::open(input);
+  if (args.has("write-truth")) {
+    if (!source->scene()) throw UsageError("--write-truth needs a synth: INPUT");
+    write_truth_json(args.str("write-truth", ""), *source->scene());
+  }
+  std::unique_ptr<CascadeDetector> cascade;
+  std::unique_ptr<FlowDetector> flow;
+  if (method == "cascade") {
+    std::string model_path = args.str("model", default_model_path());
+    CascadeModel model;
+    if (model_path.empty())
+      throw Error(ErrorCategory::io, "no default model found (models/default.json); pass --model M or --model none");
+    if (model_path != "none") model = CascadeModel::load(model_path);
+    cascade = std::make_unique<CascadeDetector>(ctx, std::move(model), cascade_params(args));
+  } else {
+    flow = std::make_unique<FlowDetector>(ctx, flow_params(args));
+  }
+  std::ofstream out(output, std::ios::trunc);
+  if (!out) throw Error(ErrorCategory::io, "cannot write '" + output + "'");
+  std::unique_ptr<Annotator> annotate;
+  if (args.has("annotate")) annotate = std::make_unique<Annotator>(args.str("annotate", ""));
+
+  const bool quiet = args.has("quiet");
+  const auto t0 = std::chrono::steady_clock::now();
+  HostImage frame;
+  int n = 0;
+  long stage3 = 0;
+  const int total = max_frames ? (source->frame_count() ? std::min(max_frames, source->frame_count()) : max_frames)
+                               : source->frame_count();
+  while ((max_frames == 0 || n < max_frames) && source->next(frame)) {
+    FrameDetections f;
+    try {
+      f = cascade ? cascade->process(frame) : flow->process(frame);
+    } catch (const Error& e) {
+      throw Error(e.category(), "'" + input + "': " + e.what());
+    }
+    out << detections_json_line(f) << '\n';
+    out.flush();
+    if (!out) throw Error(ErrorCategory::io, "writing '" + output + "' failed at frame " + std::to_string(f.frame));
+    for (const auto& d : f.detections) stage3 += d.stage >= 3;
+    if (annotate) annotate->add(frame, f, cascade ? cascade->horizon() : flow->horizon());
+    ++n;
+    if (!quiet && (n % 25 == 0 || n == total)) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::cerr << "daa detect: frame " << n << (total ? "/" + std::to_string(total) : std::string()) << ", "
+                << (s > 0 ? n / s : 0.0) << " fps, " << stage3 << " stage 3 detections\n";
+    }
+  }
+  if (n == 0) throw Error(ErrorCategory::io, "'" + input + "' holds no frame");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "daa detect: " << method << " on " << ctx.backend_name() << ", " << n << " frames of " << frame.width()
+            << "x" << frame.height() << " in " << s << " s (" << n / s << " fps), " << stage3
+            << " stage 3 detections -> " << output << "\n";
+  return 0;
+}
+
+}  // namespace daa::cli

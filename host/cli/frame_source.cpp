@@ -1,0 +1,242 @@
+#include "frame_source.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <cstdio>
+#include <filesystem>
+#include <glob.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <random>
+#include <sstream>
+
+#include "cli_util.h"
+
+namespace daa::cli {
+
+const char* kSynthSpecHelp =
+    "  synth:KEY=VALUE,...  a generated sky sequence with ground truth. Keys (defaults):\n"
+    "    frames (30), seed (1), width (640), height (480), type (u8|u16), targets (4),\n"
+    "    sbr (random, or every target at this SBR), sigma (1.5), polarity (mixed|dark|bright),\n"
+    "    horizon (0.8), tilt (0), clouds (0.5), noise (0.004), dead (8), dx, dy, rot (camera\n"
+    "    motion per frame: px, px, rad; 0)\n";
+
+namespace {
+
+HostImage to_grey(const cv::Mat& m) {
+  cv::Mat g;
+  if (m.channels() == 3)
+    cv::cvtColor(m, g, cv::COLOR_BGR2GRAY);
+  else if (m.channels() == 4)
+    cv::cvtColor(m, g, cv::COLOR_BGRA2GRAY);
+  else
+    g = m;
+  if (g.depth() != CV_8U && g.depth() != CV_16U) g.convertTo(g, CV_8U);
+  HostImage h(g.depth() == CV_16U ? PixelType::u16 : PixelType::u8, g.cols, g.rows);
+  const std::size_t row = static_cast<std::size_t>(g.cols) * g.elemSize();
+  for (int y = 0; y < g.rows; ++y) std::memcpy(static_cast<unsigned char*>(h.data()) + y * row, g.ptr(y), row);
+  return h;
+}
+
+class VideoSource : public FrameSource {
+ public:
+  explicit VideoSource(const std::string& path) {
+    name_ = path;
+    if (!std::filesystem::exists(path)) throw Error(ErrorCategory::io, "cannot open video '" + path + "': no such file");
+    cap_.open(path);
+    if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
+    const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
+    count_ = n > 0 && n < 1e9 ? static_cast<int>(n) : 0;
+  }
+  bool next(HostImage& frame) override {
+    cv::Mat m;
+    if (!cap_.read(m) || m.empty()) {
+      if (count_ > 0 && pos_ < count_)
+        throw Error(ErrorCategory::io, "video '" + name_ + "' ended early: frame " + std::to_string(pos_) +
+                                           " cannot be read, the file announces " + std::to_string(count_) + " frames");
+      return false;
+    }
+    frame = to_grey(m);
+    ++pos_;
+    return true;
+  }
+  int frame_count() const override { return count_; }
+  int position() const override { return pos_; }
+
+ private:
+  cv::VideoCapture cap_;
+  int count_ = 0, pos_ = 0;
+};
+
+class SequenceSource : public FrameSource {
+ public:
+  SequenceSource(const std::string& pattern, std::vector<std::string> files) : files_(std::move(files)) {
+    name_ = pattern;
+    if (files_.empty()) throw Error(ErrorCategory::io, "image sequence '" + pattern + "' matches no file");
+  }
+  bool next(HostImage& frame) override {
+    if (pos_ >= static_cast<int>(files_.size())) return false;
+    try {
+      frame = read_image(files_[pos_]);
+    } catch (const Error& e) {
+      throw Error(e.category(), "image sequence '" + name_ + "' frame " + std::to_string(pos_) + ": " + e.what());
+    }
+    ++pos_;
+    return true;
+  }
+  int frame_count() const override { return static_cast<int>(files_.size()); }
+  int position() const override { return pos_; }
+
+ private:
+  std::vector<std::string> files_;
+  int pos_ = 0;
+};
+
+class SynthSource : public FrameSource {
+ public:
+  explicit SynthSource(const std::string& spec) : scene_(synthesize(parse_synth_spec(spec))) { name_ = spec; }
+  bool next(HostImage& frame) override {
+    if (pos_ >= static_cast<int>(scene_.frames.size())) return false;
+    frame = scene_.frames[pos_++];
+    return true;
+  }
+  int frame_count() const override { return static_cast<int>(scene_.frames.size()); }
+  int position() const override { return pos_; }
+  const SynthScene* scene() const override { return &scene_; }
+
+ private:
+  SynthScene scene_;
+  int pos_ = 0;
+};
+
+std::vector<std::string> printf_files(const std::string& pattern) {
+  std::vector<std::string> files;
+  auto name = [&](int i) {
+    char buf[4096];
+    std::snprintf(buf, sizeof buf, pattern.c_str(), i);
+    return std::string(buf);
+  };
+  int start = -1;
+  for (int i = 0; i < 10000 && start < 0; ++i)
+    if (std::filesystem::exists(name(i))) start = i;
+  if (start < 0) return files;
+  for (int i = start; std::filesystem::exists(name(i)); ++i) files.push_back(name(i));
+  return files;
+}
+
+std::vector<std::string> glob_files(const std::string& pattern) {
+  std::vector<std::string> files;
+  glob_t g{};
+  if (::glob(pattern.c_str(), 0, nullptr, &g) == 0)
+    for (std::size_t i = 0; i < g.gl_pathc; ++i) files.emplace_back(g.gl_pathv[i]);
+  ::globfree(&g);
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSource> FrameSource::open(const std::string& input) {
+  if (input.rfind("synth:", 0) == 0) return std::make_unique<SynthSource>(input);
+  if (input.find('%') != std::string::npos) return std::make_unique<SequenceSource>(input, printf_files(input));
+  if (input.find_first_of("*?[") != std::string::npos) return std::make_unique<SequenceSource>(input, glob_files(input));
+  const std::string ext = std::filesystem::path(input).extension().string();
+  for (const char* e : {".png", ".tif", ".tiff", ".pgm", ".ppm", ".jpg", ".jpeg"})
+    if (ext == e) return std::make_unique<SequenceSource>(input, std::vector<std::string>{input});
+  return std::make_unique<VideoSource>(input);
+}
+
+SynthConfig parse_synth_spec(const std::string& spec) {
+  SynthConfig c;
+  c.width = 640;
+  c.height = 480;
+  c.frames = 30;
+  c.targets = 4;
+  double sbr = 0, sigma = 1.5;
+  std::string polarity = "mixed";
+  std::stringstream ss(spec.substr(6));
+  std::string item;
+  auto bad = [&](const std::string& why) { throw Error(ErrorCategory::invalid_argument, "input '" + spec + "': " + why); };
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    if (eq == std::string::npos) bad("'" + item + "' is not KEY=VALUE");
+    const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
+    auto num = [&]() { return parse_double("synth " + k, v); };
+    auto integer = [&]() { return parse_int("synth " + k, v); };
+    if (k == "frames") c.frames = integer();
+    else if (k == "seed") c.seed = static_cast<std::uint64_t>(std::stoull(v));
+    else if (k == "width") c.width = integer();
+    else if (k == "height") c.height = integer();
+    else if (k == "type") c.type = v == "u16" ? PixelType::u16 : v == "u8" ? PixelType::u8 : (bad("type must be u8 or u16"), PixelType::u8);
+    else if (k == "targets") c.targets = integer();
+    else if (k == "sbr") sbr = num();
+    else if (k == "sigma") sigma = num();
+    else if (k == "polarity") polarity = v;
+    else if (k == "horizon") c.horizon = num();
+    else if (k == "tilt") c.horizon_tilt = num();
+    else if (k == "clouds") c.clouds = num();
+    else if (k == "noise") c.noise = num();
+    else if (k == "dead") c.dead_pixels = integer();
+    else if (k == "dx") c.camera_dx = num();
+    else if (k == "dy") c.camera_dy = num();
+    else if (k == "rot") c.camera_rotation = num();
+    else bad("unknown key '" + k + "'");
+  }
+  if (polarity != "mixed" && polarity != "dark" && polarity != "bright") bad("polarity must be mixed, dark or bright");
+  if (sbr > 0 || polarity != "mixed" || sigma != 1.5) {
+    // Explicit targets: in the sky, moving 0.5-3 px per frame, staying inside the sky box.
+    if (c.targets < 0 || c.targets > 1000) bad("targets must be in [0, 1000]");
+    std::mt19937_64 rng(c.seed * 7919 + 17);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double top = 0.08 * c.height, bottom = std::min(c.horizon, 1.0) * c.height - 0.1 * c.height;
+    const double left = 0.06 * c.width, right = 0.94 * c.width;
+    if (bottom <= top + 10) bad("no room for targets above the horizon");
+    for (int i = 0; i < c.targets; ++i) {
+      SynthTarget t;
+      t.polarity = polarity == "dark" ? Polarity::dark : polarity == "bright" ? Polarity::bright
+                                                                                : (i % 2 ? Polarity::bright : Polarity::dark);
+      t.sigma = sigma;
+      t.sbr = sbr > 0 ? sbr : 1.15 + 0.5 * u(rng);
+      for (int tries = 0; tries < 100; ++tries) {
+        const double speed = 0.5 + 2.5 * u(rng), heading = 2 * M_PI * u(rng);
+        t.vx = speed * std::cos(heading);
+        t.vy = speed * std::sin(heading);
+        t.x = left + (right - left) * u(rng);
+        t.y = top + (bottom - top) * u(rng);
+        const double ex = t.x + t.vx * (c.frames - 1), ey = t.y + t.vy * (c.frames - 1);
+        if (ex > left && ex < right && ey > top && ey < bottom) break;
+        if (tries == 99) t.vx = t.vy = 0.0;
+      }
+      c.target_list.push_back(t);
+    }
+  }
+  return c;
+}
+
+GroundTruth truth_of(const SynthScene& scene) {
+  GroundTruth g;
+  g.frames = scene.config.frames;
+  g.width = scene.config.width;
+  g.height = scene.config.height;
+  for (const SynthTruth& t : scene.truth) {
+    if (!t.visible) continue;
+    TruthEntry e;
+    e.frame = t.frame;
+    e.id = t.id;
+    e.x = t.x;
+    e.y = t.y;
+    e.sbr = t.sbr;
+    g.truth.push_back(e);
+  }
+  return g;
+}
+
+std::vector<std::string> expand_short_output(const std::vector<std::string>& argv) {
+  std::vector<std::string> r;
+  for (const auto& a : argv) r.push_back(a == "-o" ? "--output" : a);
+  return r;
+}
+
+}  // namespace daa::cli
