@@ -250,7 +250,11 @@ struct FlowDetectorParams {
   FlowParams flow{0.02, 60};
   int downscale = 1;           ///< run K4 on frames reduced by this factor (1, 2, 4)
   double ransac_px = 0.5;      ///< RANSAC reprojection threshold of the background fit
-  bool homography = false;     ///< false: affine background motion; true: homography
+  /// Background motion model: a similarity (shift, roll, zoom: what a camera in flight
+  /// mostly does, and it extrapolates well into textureless sky), a full affine, or a
+  /// homography (strong perspective).
+  enum class Motion : std::uint8_t { similarity, affine, homography };
+  Motion motion = Motion::similarity;
   int grid = 16;               ///< background fit samples one flow vector per grid cell
   double residual_px = 0.6;    ///< residual motion magnitude threshold, pixels per frame
   int open_px = 1;             ///< morphological opening radius (0: none)
@@ -274,7 +278,8 @@ class FlowDetector {
   ~FlowDetector();
   FlowDetector(FlowDetector&&) noexcept;
   FrameDetections process(ConstImageView frame);
-  /// The last background motion fit (2x3 affine or 3x3 homography, row-major), frame k -> k+1.
+  /// The last background motion fit, frame k-1 -> k, row-major: 2x3 (similarity, affine) or
+  /// 3x3 (homography).
   std::vector<double> last_background_motion() const;
   const Horizon& horizon() const;
 

@@ -81,7 +81,7 @@ std::vector<double> FlowDetector::last_background_motion() const {
   const double s = impl_->params.downscale, o = (s - 1) / 2;
   const cv::Mat S = (cv::Mat_<double>(3, 3) << 1 / s, 0, -o / s, 0, 1 / s, -o / s, 0, 0, 1);
   const cv::Mat A = S.inv() * impl_->last * S;
-  const int rows = impl_->params.homography ? 3 : 2;
+  const int rows = (impl_->params.motion == FlowDetectorParams::Motion::homography) ? 3 : 2;
   std::vector<double> r;
   for (int i = 0; i < rows; ++i)
     for (int j = 0; j < 3; ++j) r.push_back(A.at<double>(i, j) / (rows == 3 ? A.at<double>(2, 2) : 1.0));
@@ -131,8 +131,8 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   cv::Mat u, v, valid, A = s.predict.clone(), C;
   for (int pass = 0; pass < 3; ++pass) {
     cv::Mat warped, ones(H, W, CV_8U, cv::Scalar(255));
-    const cv::Mat M = p.homography ? A : A.rowRange(0, 2);
-    if (p.homography) {
+    const cv::Mat M = (p.motion == FlowDetectorParams::Motion::homography) ? A : A.rowRange(0, 2);
+    if ((p.motion == FlowDetectorParams::Motion::homography)) {
       cv::warpPerspective(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
       cv::warpPerspective(ones, valid, M, cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     } else {
@@ -167,11 +167,13 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
       }
     C = cv::Mat::eye(3, 3, CV_64F);
     if (src.size() >= 8) {
-      if (p.homography) {
+      if ((p.motion == FlowDetectorParams::Motion::homography)) {
         cv::Mat h = cv::findHomography(src, dst, cv::RANSAC, p.ransac_px / scale);
         if (!h.empty()) C = h;
       } else {
-        cv::Mat a = cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
+        cv::Mat a = p.motion == FlowDetectorParams::Motion::similarity
+                        ? cv::estimateAffinePartial2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10)
+                        : cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
         if (!a.empty()) a.copyTo(C.rowRange(0, 2));
       }
     }
@@ -179,7 +181,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     // Large correction: the prediction was off by more than K4 measures well; run again.
     const double shift = std::hypot(C.at<double>(0, 2) + (C.at<double>(0, 0) - 1) * W / 2 + C.at<double>(0, 1) * H / 2,
                                     C.at<double>(1, 2) + C.at<double>(1, 0) * W / 2 + (C.at<double>(1, 1) - 1) * H / 2);
-    if (shift < 0.5 || pass == 2) break;
+    if (shift < 0.15 || pass == 2) break;
   }
   s.last = A;
   s.predict = A;
@@ -190,7 +192,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       double bx, by;
-      const double w = p.homography ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2) : 1.0;
+      const double w = (p.motion == FlowDetectorParams::Motion::homography) ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2) : 1.0;
       bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
       by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
       const float r = static_cast<float>(std::hypot(u.at<float>(y, x) - bx, v.at<float>(y, x) - by) * scale);
