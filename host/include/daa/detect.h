@@ -94,11 +94,16 @@ std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int
 struct TrackerParams {
   double gate_px = 25.0;        ///< search radius around a target's predicted position
   double position_sigma = 3.0;  ///< position error of a pairing (Gaussian), pixels
+  /// A pairing further than this many sigmas from the prediction costs more than missing
+  /// the target for a frame: the target coasts instead of following clutter.
+  double miss_sigmas = 3.0;
   double descriptor_weight = 1.0;  ///< weight of descriptor similarity in the pairing LLR
   int min_track_length = 10;    ///< frames seen before a target is declared (paper: 10)
   int max_missed = 5;  ///< frames a target may go unseen before it is dropped (shorter than 3: none)
-  /// Stationary removal: a track that moved less than this many pixels over at least
-  /// `stationary_frames` frames is a dead pixel or dust and is suppressed.
+  /// Stationary removal: a track whose last `stationary_frames` sightings lie within this
+  /// many pixels of its latest one is a dead pixel or dust; the site is suppressed from then
+  /// on. A track is "moving" (and may be declared) when it moved more than this over its
+  /// last 5 sightings (or since birth, while younger).
   double stationary_px = 1.0;
   int stationary_frames = 20;
   double dead_pixel_radius = 2.0;  ///< detections this close to a listed dead pixel are dropped
@@ -109,6 +114,10 @@ struct TrackInput {
   double x = 0, y = 0;
   std::vector<double> descriptor;  ///< standardised descriptor (may be empty)
   double llr = 0;                  ///< stage 2 evidence
+  /// False: stage 2 rejected it. Such a detection never starts a track, but may continue an
+  /// established one (>= 3 frames): targets intermittently below the stage 2 threshold stay
+  /// tracked (Dey et al. 2011, section 6).
+  bool primary = true;
 };
 
 /// What it says about it.

@@ -112,9 +112,10 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     } else {
       d.stage = 2;  // no model: stage 2 keeps everything
     }
-    if (d.stage == 2) {
-      d.score = d.llr;
+    if (d.stage == 2) d.score = d.llr;
+    {
       TrackInput in;
+      in.primary = d.stage == 2;
       in.x = d.x;
       in.y = d.y;
       in.llr = d.llr;

@@ -1,6 +1,6 @@
 // Evaluation of detections against ground truth, per stage, as in Dey et al. 2011 section 6:
 // stage 1 swept on the K2 response, stage 2 on the LUT log-likelihood ratio, stage 3 on the
-// minimum track length; a truth entry is found when a detection of the stage lies on it, and
+// minimum track length (over the detections on moving tracks); a truth entry is found when a detection of the stage lies on it, and
 // every detection that lies on no truth entry is a false positive.
 #include <algorithm>
 #include <cmath>
@@ -223,7 +223,7 @@ EvalResult evaluate(const std::vector<FrameDetections>& dets, const GroundTruth&
     for (const auto& d : f.detections) {
       responses.push_back(d.response);
       llrs.push_back(d.llr);
-      has_llr = has_llr || d.llr != 0.0 || d.stage == 2;
+      has_llr = has_llr || d.llr != 0.0;  // all zero: no stage 2 model ran
       max_len = std::max(max_len, d.track_length);
     }
   bool any_stage2 = false, any_stage3_capable = false;
@@ -240,7 +240,7 @@ EvalResult evaluate(const std::vector<FrameDetections>& dets, const GroundTruth&
   if (any_stage3_capable)
     for (int L = 1; L <= std::min(max_len, 60); ++L)
       r.roc[2].push_back(operating_point(frames, total, L, [L](const Detection& d) {
-        return d.stage >= 2 && d.track_id >= 0 && d.moving && d.track_length >= L;
+        return d.track_id >= 0 && d.moving && d.track_length >= L;
       }));
   for (int k = 0; k < 3; ++k)
     r.at_default[k] = operating_point(frames, total, k + 1, [k](const Detection& d) { return d.stage >= k + 1; });

@@ -22,6 +22,7 @@ void check_params(const TrackerParams& p) {
   };
   if (!(p.gate_px > 0)) bad("gate_px", p.gate_px, "> 0");
   if (!(p.position_sigma > 0)) bad("position_sigma", p.position_sigma, "> 0");
+  if (!(p.miss_sigmas > 0)) bad("miss_sigmas", p.miss_sigmas, "> 0");
   if (!(p.descriptor_weight >= 0)) bad("descriptor_weight", p.descriptor_weight, ">= 0");
   if (p.min_track_length < 1) bad("min_track_length", p.min_track_length, ">= 1");
   if (p.max_missed < 0) bad("max_missed", p.max_missed, ">= 0");
@@ -53,13 +54,13 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
   drop_dead(dropped, dets);
 
   // Pairing costs: -log likelihood of (position error, descriptor distance); +inf outside
-  // the gate. Each target also has its own "missed" column costing what a pairing at the
-  // gate's edge costs, so a target takes another's detection only when that is cheaper
-  // overall than going unseen.
+  // the gate. Each target also has its own "missed" column costing what a pairing
+  // miss_sigmas from the prediction costs, so a target takes a far detection (or another's)
+  // only when that is cheaper overall than going unseen for a frame.
   const double inf = std::numeric_limits<double>::infinity();
   const int rows = static_cast<int>(live_.size()), cols = static_cast<int>(dets.size());
   const int wide = cols + rows;
-  const double miss_cost = 0.5 * (params_.gate_px / params_.position_sigma) * (params_.gate_px / params_.position_sigma);
+  const double miss_cost = 0.5 * params_.miss_sigmas * params_.miss_sigmas;
   std::vector<double> cost(static_cast<std::size_t>(rows) * wide, inf);
   for (int t = 0; t < rows; ++t) {
     const State& s = live_[t];
@@ -68,17 +69,18 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
     // The gate widens while an established target coasts (its prediction gets less sure).
     const double gate = params_.gate_px * (s.length >= 3 ? 1.0 + 0.25 * s.missed : 1.0);
     for (int j = 0; j < cols; ++j) {
-      if (dropped[j]) continue;
+      if (dropped[j] || (!dets[j].primary && s.length < 3)) continue;
       const double dx = dets[j].x - px, dy = dets[j].y - py;
       const double d2 = dx * dx + dy * dy;
       if (d2 > gate * gate) continue;
-      double c = std::min(d2 / (2 * params_.position_sigma * params_.position_sigma), miss_cost);
+      double c = d2 / (2 * params_.position_sigma * params_.position_sigma);
       if (params_.descriptor_weight > 0 && !s.descriptor.empty() && s.descriptor.size() == dets[j].descriptor.size()) {
         double e = 0;
         for (std::size_t k = 0; k < s.descriptor.size(); ++k)
           e += (s.descriptor[k] - dets[j].descriptor[k]) * (s.descriptor[k] - dets[j].descriptor[k]);
         c += params_.descriptor_weight * 0.5 * e / static_cast<double>(s.descriptor.size());
       }
+      if (!dets[j].primary) c += 1.0;  // prefer a detection stage 2 kept
       cost[static_cast<std::size_t>(t) * wide + j] = c;
     }
   }
@@ -108,10 +110,20 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
       if (s.descriptor.size() == d.descriptor.size())
         for (std::size_t k = 0; k < d.descriptor.size(); ++k) s.descriptor[k] = 0.8 * s.descriptor[k] + 0.2 * d.descriptor[k];
       s.trail.push_back({d.x, d.y});
-      s.max_excursion = std::max(s.max_excursion, std::hypot(d.x - s.x0, d.y - s.y0));
-      if (!s.stationary && s.length >= params_.stationary_frames && s.max_excursion <= params_.stationary_px) {
+      // Motion over the recent past, not since birth: a target's track that latches onto a
+      // dead pixel it passes must stop counting as moving.
+      const std::size_t window = static_cast<std::size_t>(params_.stationary_frames);
+      double recent = 0;
+      for (std::size_t i = s.trail.size() > window ? s.trail.size() - window : 0; i < s.trail.size(); ++i)
+        recent = std::max(recent, std::hypot(d.x - s.trail[i][0], d.y - s.trail[i][1]));
+      // "Moving": over the last 5 sightings (a 0.5 px/frame target covers 2.5 px).
+      double recent5 = 0;
+      for (std::size_t i = s.trail.size() > 5 ? s.trail.size() - 5 : 0; i < s.trail.size(); ++i)
+        recent5 = std::max(recent5, std::hypot(d.x - s.trail[i][0], d.y - s.trail[i][1]));
+      s.max_excursion = s.trail.size() >= 5 ? recent5 : std::max(s.max_excursion, std::hypot(d.x - s.x0, d.y - s.y0));
+      if (!s.stationary && s.trail.size() >= window && recent <= params_.stationary_px) {
         s.stationary = true;
-        stationary_sites_.push_back({s.x0, s.y0, std::max(2.0, 2 * params_.stationary_px)});
+        stationary_sites_.push_back({d.x, d.y, std::max(2.0, 2 * params_.stationary_px)});
       }
       TrackOutput& o = out[j];
       o.track_id = s.id;
@@ -125,11 +137,12 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
       if (s.missed > (s.length >= 3 ? params_.max_missed : 0)) continue;
     }
     if (s.stationary) continue;  // removed from further consideration (its site is remembered)
-    if (s.trail.size() > 64) s.trail.erase(s.trail.begin(), s.trail.begin() + 32);
+    const std::size_t keep = std::max<std::size_t>(64, 2 * params_.stationary_frames);
+    if (s.trail.size() > keep) s.trail.erase(s.trail.begin(), s.trail.begin() + (s.trail.size() - keep / 2));
     next.push_back(std::move(s));
   }
   for (int j = 0; j < cols; ++j) {
-    if (used[j] || dropped[j]) continue;
+    if (used[j] || dropped[j] || !dets[j].primary) continue;
     State s;
     s.id = next_id_++;
     s.x = s.x0 = dets[j].x;

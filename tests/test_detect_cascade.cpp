@@ -1,0 +1,168 @@
+// The cascade end to end on short synthetic sequences: a model trained closed-loop on one
+// scene (positives: stage 1 candidates on targets; negatives: stage 1's false positives)
+// detects the planted targets of another scene at stage 3, with a bounded false-positive
+// count, and stage 2 removes most of stage 1's false positives (dead pixels among them).
+#include <cmath>
+#include <iostream>
+
+#include "daa/detect.h"
+#include "daa/synth.h"
+#include "tests/harness.h"
+
+namespace daa {
+namespace {
+
+constexpr int kW = 480, kH = 360;
+
+SynthConfig scene_config(std::uint64_t seed, int frames) {
+  SynthConfig c;
+  c.width = kW;
+  c.height = kH;
+  c.frames = frames;
+  c.seed = seed;
+  c.targets = 6;
+  c.dead_pixels = 12;
+  return c;
+}
+
+bool near_truth(const Detection& d, const std::vector<SynthTruth>& truth, int frame, double r) {
+  for (const SynthTruth& t : truth)
+    if (t.frame == frame && std::hypot(d.x - t.x, d.y - t.y) <= r) return true;
+  return false;
+}
+
+CascadeModel train_model(Context& ctx, std::uint64_t seed) {
+  SynthConfig tc = scene_config(seed, 30);
+  tc.targets = 12;  // enough positives for the SVM's cross-validation
+  const SynthScene train = synthesize(tc);
+  CascadeParams p;
+  p.select.threshold = 0.01;
+  CascadeDetector stage1(ctx, CascadeModel{}, p);
+  std::vector<std::array<double, kDescriptorSize>> d;
+  std::vector<bool> y;
+  for (int k = 0; k < train.config.frames; ++k) {
+    const FrameDetections f = stage1.process(train.frames[k]);
+    int negatives = 0;
+    for (std::size_t i = 0; i < f.detections.size(); ++i) {
+      const bool on = near_truth(f.detections[i], train.truth, k, 3.0);
+      if (!on && negatives++ >= 40) continue;
+      d.push_back(stage1.last_stage1().fits[i].descriptor);
+      y.push_back(on);
+    }
+  }
+  return CascadeModel::train(d, y, seed);
+}
+
+// Four compact targets (two dark, two bright) at SBR 1.3 crossing the sky, light clouds,
+// dead pixels.
+SynthScene test_scene(std::uint64_t seed) {
+  SynthConfig c = scene_config(seed + 1, 30);
+  // Light cloud: K2 suppresses a target within 7 px of a stronger cloud feature for as long as
+  // they overlap, which a 30-frame, 4-target test cannot average out (the evaluation in
+  // bench/results/detectors covers dense cloud over long sequences).
+  c.clouds = 0.25;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 4; ++i) {
+    SynthTarget t;
+    t.polarity = i % 2 ? Polarity::bright : Polarity::dark;
+    t.sigma = 1.2;
+    t.sbr = 1.3;
+    t.x = 60 + 90 * i + 20 * u(rng);
+    t.y = 50 + 120 * u(rng);
+    t.vx = (u(rng) < 0.5 ? -1 : 1) * (0.8 + u(rng));
+    t.vy = 0.6 * (u(rng) - 0.5);
+    c.target_list.push_back(t);
+  }
+  return synthesize(c);
+}
+
+struct Counts {
+  long found3 = 0, found2 = 0, expected = 0, expected_all = 0, fp1 = 0, fp2 = 0, fp3 = 0;
+};
+
+Counts run(Context& ctx, CascadeModel model, const SynthScene& scene) {
+  CascadeDetector det(ctx, std::move(model));
+  Counts n;
+  for (int k = 0; k < scene.config.frames; ++k) {
+    const FrameDetections f = det.process(scene.frames[k]);
+    EXPECT_EQ(f.frame, k);
+    for (const Detection& d : f.detections) {
+      const bool on = near_truth(d, scene.truth, k, 4.0);
+      n.fp1 += !on;
+      n.fp2 += !on && d.stage >= 2;
+      n.fp3 += !on && d.stage >= 3;
+    }
+    for (const SynthTruth& t : scene.truth) {
+      if (t.frame != k || !t.visible) continue;
+      // Within K2's suppression radius (7) of a stuck pixel, the target is masked by it: not a
+      // detector failure, so those sightings are not counted.
+      bool masked = false;
+      for (const Point& p : scene.dead_pixels) masked = masked || std::hypot(p.x - t.x, p.y - t.y) < 9;
+      if (masked) continue;
+      bool hit2 = false, hit3 = false;
+      for (const Detection& d : f.detections) {
+        const bool on = std::hypot(d.x - t.x, d.y - t.y) <= 4.0;
+        hit2 = hit2 || (on && d.stage >= 2);
+        hit3 = hit3 || (on && d.stage >= 3);
+      }
+      ++n.expected_all;
+      n.found2 += hit2;
+      if (k < 15) continue;  // stage 3 declares a target after 10 frames (+ a few gaps)
+      ++n.expected;
+      n.found3 += hit3;
+    }
+  }
+  return n;
+}
+
+std::string model_path() {
+  // The tests know the shared data folder, <source>/../shared/data; the model is <source>/models.
+  std::string s = DAA_SHARED_DATA;
+  const std::string tail = "/../shared/data";
+  return s.substr(0, s.size() - tail.size()) + "/models/default.json";
+}
+
+TEST(DetectCascade, EndToEndWithTheDefaultModel) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed));
+  DAA_OPEN_OR_SKIP(ctx, "reference");
+  const Counts n = run(ctx, CascadeModel::load(model_path()), test_scene(seed));
+  ASSERT_GT(n.expected, 0);
+  // 90 %: with 4 targets, one track that starts a few frames late (stage 2 rejected its first
+  // sightings) costs 5 of the 60 sightings; a target may also lack a detection in a frame.
+  EXPECT_GE(n.found3, 0.90 * n.expected) << n.found3 << " of " << n.expected << " target sightings at stage 3";
+  EXPECT_LE(n.fp3, 10) << "stage 3 false positives over 30 frames";
+  EXPECT_GT(n.fp1, 0) << "the scene should give stage 1 something to reject (dead pixels)";
+  EXPECT_LT(n.fp2 * 2, n.fp1) << "stage 1 FP " << n.fp1 << ", stage 2 FP " << n.fp2;
+}
+
+TEST(DetectCascade, ClosedLoopTrainingRejectsStage1FalsePositives) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed));
+  DAA_OPEN_OR_SKIP(ctx, "reference");
+  // A small model (one 30-frame scene): it must already remove most of stage 1's false
+  // positives while keeping most target sightings.
+  const Counts n = run(ctx, train_model(ctx, seed), test_scene(seed));
+  EXPECT_GT(n.fp1, 0);
+  EXPECT_LT(n.fp2 * 2, n.fp1) << "stage 1 FP " << n.fp1 << ", stage 2 FP " << n.fp2;
+  EXPECT_GE(n.found2, 0.6 * n.expected_all) << n.found2 << " of " << n.expected_all << " sightings kept by stage 2";
+}
+
+TEST(DetectCascade, FrameSizeChangeIsAnError) {
+  DAA_OPEN_OR_SKIP(ctx, "reference");
+  CascadeDetector det(ctx, CascadeModel{});
+  const HostImage a(PixelType::u8, 64, 48), b(PixelType::u8, 64, 50), c(PixelType::u16, 64, 48);
+  det.process(a);
+  for (const HostImage* bad : {&b, &c}) {
+    try {
+      det.process(*bad);
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("frame 1"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace daa
