@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# CLI: daa detect / eval / train / horizon on short synthetic sequences and a real clip:
+# one JSON line per frame, --annotate PNGs, eval tables and ROC, bad input (missing video, a
+# frame whose size changes, an unreadable model, labels that do not match) gives a clear
+# error naming file and frame and keeps the lines already written.
+# usage: bash test_detect.sh DAA_BINARY SHARED_DATA_DIR
+set -euo pipefail
+daa="$1"
+data="$2"
+src="$(cd "$(dirname "$0")/../.." && pwd)"
+work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+cd "$work"
+fail() { echo "FAIL: $*"; exit 1; }
+expect_code() {  # expect_code CODE NEEDLE -- command...
+  local code="$1" needle="$2"; shift 3
+  set +e; "$@" >out.txt 2>err.txt; local got=$?; set -e
+  [ "$got" -eq "$code" ] || fail "'$*' exited $got, expected $code; stderr: $(cat err.txt)"
+  if [ -n "$needle" ]; then grep -qF -- "$needle" err.txt || fail "'$*' stderr lacks '$needle': $(cat err.txt)"; fi
+}
+spec="synth:frames=14,seed=5,width=320,height=240,targets=3,sbr=1.4"
+
+# detect (cascade, default model) + the scene's truth, annotated PNGs
+expect_code 0 "" -- "$daa" detect --method cascade "$spec" -o c.jsonl --write-truth t.json --annotate ann
+[ "$(wc -l < c.jsonl)" -eq 14 ] || fail "cascade wrote $(wc -l < c.jsonl) lines, expected 14"
+[ "$(ls ann | wc -l)" -eq 14 ] || fail "--annotate wrote $(ls ann | wc -l) PNGs"
+python3 - <<'PY' || fail "detections JSON lines malformed"
+import json
+for i, line in enumerate(open("c.jsonl")):
+    j = json.loads(line)
+    assert j["frame"] == i and j["width"] == 320 and j["height"] == 240
+    for d in j["detections"]:
+        assert set(["x", "y", "box", "score", "polarity", "track", "stage"]) <= set(d), d
+        assert d["stage"] in (1, 2, 3) and d["polarity"] in ("bright", "dark")
+PY
+# the planted targets reach stage 3 by the last frame
+python3 - <<'PY' || fail "no stage 3 detection on a planted target in the last frame"
+import json, math
+t = json.load(open("t.json"))
+last = [json.loads(l) for l in open("c.jsonl")][-1]
+truth = [x for x in t["frames"][-1]["targets"] if x["visible"]]
+hits = sum(any(d["stage"] == 3 and math.hypot(d["x"] - x["x"], d["y"] - x["y"]) <= 4 for d in last["detections"]) for x in truth)
+assert truth and hits >= len(truth) - 1, (hits, len(truth))
+PY
+
+# eval: table + ROC PNG + JSON
+expect_code 0 "" -- "$daa" eval c.jsonl t.json --roc roc.png --json e.json
+grep -q "| TP% | Stage 1 FP/frame | Stage 2 FP/frame | Stage 3 FP/frame" out.txt || fail "eval table missing"
+[ -s roc.png ] || fail "no ROC PNG"
+python3 -c "import json; j=json.load(open('e.json')); assert j['frames']==14 and len(j['roc'])==3" || fail "eval JSON"
+
+# flow detector on a moving camera
+expect_code 0 "" -- "$daa" detect --method flow "synth:frames=4,seed=6,width=200,height=150,targets=2,sbr=1.5,dx=1" -o f.jsonl
+[ "$(wc -l < f.jsonl)" -eq 4 ] || fail "flow wrote $(wc -l < f.jsonl) lines"
+
+# horizon
+expect_code 0 "" -- "$daa" horizon "$data/drone_detection_airplane/frames/V_AIRPLANE_010/frame_0150.png" -o mask.png
+grep -q '"found":true' out.txt || fail "no horizon in V_AIRPLANE_010 frame 150"
+[ -s mask.png ] || fail "no mask"
+
+# train (closed loop) on a tiny scene, then detect with that model
+expect_code 0 "" -- "$daa" train -o m.json "synth:frames=8,seed=9,width=320,height=240,targets=8" --threshold 0.01
+[ -s m.json ] && [ -s m.svm.yml ] || fail "train wrote no model"
+expect_code 0 "" -- "$daa" detect --method cascade --model m.json "$spec" -o c2.jsonl --frames 3
+[ "$(wc -l < c2.jsonl)" -eq 3 ] || fail "--frames 3 wrote $(wc -l < c2.jsonl) lines"
+
+# bad input
+expect_code 1 "no-such.mp4" -- "$daa" detect --method cascade no-such.mp4 -o x.jsonl
+echo '{ broken' > bad.json
+expect_code 1 "bad.json" -- "$daa" detect --method cascade --model bad.json "$spec" -o x.jsonl
+expect_code 2 "--method" -- "$daa" detect --method magic "$spec" -o x.jsonl
+# a frame whose size changes mid-stream: the error names the sequence and frame; the lines
+# of the frames before it stay in the output
+mkdir seq
+cp ann/frame_00000.png seq/f_000.png
+cp ann/frame_00001.png seq/f_001.png
+cp "$data/drone_detection_airplane/frames/IR_AIRPLANE_004/frame_0150.png" seq/f_002.png
+expect_code 2 "frame 2" -- "$daa" detect --method cascade "seq/f_*.png" -o part.jsonl
+[ "$(wc -l < part.jsonl)" -eq 2 ] || fail "the lines before the bad frame were not kept: $(wc -l < part.jsonl)"
+# labels that do not match the detections (a 320x240 run against a 640x512 clip's labels)
+expect_code 2 "frame 0" -- "$daa" eval c.jsonl "$src/data/labels/V_AIRPLANE_010.json"
+echo "test_detect: all passed"
