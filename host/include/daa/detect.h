@@ -333,8 +333,9 @@ struct RocPoint {
 struct EvalResult {
   int frames = 0;
   int truth_count = 0;
-  /// ROC of each stage: stage 1 swept on `response`, stage 2 on `llr` (among stage >= 2
-  /// candidates of the sweep), stage 3 on track length.
+  /// ROC of each stage: stage 1 swept on `response`, stage 2 on `llr` (over all stage 1
+  /// candidates; empty when no model ran), stage 3 on the minimum track length (over the
+  /// detections on moving tracks; empty when nothing was tracked).
   std::array<std::vector<RocPoint>, 3> roc;
   std::array<RocPoint, 3> at_default;  ///< each stage as the detector ran it
 };
