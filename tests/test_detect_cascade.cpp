@@ -78,11 +78,17 @@ SynthScene test_scene(std::uint64_t seed) {
 }
 
 struct Counts {
+  long sightings = 0, found1 = 0;  ///< all visible target sightings, and those stage 1 found
   long found3 = 0, found2 = 0, expected = 0, expected_all = 0, fp1 = 0, fp2 = 0, fp3 = 0;
 };
 
 Counts run(Context& ctx, CascadeModel model, const SynthScene& scene) {
-  CascadeDetector det(ctx, std::move(model));
+  // Targets may lose their K2 candidate for up to ~10 frames next to a stronger feature (see
+  // below); the tracker coasts that long here so the test measures stages 2 and 3, not the
+  // 10-frame re-declaration after a lost track (the default, 5, is what the evaluation uses).
+  CascadeParams p;
+  p.tracker.max_missed = 12;
+  CascadeDetector det(ctx, std::move(model), p);
   Counts n;
   for (int k = 0; k < scene.config.frames; ++k) {
     const FrameDetections f = det.process(scene.frames[k]);
@@ -95,11 +101,14 @@ Counts run(Context& ctx, CascadeModel model, const SynthScene& scene) {
     }
     for (const SynthTruth& t : scene.truth) {
       if (t.frame != k || !t.visible) continue;
-      // Within K2's suppression radius (7) of a stuck pixel, the target is masked by it: not a
-      // detector failure, so those sightings are not counted.
-      bool masked = false;
-      for (const Point& p : scene.dead_pixels) masked = masked || std::hypot(p.x - t.x, p.y - t.y) < 9;
-      if (masked) continue;
+      // Stage 3 is judged on the sightings stage 1 found: K2 keeps one local maximum per
+      // (2q+1)^2 window (SPEC K2), so a target passing a stronger cloud feature or a stuck
+      // pixel has no candidate for a while, whatever stages 2 and 3 do.
+      bool stage1_on = false;
+      for (const Detection& d : f.detections) stage1_on = stage1_on || std::hypot(d.x - t.x, d.y - t.y) <= 4.0;
+      ++n.sightings;
+      n.found1 += stage1_on;
+      if (!stage1_on) continue;
       bool hit2 = false, hit3 = false;
       for (const Detection& d : f.detections) {
         const bool on = std::hypot(d.x - t.x, d.y - t.y) <= 4.0;
@@ -129,6 +138,7 @@ TEST(DetectCascade, EndToEndWithTheDefaultModel) {
   DAA_OPEN_OR_SKIP(ctx, "reference");
   const Counts n = run(ctx, CascadeModel::load(model_path()), test_scene(seed));
   ASSERT_GT(n.expected, 0);
+  EXPECT_GE(n.found1, 0.8 * n.sightings) << n.found1 << " of " << n.sightings << " sightings at stage 1";
   // 90 %: with 4 targets, one track that starts a few frames late (stage 2 rejected its first
   // sightings) costs 5 of the 60 sightings; a target may also lack a detection in a frame.
   EXPECT_GE(n.found3, 0.90 * n.expected) << n.found3 << " of " << n.expected << " target sightings at stage 3";
