@@ -56,6 +56,7 @@ int cmd_fit(const std::vector<std::string>& argv);
 int cmd_flow(const std::vector<std::string>& argv);
 int cmd_synth(const std::vector<std::string>& argv);
 int cmd_demo(const std::vector<std::string>& argv);
+int cmd_bench(const std::vector<std::string>& argv);
 int cmd_detect(const std::vector<std::string>& argv);
 int cmd_eval(const std::vector<std::string>& argv);
 int cmd_train(const std::vector<std::string>& argv);

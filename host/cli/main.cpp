@@ -19,6 +19,7 @@ const char* kUsage =
     "  flow        K4 Horn-Schunck optical flow between two frames\n"
     "  synth       write a synthetic sky sequence with ground truth\n"
     "  demo        the K1 -> K2 -> K3 pipeline on a built-in synthetic 4096x3000 scene\n"
+    "  bench       throughput of every kernel on every backend, with peers and the floor\n"
     "  detect      the cascade or the optical-flow detector on a video, sequence or synth:\n"
     "  eval        per-stage TP rate and FP/frame of detections against ground truth, ROC\n"
     "  train       the stage 2 model (SVM + LUT) from labelled sequences (closed loop)\n"
@@ -54,6 +55,7 @@ int main(int argc, char** argv) {
     if (command == "flow") return cmd_flow(args);
     if (command == "synth") return cmd_synth(args);
     if (command == "demo") return cmd_demo(args);
+    if (command == "bench") return cmd_bench(args);
     if (command == "detect") return cmd_detect(args);
     if (command == "eval") return cmd_eval(args);
     if (command == "train") return cmd_train(args);
