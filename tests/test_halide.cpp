@@ -226,9 +226,14 @@ TEST(Halide, FitRecoversPlantedGridModels) {
     EXPECT_NEAR(f.descriptor[4], sbr, 1e-4 * sbr);
     EXPECT_LT(f.sse, 1e-8);
   }
+  // Refinement starts from this grid cell and matches the reference's (float64 LM on both).
   FitParams refine = fp;
   refine.refine = 3;
-  EXPECT_THROW(ctx.fit(ctx.upload(frame), at, refine), Error);  // LM is not in this backend
+  const auto refined = ctx.fit(ctx.upload(frame), at, refine);
+  Context ref = Context::open("reference");
+  const auto expected = ref.fit(ref.upload(frame), at, refine);
+  ASSERT_EQ(refined.size(), expected.size());
+  for (std::size_t i = 0; i < refined.size(); ++i) EXPECT_LE(refined[i].sse, expected[i].sse * (1 + 1e-6) + 1e-12);
 }
 
 // One 16 MP frame per kernel. K1 and K2 are checked bit-exact at 16 MP by the generic

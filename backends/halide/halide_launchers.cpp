@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "../reference/reference.h"
 #include "halide_launchers.h"
 // Generated into the build folder by add_halide_library (kernels/<kernel>/*_generator.cpp).
 #include "daa_hl_fit_f32.h"
@@ -96,10 +97,6 @@ std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t) {
 
 std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                             const FitPlan& plan) {
-  if (t.params.refine > 0)
-    throw Error(ErrorCategory::unsupported,
-                "refine = " + std::to_string(t.params.refine) +
-                    " is not available on backend 'halide' (its K3 is the grid search, refine = 0)");
   std::vector<Fit> fits(at.size());
   if (at.empty()) return fits;
   constexpr int kCols = 24;  // the generator's output column: descriptor, sse, u0, v0, cell
@@ -128,6 +125,9 @@ std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, 
     f.sigma_x_index = static_cast<int>(c[22]);
     f.sigma_y_index = static_cast<int>(c[23]);
   }
+  // Refinement (m > 0) in float64 from the grid cell found here, as on the device backends:
+  // near the optimum LM resolves SSE differences below float32's rounding.
+  if (t.params.refine > 0) reference::refine_fits(frame.view(), fits, t);
   return fits;
 }
 

@@ -48,10 +48,26 @@ class Fit : public Generator<Fit> {
     };
     V(u, v, i) = f(in(points(0, i) + u, points(1, i) + v));
     RDom w(-r, n, -r, n, "w");
-    mu(i) = sum(V(w.x, w.y, i)) / N;
-    centre(i) = argmax(w, abs(V(w.x, w.y, i) - mu(i)));  // (u0, v0, value); first max in raster order
+    // The mean and the centring are exact where they can be, so a flat window centres to
+    // exactly zero (float32 V - mu would leave rounding noise that the grid then "fits"), and
+    // the centre's ties go to the first pixel as SPEC says, not to rounding: integer frames
+    // use |N I - sum I| and (N I - sum I) / (scale N) from exact integer sums; f32 frames sum
+    // in float64 (exact: N <= 65^2 floats of 24-bit mantissa).
+    Expr nn = n * n;
+    if (t.is_float()) {
+      mud(i) = sum(cast<double>(V(w.x, w.y, i))) / cast<double>(nn);
+      centre(i) = argmax(w, abs(cast<double>(V(w.x, w.y, i)) - mud(i)));  // first max in raster order
+      Vc(u, v, i) = cast<float>(cast<double>(V(u, v, i)) - mud(i));
+    } else {
+      Vi(u, v, i) = cast<int>(in(points(0, i) + u, points(1, i) + v));
+      isum(i) = sum(Vi(w.x, w.y, i));
+      const Expr scale = Expr(t.bits() == 8 ? 255.0 : 65535.0);
+      mud(i) = cast<double>(isum(i)) / (cast<double>(nn) * scale);
+      centre(i) = argmax(w, abs(nn * Vi(w.x, w.y, i) - isum(i)));  // first max in raster order
+      Vc(u, v, i) = cast<float>(cast<double>(nn * Vi(u, v, i) - isum(i)) / (cast<double>(nn) * scale));
+    }
+    mu(i) = cast<float>(mud(i));
     Expr u0 = centre(i)[0], v0 = centre(i)[1];
-    Vc(u, v, i) = V(u, v, i) - mu(i);
     q0(i) = sum(Vc(w.x, w.y, i) * Vc(w.x, w.y, i));
 
     // Template slices at this centre (u - u0 is in [-2r, 2r]; the clamp only tells bounds
@@ -140,6 +156,8 @@ class Fit : public Generator<Fit> {
     const int vec = tg.natural_vector_size<float>();
     out.bound(j, 0, 24).unroll(j).parallel(i, 8);
     for (Func fn : {mu, q0, s1x, s2x, s1y, s2y}) fn.compute_at(out, i);
+    mud.compute_at(out, i);
+    if (!frame.type().is_float()) isum.compute_at(out, i);
     centre.compute_at(out, i);
     best.compute_at(out, i);
     fit_params.compute_at(out, i);
@@ -157,6 +175,7 @@ class Fit : public Generator<Fit> {
   }
 
  private:
+  Func Vi{"Vi"}, isum{"isum"}, mud{"mud"};
   Func V{"V"}, mu{"mu"}, centre{"centre"}, Vc{"Vc"}, q0{"q0"}, gx{"gx"}, gy{"gy"}, P{"P"}, Q{"Q"};
   Func s1x{"s1x"}, s2x{"s2x"}, s1y{"s1y"}, s2y{"s2y"}, det{"det"}, gain{"gain"}, best{"best"};
   Func fit_params{"fit_params"}, resid{"resid"}, sums{"sums"};
