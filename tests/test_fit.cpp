@@ -659,6 +659,7 @@ std::vector<Point> points_in(int w, int h, int count, std::mt19937_64& rng) {
   std::vector<Point> pts = {{0, 0}, {w - 1, h - 1}, {w - 1, 0}, {0, h - 1}};
   std::uniform_int_distribution<int> ux(0, w - 1), uy(0, h - 1);
   while (static_cast<int>(pts.size()) < count) pts.push_back({ux(rng), uy(rng)});
+  pts.resize(count);
   return pts;
 }
 
@@ -675,7 +676,8 @@ TEST_P(FitBackend, MatchesReferenceOnOddSizes) {
                                                      std::to_string(ht) + " r=" + std::to_string(p.r) +
                                                      " refine=" + std::to_string(p.refine)));
       const HostImage in = test::spotty_image(t, wd, ht, rng);
-      const std::vector<Point> pts = points_in(wd, ht, 8, rng);
+      // 1..11 points a call: batches smaller and larger than any backend's task or vector size.
+      const std::vector<Point> pts = points_in(wd, ht, 1 + (i * 5) % 11, rng);
       const std::vector<Fit> got = ctx.fit(ctx.upload(in), pts, ctx.make_fit_plan(p));
       ASSERT_EQ(got.size(), pts.size());
       for (std::size_t k = 0; k < pts.size(); ++k) compare(got[k], ref_fit(in, pts[k], p), in, p);

@@ -154,7 +154,8 @@ class Fit : public Generator<Fit> {
     // step.
     const Target tg = get_target();
     const int vec = tg.natural_vector_size<float>();
-    out.bound(j, 0, 24).unroll(j).parallel(i, 8);
+    // GuardWithIf: a call with fewer than 8 candidates must not shift the task below 0.
+    out.bound(j, 0, 24).unroll(j).parallel(i, 8, TailStrategy::GuardWithIf);
     for (Func fn : {mu, q0, s1x, s2x, s1y, s2y}) fn.compute_at(out, i);
     mud.compute_at(out, i);
     if (!frame.type().is_float()) isum.compute_at(out, i);
