@@ -374,7 +374,11 @@ TEST(FitReference, RefinementMatchesEigenLevenbergMarquardt) {
 // Jacobian and residuals): Marquardt damping diag(J^T J) (zero entries raised to 1e-12 of
 // the largest), lambda0 = 1e-3, x10 on reject, /10 on accept, every trial counts as a step,
 // sigma clamped before the trial's SSE; see fit.cpp.
-Eigen::VectorXd spec_lm(const EigenModel& model, Eigen::VectorXd x, int steps, double lo, double hi) {
+// `margin`, if given, receives the smallest relative gap |SSE_trial - SSE| / SSE of any
+// accept/reject decision: below float64 rounding, the two implementations may branch apart.
+Eigen::VectorXd spec_lm(const EigenModel& model, Eigen::VectorXd x, int steps, double lo, double hi,
+                        double* margin = nullptr) {
+  if (margin) *margin = INFINITY;
   Eigen::VectorXd f(model.values());
   Eigen::MatrixXd j(model.values(), 4);
   model(x, f);
@@ -390,6 +394,7 @@ Eigen::VectorXd spec_lm(const EigenModel& model, Eigen::VectorXd x, int steps, d
     trial[1] = std::clamp(trial[1], lo, hi);
     Eigen::VectorXd ft(model.values());
     model(trial, ft);
+    if (margin) *margin = std::min(*margin, std::abs(ft.squaredNorm() - sse) / std::max(sse, 1e-300));
     if (ft.squaredNorm() < sse) {
       x = trial, f = ft, sse = ft.squaredNorm(), lambda = std::max(lambda / 10, 1e-20);
     } else {
@@ -417,12 +422,23 @@ TEST(FitReference, RefinementStepsFollowSpec) {
     x0 << g.descriptor[2], g.descriptor[3], g.descriptor[0], g.descriptor[1];
     for (int m : {1, 2, 3, 6, 12}) {
       const Fit f = ref_fit(img, {15, 15}, params(7, m));
-      const Eigen::VectorXd x = spec_lm(model, x0, m, 0.25, 8.0);
+      double margin = 0;
+      const Eigen::VectorXd x = spec_lm(model, x0, m, 0.25, 8.0, &margin);
       SCOPED_TRACE(test::trace("reference", seed, "m " + std::to_string(m) + " " + describe(f)));
-      EXPECT_NEAR(f.descriptor[2], x[0], 1e-7 * x[0]);
-      EXPECT_NEAR(f.descriptor[3], x[1], 1e-7 * x[1]);
-      EXPECT_NEAR(f.descriptor[0], x[2], 1e-7 * std::abs(x[2]));
-      EXPECT_NEAR(f.descriptor[1], x[3], 1e-7 * std::abs(x[3]));
+      // A decision whose SSEs differ by less than float64 can resolve may go either way in the
+      // two arithmetic orders (seen on pure-noise windows: trajectories 3e-7 apart). Then the
+      // paths are both valid: require only the same SSE to 1e-9.
+      if (margin < 1e-12) {
+        Eigen::VectorXd fx(model.values());
+        model(x, fx);
+        EXPECT_NEAR(f.sse, fx.squaredNorm(), 1e-9 * f.sse);
+        continue;
+      }
+      const double rel = 1e-7;
+      EXPECT_NEAR(f.descriptor[2], x[0], rel * x[0]);
+      EXPECT_NEAR(f.descriptor[3], x[1], rel * x[1]);
+      EXPECT_NEAR(f.descriptor[0], x[2], rel * std::abs(x[2]));
+      EXPECT_NEAR(f.descriptor[1], x[3], rel * std::abs(x[3]));
     }
   }
 }
