@@ -571,7 +571,20 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   ASSERT_LE(got.v0, p.r);
   const double achieved = sse_of(w, got.u0, got.v0, model_of(got));
   EXPECT_NEAR(got.sse, achieved, 1e-4 * achieved + floor);
-  EXPECT_LE(achieved, ref.sse * (1 + 1e-4) + floor);
+  // The centre is argmax |V - mu|; a float32 backend's mean rounds at ~1e-7, so where another
+  // pixel is within 1e-6 of the top it may take that one (as SPEC lets it take a grid cell
+  // within rounding). Its fit then belongs to another centre: only its own SSE is checked.
+  const double mu0 = mean(w);
+  const bool centre_near_tie = (got.u0 != ref.u0 || got.v0 != ref.v0) &&
+                               std::abs(w.at(got.u0, got.v0) - mu0) > std::abs(w.at(ref.u0, ref.v0) - mu0) - 1e-6;
+  if (centre_near_tie) return;
+  // The grid compares SSE = sum Vc^2 - gain (SPEC's normal equations); in float32 that
+  // quantity rounds at a few ulp of sum Vc^2, not of the SSE, so for a good fit (SSE << sum
+  // Vc^2) two cells closer than 8 * 2^-24 * sum Vc^2 are "within rounding of each other" and
+  // a backend may pick either (SPEC): that much is added to SPEC's relative 1e-4.
+  double energy = 0;
+  for (double x : w.v) energy += (x - mu0) * (x - mu0);
+  EXPECT_LE(achieved, ref.sse * (1 + 1e-4) + floor + 8 * kF32 * energy);
   if (p.refine > 0) return;  // LM trajectories in float32 may differ; the SSE is the contract
   // Parameters only where the reference's choice is clear: the centre's |V - mu| beats every
   // other value by > 1e-6 (float32 mean and window round at ~1e-7), and the second-best cell's
@@ -581,7 +594,7 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
     for (int u = -p.r; u <= p.r; ++u)
       if (w.at(u, v) != w.at(ref.u0, ref.v0) && std::abs(w.at(u, v) - mu) > top - 1e-6) return;
   const Brute bf = brute_fit(w, p);
-  if (!(bf.second > bf.sse * (1 + 1e-3) + floor)) return;
+  if (!(bf.second > bf.sse * (1 + 1e-3) + floor + 8 * kF32 * energy)) return;
   EXPECT_EQ(got.u0, ref.u0);
   EXPECT_EQ(got.v0, ref.v0);
   EXPECT_EQ(got.sigma_x_index, ref.sigma_x_index);
