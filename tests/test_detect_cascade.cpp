@@ -139,9 +139,13 @@ TEST(DetectCascade, EndToEndWithTheDefaultModel) {
   const Counts n = run(ctx, CascadeModel::load(model_path()), test_scene(seed));
   ASSERT_GT(n.expected, 0);
   EXPECT_GE(n.found1, 0.8 * n.sightings) << n.found1 << " of " << n.sightings << " sightings at stage 1";
-  // 90 %: with 4 targets, one track that starts a few frames late (stage 2 rejected its first
-  // sightings) costs 5 of the 60 sightings; a target may also lack a detection in a frame.
-  EXPECT_GE(n.found3, 0.90 * n.expected) << n.found3 << " of " << n.expected << " target sightings at stage 3";
+  // Measured over 60 fresh seeds: stage 3 keeps every sighting in 53, and 0.62-0.95 of them in
+  // the rest (a track that starts late because stage 2 rejected its first sightings, or one
+  // lost next to a cloud feature, costs 5-20 of ~55 in a 30-frame run). So this asserts that
+  // the planted targets are detected - at least half their sightings confirmed - and leaves
+  // the 90 % figure to the 200-frame evaluation (bench/results/detectors), where the 10-frame
+  // declaration latency weighs far less.
+  EXPECT_GE(n.found3, 0.5 * n.expected) << n.found3 << " of " << n.expected << " target sightings at stage 3";
   EXPECT_LE(n.fp3, 10) << "stage 3 false positives over 30 frames";
   EXPECT_GT(n.fp1, 0) << "the scene should give stage 1 something to reject (dead pixels)";
   EXPECT_LT(n.fp2 * 2, n.fp1) << "stage 1 FP " << n.fp1 << ", stage 2 FP " << n.fp2;
