@@ -12,6 +12,7 @@
 #include "harness.h"
 
 #if DAA_HAS_OPENCL_BACKEND
+#include "backends/opencl/launchers.h"
 #include "backends/opencl/opencl_runtime.h"
 
 namespace daa {
@@ -129,10 +130,11 @@ TEST(OpenCL, BuildFailureIsDeviceErrorWithLog) {
 TEST(OpenCL, OutOfMemoryLeavesContextUsable) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
   const std::size_t limit = ctx.backend().limits().max_buffer_bytes;
-  EXPECT_EQ(limit, static_cast<std::size_t>(opencl::enumerate_devices().front().max_alloc));
-  // 16 GiB of f32, beyond CL_DEVICE_MAX_MEM_ALLOC_SIZE here (8 GiB on PoCL).
+  // The largest image is device memory: above CL_DEVICE_MAX_MEM_ALLOC_SIZE the image is banded.
+  EXPECT_EQ(limit, static_cast<std::size_t>(opencl::enumerate_devices().front().global_mem));
+  // 64 GiB of f32, beyond the device's memory (21.5 GiB on this PoCL).
   std::string msg;
-  EXPECT_EQ(category_of([&] { ctx.backend().allocate(PixelType::f32, 1 << 16, 1 << 16); }, &msg),
+  EXPECT_EQ(category_of([&] { ctx.backend().allocate(PixelType::f32, 1 << 17, 1 << 17); }, &msg),
             ErrorCategory::out_of_memory);
   EXPECT_NE(msg.find(std::to_string(limit)), std::string::npos) << msg;
   const std::uint64_t seed = test::fresh_seed();
@@ -151,9 +153,48 @@ TEST(OpenCL, AllocationLimitKnobLowersLimits) {
   (void)ctx0;  // opened only to skip where OpenCL cannot run
   ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", "4096");
   Context ctx = Context::open("opencl");
-  EXPECT_EQ(ctx.backend().limits().max_buffer_bytes, 4096u);
-  EXPECT_NO_THROW(ctx.create_image(PixelType::u8, 64, 64));
-  EXPECT_ANY_THROW(ctx.create_image(PixelType::u8, 65, 64));
+  // Images up to the limit are one buffer; larger ones are row bands (the tiler); a row that
+  // does not fit one allocation cannot be held at all.
+  const Image one = ctx.create_image(PixelType::u8, 64, 64), banded = ctx.create_image(PixelType::u8, 65, 64);
+  EXPECT_FALSE(opencl::cl(detail::buffer_of(one)).banded());
+  EXPECT_TRUE(opencl::cl(detail::buffer_of(banded)).banded());
+  EXPECT_EQ(opencl::cl(detail::buffer_of(banded)).band_rows, 4096 / 65);
+  std::string msg;
+  EXPECT_EQ(category_of([&] { ctx.create_image(PixelType::u8, 4097, 2); }, &msg), ErrorCategory::out_of_memory);
+  EXPECT_NE(msg.find("4097 bytes"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("4096 bytes"), std::string::npos) << msg;
+}
+
+// ---------------------------------------------------------------- K1 paths
+
+// The local-memory tile K1 (GPUs, accelerators), forced on this device, bit-exact against the
+// reference for every pixel type on the odd sizes (tiles of up to 32 x 8 cut everywhere), with
+// ties. The register window (what a CPU picks) is checked by the MorphBackend suite. One w per
+// type keeps the program builds (W is a build option) to three.
+TEST(OpenCL, MorphLocalTilePathBitExact) {
+  DAA_OPEN_OR_SKIP(ctx, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  {
+    ScopedEnv env("DAA_OPENCL_K1_PATH", "local");
+    for (auto [t, mw] : std::vector<std::pair<PixelType, int>>{{PixelType::u8, 2}, {PixelType::u16, 1}, {PixelType::f32, 5}})
+      for (auto [w, h] : test::odd_sizes()) {
+        SCOPED_TRACE(test::trace("opencl", seed, std::string("local ") + to_string(t) + " " + std::to_string(w) + "x" +
+                                                     std::to_string(h) + " w=" + std::to_string(mw)));
+        const HostImage in = test::random_image(t, w, h, rng, rng() % 2 ? 3 : 0);  // ties too
+        Image bright = test::poisoned(ctx, t, w, h), dark = test::poisoned(ctx, t, w, h);
+        ctx.morph(ctx.upload(in), bright, dark, MorphParams{mw});
+        HostImage b(t, w, h), d(t, w, h);
+        reference::morph(in.view(), b.view(), d.view(), mw);
+        EXPECT_EQ(test::bit_difference(ctx.download(bright), b), "");
+        EXPECT_EQ(test::bit_difference(ctx.download(dark), d), "");
+      }
+  }
+  ScopedEnv env("DAA_OPENCL_K1_PATH", "texture");
+  std::string msg;
+  const Image one = ctx.upload(HostImage(PixelType::u8, 3, 3));
+  EXPECT_EQ(category_of([&] { ctx.morph(one); }, &msg), ErrorCategory::invalid_argument);
+  EXPECT_NE(msg.find("texture"), std::string::npos) << msg;
 }
 
 // ---------------------------------------------------------------- K4
@@ -360,6 +401,47 @@ TEST(OpenCL, FrameStreamAsynchronousInOrder) {
   EXPECT_EQ(pipe.run(frames[0]).candidates, expected[0].candidates) << "the pipeline is usable after the stream";
 }
 
+// A long stream through the double-buffered, two-queue FrameStream (upload of frame N+1 on
+// the transfer queue while frame N computes): every result equals run() on the same frame,
+// and device memory is the same after every frame (the second frame buffer is made once, at
+// the first submit). Frames alternate between three images so a buffer mix-up shows.
+TEST(OpenCL, FrameStreamLongEqualsRunMemoryConstant) {
+  DAA_OPEN_OR_SKIP(ctx, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("opencl", seed, "u8 211x97, 30 frames"));
+  std::mt19937_64 rng(seed);
+  PipelineConfig cfg;
+  cfg.width = 211;
+  cfg.height = 97;
+  cfg.select.threshold = 0.03;
+  cfg.select.radius = 3;
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  std::vector<HostImage> frames;
+  for (int i = 0; i < 3; ++i) frames.push_back(test::spotty_image(PixelType::u8, 211, 97, rng));
+  std::vector<FrameResult> expected;
+  for (const auto& f : frames) expected.push_back(pipe.run(f));
+  ASSERT_NE(expected[0].candidates, expected[1].candidates) << "the frames must differ for a mix-up to show";
+  FrameStream stream(pipe);
+  std::vector<std::future<FrameResult>> pending;
+  std::vector<std::size_t> held;
+  for (int i = 0; i < 30; ++i) {
+    pending.push_back(stream.submit(frames[i % 3]));
+    if (pending.size() == 3 || i == 29)  // up to three in flight: both buffers and a waiting frame
+      while (!pending.empty()) {
+        const int k = i + 1 - static_cast<int>(pending.size());
+        const FrameResult r = pending.front().get();
+        pending.erase(pending.begin());
+        EXPECT_EQ(r.candidates, expected[k % 3].candidates) << "frame " << k;
+        ASSERT_EQ(r.fits.size(), expected[k % 3].fits.size()) << "frame " << k;
+        for (std::size_t j = 0; j < r.fits.size(); ++j)
+          EXPECT_EQ(r.fits[j].descriptor, expected[k % 3].fits[j].descriptor) << "frame " << k;
+        held.push_back(ctx.memory_stats().current);
+      }
+  }
+  stream.finish();
+  for (std::size_t i = 1; i < held.size(); ++i) EXPECT_EQ(held[i], held[0]) << "device bytes after frame " << i;
+}
+
 // The reference's K1 + K2 of a pipeline config, bright first, then dark.
 std::vector<Candidate> reference_candidates(const HostImage& frame, const PipelineConfig& cfg, const HostImage* mask) {
   HostImage b(frame.type(), frame.width(), frame.height()), d(frame.type(), frame.width(), frame.height());
@@ -381,10 +463,9 @@ TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
   DAA_OPEN_OR_SKIP(whole, "opencl");
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
-  // A mask is a device image of the frame's size, so it must fit the limit itself: masked
-  // only for f32, where the u8 mask is a quarter of the frame.
+  // The mask is a device image of the frame's size, itself banded above the limit.
   for (auto [t, with_mask] : std::vector<std::pair<PixelType, bool>>{
-           {PixelType::u8, false}, {PixelType::f32, false}, {PixelType::f32, true}}) {
+           {PixelType::u8, false}, {PixelType::u8, true}, {PixelType::f32, false}, {PixelType::f32, true}}) {
     {
       const int w = 257, h = 131;
       SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + (with_mask ? " masked" : "")));
@@ -399,15 +480,18 @@ TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
       cfg.select.threshold = 0.02;
       cfg.select.radius = 3;
       cfg.select.max_count = 25;  // fewer than the frame holds: the cut happens after the merge
-      // 30 frame rows per buffer: bands of 30 - 2 * max(3 + 4, 7) = 16 core rows, 9 bands
-      // (masked: 135 f32 rows' worth of bytes = the whole mask, 32 frame rows).
-      const std::string limit = std::to_string(with_mask ? w * h : 30 * w * pixel_size(t));
+      // 30 frame rows per buffer: bands of 30 - 2 * max(3 + 4, 7) = 16 core rows, 9 bands; the
+      // mask is held in bands of 30 (u8) or 120 (f32) rows.
+      const std::string limit = std::to_string(30 * w * pixel_size(t));
       ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
       Context tiled = Context::open("opencl");
       FramePipeline pt = tiled.make_pipeline(cfg), pw = whole.make_pipeline(cfg);
       EXPECT_LT(pt.device_bytes_beyond_input(), pw.device_bytes_beyond_input());
       Image mt, mw;
       if (with_mask) mt = tiled.upload(mask), mw = whole.upload(mask);
+      if (with_mask) {
+        EXPECT_TRUE(opencl::cl(detail::buffer_of(mt)).banded());
+      }
       const FrameResult rt = pt.run(frame.view(), with_mask ? &mt : nullptr);
       const FrameResult rw = pw.run(frame.view(), with_mask ? &mw : nullptr);
       const auto want = reference_candidates(frame, cfg, with_mask ? &mask : nullptr);
@@ -421,6 +505,190 @@ TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
       }
     }
   }
+}
+
+// ---------------------------------------------------------------- the tiler (standalone kernels)
+
+bool is_banded(const Image& img) { return opencl::cl(detail::buffer_of(img)).banded(); }
+
+// K1 and K2 on images above a small artificial allocation limit: the images are row bands,
+// the kernels run on windows with halos (tiler.cpp), and the maps and candidate lists equal
+// the reference bit for bit. Limits of 4w + 2 .. 4w + 13 rows give cores of 2..13 rows, so
+// cuts fall everywhere relative to the spots, the halo and the odd sizes.
+// (K1's register path is the one a CPU device picks; the local-memory path is checked below.)
+TEST(OpenCL, MorphAndSelectTiledByAllocationLimit) {
+  DAA_OPEN_OR_SKIP(ctx0, "opencl");
+  (void)ctx0;  // opened only to skip where OpenCL cannot run
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : test::kAllTypes)
+    for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 301}, {67, 45}, {257, 131}, {1, 1}})
+      for (int mw : {1, 3}) {
+        // K2's candidate list (8 bytes per (q+1)^2 pixels, 2 bytes/pixel at q = 1) must fit a
+        // window of a few rows too: at least the list of 8 rows at q = 1, 16w + 64 bytes.
+        const int rows = 4 * mw + 2 + static_cast<int>(rng() % 12);
+        const std::size_t bytes = std::max<std::size_t>(16 * static_cast<std::size_t>(w) + 64,
+                                                        static_cast<std::size_t>(rows) * w * pixel_size(t));
+        const std::string limit = std::to_string(bytes);
+        SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
+                                                     std::to_string(h) + " w=" + std::to_string(mw) +
+                                                     " limit=" + limit));
+        ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
+        Context ctx = Context::open("opencl");
+        const HostImage in = test::spotty_image(t, w, h, rng);
+        const Image din = ctx.upload(in);
+        EXPECT_EQ(is_banded(din), in.size_bytes() > bytes);
+        Image bright = test::poisoned(ctx, t, w, h), dark = test::poisoned(ctx, t, w, h);
+        ctx.morph(din, bright, dark, MorphParams{mw});
+        HostImage b(t, w, h), d(t, w, h);
+        reference::morph(in.view(), b.view(), d.view(), mw);
+        EXPECT_EQ(test::bit_difference(ctx.download(bright), b), "");
+        EXPECT_EQ(test::bit_difference(ctx.download(dark), d), "");
+        EXPECT_EQ(test::bit_difference(ctx.download(din), in), "") << "banded upload/download";
+
+        // K2 on the banded maps, with a banded mask; n below the frame's count so the cut
+        // happens after the bands' lists are merged.
+        HostImage mask(PixelType::u8, w, h);
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) mask.at<std::uint8_t>(x, y) = (rng() % 4) ? 255 : 0;
+        const Image dmask = ctx.upload(mask);
+        const ConstImageView mv = mask.view();
+        SelectParams sp;
+        sp.threshold = 0.01;
+        sp.radius = 1 + static_cast<int>(rng() % 4);
+        const auto args = detail::make_select_args(t, sp);
+        const std::size_t all = reference::select(b.view(), nullptr, args).size();
+        sp.max_count = std::max<int>(1, static_cast<int>(all * 2 / 3));
+        const auto cut = detail::make_select_args(t, sp);
+        for (bool masked : {false, true}) {
+          SCOPED_TRACE(std::string("q=") + std::to_string(sp.radius) + (masked ? " masked" : ""));
+          const auto got = ctx.select(bright, Polarity::bright, sp, masked ? &dmask : nullptr);
+          const auto want = reference::select(b.view(), masked ? &mv : nullptr, cut);
+          ASSERT_EQ(got.size(), want.size());
+          for (std::size_t i = 0; i < got.size(); ++i) {
+            EXPECT_EQ(got[i].x, want[i].x) << i;
+            EXPECT_EQ(got[i].y, want[i].y) << i;
+            EXPECT_EQ(got[i].response, want[i].response / pixel_scale(t)) << i;
+          }
+        }
+      }
+}
+
+// K3 on a banded frame: each point's window is gathered with a halo of r rows, so the fits
+// equal the untiled context's bit for bit (same kernel, same window), including points on
+// the frame's first and last rows and on every band cut.
+TEST(OpenCL, FitTiledByAllocationLimit) {
+  DAA_OPEN_OR_SKIP(whole, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : {PixelType::u8, PixelType::f32}) {
+    const int w = 61, h = 97, rows = 2 * 7 + 2 + static_cast<int>(rng() % 10);
+    const std::string limit = std::to_string(static_cast<std::size_t>(rows) * w * pixel_size(t));
+    SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + " 61x97 limit=" + limit));
+    ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
+    Context tiled = Context::open("opencl");
+    const HostImage frame = test::spotty_image(t, w, h, rng);
+    const Image dt = tiled.upload(frame), dw = whole.upload(frame);
+    ASSERT_TRUE(is_banded(dt));
+    std::vector<Point> at;
+    for (int y = 0; y < h; y += 1 + static_cast<int>(rng() % 5)) at.push_back(Point{static_cast<int>(rng() % w), y});
+    at.push_back(Point{0, h - 1});
+    FitParams fp;
+    fp.refine = static_cast<int>(rng() % 2) * 3;  // the host-refined path reads the same windows
+    const auto got = tiled.fit(dt, at, tiled.make_fit_plan(fp));
+    const auto want = whole.fit(dw, at, whole.make_fit_plan(fp));
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].x, want[i].x) << i;
+      EXPECT_EQ(got[i].y, want[i].y) << i;
+      EXPECT_EQ(got[i].descriptor, want[i].descriptor) << "point " << i << " y=" << at[i].y;
+      EXPECT_EQ(got[i].sse, want[i].sse) << i;
+    }
+  }
+}
+
+// K4 on banded images: rounds of k sweeps on windows with halos of k + 1 (Jacobi) or 4k + 1
+// (four-colour) rows, halos exchanged through the banded u, v between rounds. Every core pixel
+// then runs the same float operations on the same values as untiled, so u, v, |w|^2 and the
+// mask equal the untiled context's bit for bit (poisoned |w|^2 and mask, a random initial
+// flow); against float64 SPEC the bound of HornSchunckFusedEqualsPlainAndSpec holds.
+TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
+  DAA_OPEN_OR_SKIP(whole, "opencl");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
+    for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 97}, {67, 45}, {131, 70}}) {
+      // 24 f32 rows per allocation: Jacobi rounds of 5 sweeps (halo 6), four-colour of 1
+      // (halo 6), 12 core rows; the u8 frames are banded only when 1 column wide.
+      const std::string limit = std::to_string(24 * 4 * w);
+      SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(variant)) + " u8 " + std::to_string(w) + "x" +
+                                                   std::to_string(h) + " limit=" + limit));
+      ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
+      Context tiled = Context::open("opencl");
+      const HostImage a = test::spotty_image(PixelType::u8, w, h, rng), b = test::spotty_image(PixelType::u8, w, h, rng);
+      HostImage iu = test::random_image(PixelType::f32, w, h, rng), iv = test::random_image(PixelType::f32, w, h, rng);
+      FlowParams p;
+      p.variant = variant;
+      p.iterations = 23;
+      p.alpha = 0.05;
+      p.omega = 1.9;
+      p.tau = 0.3;
+      struct Out {
+        HostImage u, v, mag, mask;
+      };
+      auto run = [&](Context& ctx) {
+        const Image d1 = ctx.upload(a), d2 = ctx.upload(b), u = ctx.upload(iu), v = ctx.upload(iv);
+        Image mag = test::poisoned(ctx, PixelType::f32, w, h), mask = test::poisoned(ctx, PixelType::u8, w, h);
+        detail::FlowArgs args{p};
+        args.params.want_magnitude = args.params.want_mask = true;
+        args.magnitude = &detail::buffer_of(mag);
+        args.mask = &detail::buffer_of(mask);
+        ctx.backend().horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
+                                   detail::buffer_of(v), args);
+        EXPECT_EQ(is_banded(u), &ctx == &tiled);
+        return Out{ctx.download(u), ctx.download(v), ctx.download(mag), ctx.download(mask)};
+      };
+      const Out got = run(tiled), want = run(whole);
+      EXPECT_EQ(test::bit_difference(got.u, want.u), "");
+      EXPECT_EQ(test::bit_difference(got.v, want.v), "");
+      EXPECT_EQ(test::bit_difference(got.mag, want.mag), "");
+      EXPECT_EQ(test::bit_difference(got.mask, want.mask), "");
+      if (w == 67) {  // the public API from zero flow, against float64 SPEC
+        const FlowResult r = tiled.horn_schunck(tiled.upload(a), tiled.upload(b), p);
+        const HostImage u = tiled.download(r.u), v = tiled.download(r.v);
+        const Flow s = spec_flow(a, b, p);
+        double umax = 0, err = 0;
+        for (int i = 0; i < w * h; ++i) {
+          umax = std::max({umax, std::abs(s.u[i]), std::abs(s.v[i])});
+          err = std::max({err, std::abs(u.at<float>(i % w, i / w) - s.u[i]), std::abs(v.at<float>(i % w, i / w) - s.v[i])});
+        }
+        EXPECT_LE(err, (variant == FlowVariant::sor ? 4e-4 : 1e-4) * (1 + umax)) << "max|u| " << umax;
+      }
+    }
+}
+
+// Where even a minimal window cannot be allocated: out_of_memory naming the kernel, the
+// sizes and the limit, and the context stays usable.
+TEST(OpenCL, TilerRefusesWhatCannotFit) {
+  DAA_OPEN_OR_SKIP(ctx0, "opencl");
+  (void)ctx0;  // opened only to skip where OpenCL cannot run
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("opencl", seed, "u8 67x45, 10 f32 rows"));
+  std::mt19937_64 rng(seed);
+  const std::string limit = std::to_string(10 * 4 * 67);  // K4 four-colour needs 18 rows
+  ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
+  Context ctx = Context::open("opencl");
+  const HostImage a = test::random_image(PixelType::u8, 67, 45, rng);
+  const Image da = ctx.upload(a);
+  std::string msg;
+  EXPECT_EQ(category_of([&] { ctx.horn_schunck(da, da); }, &msg), ErrorCategory::out_of_memory);
+  EXPECT_NE(msg.find("K4"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("67x45"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(limit + " bytes"), std::string::npos) << msg;
+  const MorphMaps maps = ctx.morph(da);  // the context still works (K1 runs tiled here)
+  HostImage b(PixelType::u8, 67, 45), d(PixelType::u8, 67, 45);
+  reference::morph(a.view(), b.view(), d.view(), 2);
+  EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
 }
 
 // ---------------------------------------------------------------- 16 MP (one per kernel) and timings

@@ -7,7 +7,9 @@
 // discrete GPUs get pinned memory the driver moves at full speed. Device memory beyond the
 // input: the two maps (2 bytes/pixel for u8) plus the candidate list, sized by the
 // suppression bound (8 bytes per (q+1)^2 pixels: 0.125 bytes/pixel at the default q = 7, so
-// within 3 bytes/pixel for u8 for q >= 2), plus per-frame fit buffers of a few KB.
+// within 3 bytes/pixel for u8 for q >= 2), plus per-frame fit buffers of a few KB. A
+// FrameStream adds a second input frame buffer (double-buffered input, made at the first
+// submit and kept: nothing grows from frame to frame).
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -59,7 +61,7 @@ class ClPipeline final : public detail::PipelineImpl {
       b->mem = DeviceMemory(rt.context(), b->bytes(), memory, flags);
       return b;
     };
-    frame_ = image(cfg.type, CL_MEM_READ_ONLY | CL_MEM_ALLOC_HOST_PTR);
+    slots_[0] = image(cfg.type, CL_MEM_READ_ONLY | CL_MEM_ALLOC_HOST_PTR);
     bright_ = image(cfg.type, CL_MEM_READ_WRITE);
     dark_ = image(cfg.type, CL_MEM_READ_WRITE);
     templates_ = detail::make_fit_templates(cfg.fit);
@@ -79,20 +81,36 @@ class ClPipeline final : public detail::PipelineImpl {
       stop_ = true;
     }
     queue_cv_.notify_all();
-    if (worker_.joinable()) worker_.join();  // runs what is queued, then stops
+    // Both stages run what is queued, then stop: the uploader first, then the computer.
+    if (uploader_.joinable()) uploader_.join();
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      uploads_done_ = true;
+    }
+    queue_cv_.notify_all();
+    if (computer_.joinable()) computer_.join();
   }
 
-  // Asynchronous frames (FrameStream): a worker thread runs queued frames in order, so the
-  // caller's thread is free while the device computes (reading or decoding the next frame).
-  // The caller keeps each frame alive and unchanged until its future is ready (API contract).
-  // Frames still run one after another on the one in-order queue: on a CPU device (PoCL) the
-  // device is the CPU, so overlapping upload with compute would only share the same cores.
+  // Asynchronous frames (FrameStream), two stages on two threads and two in-order queues:
+  // the uploader maps the free one of two frame buffers on the transfer queue, copies frame
+  // N+1 in and unmaps it, while the computer runs frame N's K1 -> K2 -> K3 on the compute
+  // queue from the other buffer; a buffer is handed back when its frame's compute is done
+  // (every kernel reading it has completed: the launchers wait for their results). Results
+  // come out in submission order. A banded frame (above the allocation limit) is uploaded
+  // band by band inside its compute, as in run(). The caller keeps each frame alive and
+  // unchanged until its future is ready (API contract).
   std::future<FrameResult> submit(ConstImageView frame, const detail::Buffer* mask) override {
-    Task task{frame, mask, {}};
+    Task task;
+    task.frame = frame;
+    task.mask = mask;
     std::future<FrameResult> f = task.promise.get_future();
     {
       std::lock_guard<std::mutex> lock(queue_mutex_);
-      if (!worker_.joinable()) worker_ = std::thread([this] { work(); });
+      if (!uploader_.joinable()) {
+        if (band_rows_ >= config.height && !slots_[1]) slots_[1] = frame_image(config.height);
+        uploader_ = std::thread([this] { upload_stage(); });
+        computer_ = std::thread([this] { compute_stage(); });
+      }
       queue_.push_back(std::move(task));
       ++pending_;
     }
@@ -106,19 +124,32 @@ class ClPipeline final : public detail::PipelineImpl {
   }
 
   FrameResult run(ConstImageView frame, const detail::Buffer* mask) override {
-    std::lock_guard<std::mutex> lock(exec_mutex_);  // never alongside a streamed frame
+    // slots_[0] is also a stream's buffer: the API forbids run() while frames are in flight;
+    // taking the buffer first makes a misuse wait for it instead of corrupting a frame.
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      slot_cv_.wait(lock, [this] { return !slot_busy_[0]; });
+      slot_busy_[0] = true;
+    }
+    struct Release {
+      ClPipeline* p;
+      ~Release() { p->release(0); }
+    } release_slot{this};
+    std::lock_guard<std::mutex> lock(exec_mutex_);  // never alongside a streamed frame's compute
     return run_now(frame, mask);
   }
 
  private:
   struct Task {
     ConstImageView frame;
-    const detail::Buffer* mask;
+    const detail::Buffer* mask = nullptr;
     std::promise<FrameResult> promise;
+    int slot = -1;  // the frame buffer it was uploaded to (-1: banded, uploaded in compute)
+    double upload_ms = 0;
   };
 
-  void work() {
-    for (;;) {
+  void upload_stage() {
+    for (int next = 0;; next ^= 1) {
       Task task;
       {
         std::unique_lock<std::mutex> lock(queue_mutex_);
@@ -127,83 +158,174 @@ class ClPipeline final : public detail::PipelineImpl {
         task = std::move(queue_.front());
         queue_.pop_front();
       }
-      try {
-        std::lock_guard<std::mutex> lock(exec_mutex_);
-        task.promise.set_value(run_now(task.frame, task.mask));
-      } catch (...) {
-        task.promise.set_exception(std::current_exception());
+      if (band_rows_ >= config.height) {
+        std::unique_lock<std::mutex> lock(queue_mutex_);
+        slot_cv_.wait(lock, [&] { return !slot_busy_[next]; });
+        slot_busy_[next] = true;
+        lock.unlock();
+        task.slot = next;
+        try {
+          const auto t = std::chrono::steady_clock::now();
+          upload(task.frame, 0, config.height, *slots_[next], rt_.transfer_queue());
+          check(clFinish(rt_.transfer_queue()), "clFinish(transfers)");
+          task.upload_ms = ms_since(t);
+        } catch (...) {
+          task.promise.set_exception(std::current_exception());
+          release(next);
+          frame_done();
+          continue;
+        }
       }
       {
         std::lock_guard<std::mutex> lock(queue_mutex_);
-        --pending_;
+        ready_.push_back(std::move(task));
       }
-      done_cv_.notify_all();
+      queue_cv_.notify_all();
     }
   }
 
+  void compute_stage() {
+    for (;;) {
+      Task task;
+      {
+        std::unique_lock<std::mutex> lock(queue_mutex_);
+        queue_cv_.wait(lock, [this] { return !ready_.empty() || uploads_done_; });
+        if (ready_.empty()) return;  // the uploader has stopped and nothing is left
+        task = std::move(ready_.front());
+        ready_.pop_front();
+      }
+      try {
+        std::lock_guard<std::mutex> lock(exec_mutex_);
+        if (task.slot < 0) {
+          task.promise.set_value(run_now(task.frame, task.mask));
+        } else {
+          FrameResult r = compute_frame(*slots_[task.slot], task.mask);
+          r.times.upload_ms = task.upload_ms;
+          r.times.total_ms += task.upload_ms;
+          release(task.slot);
+          task.promise.set_value(std::move(r));
+        }
+      } catch (...) {
+        if (task.slot >= 0) release(task.slot);
+        task.promise.set_exception(std::current_exception());
+      }
+      frame_done();
+    }
+  }
+
+  void release(int slot) {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      slot_busy_[slot] = false;
+    }
+    slot_cv_.notify_all();
+  }
+
+  void frame_done() {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      --pending_;
+    }
+    done_cv_.notify_all();
+  }
+
+  // A frame buffer of `rows` rows the host fills by map/unmap.
+  std::unique_ptr<ClBuffer> frame_image(int rows) {
+    auto b = std::make_unique<ClBuffer>();
+    b->type = config.type;
+    b->width = config.width;
+    b->height = rows;
+    b->mem = DeviceMemory(rt_.context(), b->bytes(), memory_, CL_MEM_READ_ONLY | CL_MEM_ALLOC_HOST_PTR);
+    return b;
+  }
+
  public:
+  struct Found {
+    detail::RawCandidate c;
+    Fit fit;
+  };
+
+  // One frame through the compute queue, band by band (one band when it fits).
   FrameResult run_now(ConstImageView frame, const detail::Buffer* mask) {
-    using clock = std::chrono::steady_clock;
     FrameResult out;
-    const auto t0 = clock::now();
-    const double scale = pixel_scale(config.type);
-    const bool banded = band_rows_ < config.height;
-    struct Found {
-      detail::RawCandidate c;
-      Fit fit;
-    };
+    const auto t0 = std::chrono::steady_clock::now();
     std::vector<Found> found[2];  // bright, dark
     for (int y0 = 0; y0 < config.height; y0 += band_rows_) {
       const int y1 = std::min(config.height, y0 + band_rows_);
       const int b0 = std::max(0, y0 - halo_), b1 = std::min(config.height, y1 + halo_);
-      for (ClBuffer* b : {frame_.get(), bright_.get(), dark_.get()}) b->height = b1 - b0;
-      auto t = clock::now();
-      upload(frame, b0, b1);
+      const auto t = std::chrono::steady_clock::now();
+      slots_[0]->height = b1 - b0;
+      upload(frame, b0, b1, *slots_[0], rt_.queue());
       out.times.upload_ms += ms_since(t);
-      t = clock::now();
-      launch_morph(rt_, *frame_, *bright_, *dark_, config.morph.w);
-      rt_.finish();
-      out.times.morph_ms += ms_since(t);
-      t = clock::now();
-      const ClBuffer* m = mask ? &cl(*mask) : nullptr;
-      if (m && banded) {
-        band_mask_->height = b1 - b0;
-        check(clEnqueueCopyBuffer(rt_.queue(), m->mem.get(), band_mask_->mem.get(),
-                                  static_cast<std::size_t>(b0) * config.width, 0,
-                                  static_cast<std::size_t>(b1 - b0) * config.width, 0, nullptr, nullptr),
-              "clEnqueueCopyBuffer(mask band)");
-        m = band_mask_.get();
-      }
-      detail::SelectArgs args = args_;
-      if (banded) args.max_count = 1 << 30;  // all of them: halo rows are dropped before the cut
-      std::vector<Point> points;
-      std::vector<std::pair<int, detail::RawCandidate>> band_found;
-      for (int pol = 0; pol < 2; ++pol) {
-        if ((pol == 0 && !config.bright) || (pol == 1 && !config.dark)) continue;
-        int kept = 0;
-        for (auto c : launch_select(rt_, pol == 0 ? *bright_ : *dark_, m, args, scratch_, memory_)) {
-          if (c.y + b0 < y0 || c.y + b0 >= y1 || kept == args_.max_count) continue;
-          ++kept;
-          points.push_back(Point{c.x, c.y});
-          c.y += b0;
-          band_found.emplace_back(pol, c);
-        }
-      }
-      out.times.select_ms += ms_since(t);
-      t = clock::now();
-      if (!points.empty()) {
-        auto fits = launch_fit(rt_, *frame_, points, *static_cast<const ClFitPlan*>(plan_.get()), memory_);
-        for (std::size_t i = 0; i < fits.size(); ++i) {
-          fits[i].y += b0;
-          found[band_found[i].first].push_back({band_found[i].second, fits[i]});
-        }
-      }
-      out.times.fit_ms += ms_since(t);
+      process_band(*slots_[0], mask, y0, y1, b0, b1, found, out.times);
     }
-    // Merge the bands in SPEC order (R descending, then y, then x) and keep n per polarity.
+    merge(found, out);
+    out.times.total_ms = ms_since(t0);
+    return out;
+  }
+
+  // A whole frame already in `frame` (a stream's buffer).
+  FrameResult compute_frame(ClBuffer& frame, const detail::Buffer* mask) {
+    FrameResult out;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<Found> found[2];
+    process_band(frame, mask, 0, config.height, 0, config.height, found, out.times);
+    merge(found, out);
+    out.times.total_ms = ms_since(t0);
+    return out;
+  }
+
+  // K1 -> K2 -> K3 on rows [b0, b1) held in `frame`, keeping the candidates of core rows
+  // [y0, y1) (the band's top n per polarity) with their fits.
+  void process_band(ClBuffer& frame, const detail::Buffer* mask, int y0, int y1, int b0, int b1,
+                    std::vector<Found> (&found)[2], StageTimes& times) {
+    using clock = std::chrono::steady_clock;
+    const bool banded = band_rows_ < config.height;
+    for (ClBuffer* b : {&frame, bright_.get(), dark_.get()}) b->height = b1 - b0;
+    auto t = clock::now();
+    launch_morph(rt_, frame, *bright_, *dark_, config.morph.w);
+    rt_.finish();
+    times.morph_ms += ms_since(t);
+    t = clock::now();
+    const ClBuffer* m = mask ? &cl(*mask) : nullptr;
+    if (m && banded) {
+      band_mask_->height = b1 - b0;
+      copy_rows(rt_, *m, b0, b1, *band_mask_, 0);  // the mask may itself be banded
+      m = band_mask_.get();
+    }
+    detail::SelectArgs args = args_;
+    if (banded) args.max_count = 1 << 30;  // all of them: halo rows are dropped before the cut
+    std::vector<Point> points;
+    std::vector<std::pair<int, detail::RawCandidate>> band_found;
+    for (int pol = 0; pol < 2; ++pol) {
+      if ((pol == 0 && !config.bright) || (pol == 1 && !config.dark)) continue;
+      int kept = 0;
+      for (auto c : launch_select(rt_, pol == 0 ? *bright_ : *dark_, m, args, scratch_, memory_)) {
+        if (c.y + b0 < y0 || c.y + b0 >= y1 || kept == args_.max_count) continue;
+        ++kept;
+        points.push_back(Point{c.x, c.y});
+        c.y += b0;
+        band_found.emplace_back(pol, c);
+      }
+    }
+    times.select_ms += ms_since(t);
+    t = clock::now();
+    if (!points.empty()) {
+      auto fits = launch_fit(rt_, frame, points, *static_cast<const ClFitPlan*>(plan_.get()), memory_);
+      for (std::size_t i = 0; i < fits.size(); ++i) {
+        fits[i].y += b0;
+        found[band_found[i].first].push_back({band_found[i].second, fits[i]});
+      }
+    }
+    times.fit_ms += ms_since(t);
+  }
+
+  // Merges the bands in SPEC order (R descending, then y, then x) and keeps n per polarity.
+  void merge(std::vector<Found> (&found)[2], FrameResult& out) const {
+    const double scale = pixel_scale(config.type);
     for (int pol = 0; pol < 2; ++pol) {
       auto& f = found[pol];
-      if (banded)
+      if (band_rows_ < config.height)
         std::stable_sort(f.begin(), f.end(), [](const Found& a, const Found& b) {
           if (a.c.response != b.c.response) return a.c.response > b.c.response;
           return a.c.y != b.c.y ? a.c.y < b.c.y : a.c.x < b.c.x;
@@ -215,8 +337,6 @@ class ClPipeline final : public detail::PipelineImpl {
         out.fits.push_back(x.fit);
       }
     }
-    out.times.total_ms = ms_since(t0);
-    return out;
   }
 
   std::size_t device_bytes_beyond_input() const override {
@@ -226,29 +346,31 @@ class ClPipeline final : public detail::PipelineImpl {
 
  private:
   // Map, copy the caller's rows [b0, b1) (any stride), unmap: the one transfer per band.
-  void upload(ConstImageView src, int b0, int b1) {
+  void upload(ConstImageView src, int b0, int b1, ClBuffer& dst, cl_command_queue queue) {
     cl_int err = CL_SUCCESS;
     const std::size_t row = pixel_size(src.type) * static_cast<std::size_t>(src.width);
-    void* p = clEnqueueMapBuffer(rt_.queue(), frame_->mem.get(), CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0,
-                                 row * (b1 - b0), 0, nullptr, nullptr, &err);
+    void* p = clEnqueueMapBuffer(queue, dst.mem.get(), CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0, row * (b1 - b0), 0,
+                                 nullptr, nullptr, &err);
     check(err, "clEnqueueMapBuffer(frame)");
-    auto* dst = static_cast<unsigned char*>(p);
+    auto* d = static_cast<unsigned char*>(p);
     const auto* s = static_cast<const unsigned char*>(src.data);
     const std::size_t pitch = pixel_size(src.type) * src.stride;
-    for (int y = b0; y < b1; ++y) std::memcpy(dst + (y - b0) * row, s + y * pitch, row);
-    check(clEnqueueUnmapMemObject(rt_.queue(), frame_->mem.get(), p, 0, nullptr, nullptr), "clEnqueueUnmapMemObject");
+    for (int y = b0; y < b1; ++y) std::memcpy(d + (y - b0) * row, s + y * pitch, row);
+    check(clEnqueueUnmapMemObject(queue, dst.mem.get(), p, 0, nullptr, nullptr), "clEnqueueUnmapMemObject");
   }
 
   Runtime& rt_;
   detail::MemoryCounter& memory_;
   std::mutex exec_mutex_, queue_mutex_;
-  std::condition_variable queue_cv_, done_cv_;
-  std::deque<Task> queue_;
+  std::condition_variable queue_cv_, done_cv_, slot_cv_;
+  std::deque<Task> queue_, ready_;  // submitted; uploaded and waiting for the compute stage
   int pending_ = 0;
-  bool stop_ = false;
-  std::thread worker_;
+  bool stop_ = false, uploads_done_ = false;
+  bool slot_busy_[2] = {false, false};
+  std::thread uploader_, computer_;
   int band_rows_ = 0, halo_ = 0;
-  std::unique_ptr<ClBuffer> frame_, bright_, dark_, band_mask_;
+  // slots_[0]: run()'s frame buffer (one band when banded); slots_[1]: a stream's second one.
+  std::unique_ptr<ClBuffer> slots_[2], bright_, dark_, band_mask_;
   std::shared_ptr<const detail::FitTemplates> templates_;
   std::shared_ptr<const void> plan_;
   detail::SelectArgs args_;

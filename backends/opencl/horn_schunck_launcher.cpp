@@ -50,8 +50,10 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
   std::string options = frame_options(i1.type);
   if (p.variant == FlowVariant::sor) options += " -DSOR=1";
 
-  DeviceMemory ix(rt.context(), n * sizeof(float), memory), iy(rt.context(), n * sizeof(float), memory),
-      it(rt.context(), n * sizeof(float), memory);
+  const std::size_t fbytes = n * sizeof(float);
+  DeviceMemory ix = rt.image_memory(fbytes, memory, "a K4 derivative buffer"),
+               iy = rt.image_memory(fbytes, memory, "a K4 derivative buffer"),
+               it = rt.image_memory(fbytes, memory, "a K4 derivative buffer");
   const std::size_t g2[2] = {static_cast<std::size_t>(w), static_cast<std::size_t>(h)};
   auto local2 = [&](cl_kernel k, std::size_t gx) {
     std::size_t lx = 1;
@@ -91,7 +93,8 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
   if (tile == 0) {
     // Plain path.
     if (!colour) {
-      DeviceMemory u2(rt.context(), n * sizeof(float), memory), v2(rt.context(), n * sizeof(float), memory);
+      DeviceMemory u2 = rt.image_memory(fbytes, memory, "a K4 flow buffer"),
+                   v2 = rt.image_memory(fbytes, memory, "a K4 flow buffer");
       cl_kernel k = rt.kernel(kHornSchunckSource, options, "hs_jacobi");
       const std::size_t l[2] = {local2(k, g2[0]), 1};
       for (int i = 0; i < p.iterations; ++i) {
@@ -123,7 +126,8 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
     const std::string fused_options = options + " -DHALO=" + std::to_string(halo) + " -DTILE_W=" +
                                       std::to_string(tile) + " -DTILE_H=" + std::to_string(tile);
     cl_kernel k = rt.kernel(kHornSchunckSource, fused_options, colour ? "hs_colour_fused" : "hs_jacobi_fused");
-    DeviceMemory u2(rt.context(), n * sizeof(float), memory), v2(rt.context(), n * sizeof(float), memory);
+    DeviceMemory u2 = rt.image_memory(fbytes, memory, "a K4 flow buffer"),
+                   v2 = rt.image_memory(fbytes, memory, "a K4 flow buffer");
     // One work-group per tile; its size from the kernel's limit (the loops cover any size).
     // One 2-D work-group per tile, rows of 16 (a CPU vector of f32, half a warp), as many rows
     // as the kernel's limit allows up to 16; the loops cover any region with any group size.

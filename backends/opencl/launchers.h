@@ -10,9 +10,15 @@
 
 namespace daa::opencl {
 
-/// A device image: contiguous rows (stride == width) in one cl_mem.
+/// A device image: contiguous rows (stride == width) in one cl_mem, or, when the image is
+/// larger than the device's largest allocation, in row bands (tiler.cpp): rows
+/// [k * band_rows, (k + 1) * band_rows) in bands[k]. Kernels only ever see single-buffer
+/// images; the tiler runs them on windows gathered from the bands.
 struct ClBuffer final : detail::Buffer {
   DeviceMemory mem;
+  std::vector<DeviceMemory> bands;
+  int band_rows = 0;
+  bool banded() const { return !bands.empty(); }
 };
 
 inline const ClBuffer& cl(const detail::Buffer& b) { return static_cast<const ClBuffer&>(b); }
@@ -50,6 +56,29 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
 /// fuse = iterations fused per launch (1 = the plain one-iteration-per-launch path).
 void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
                          const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
+
+// ---- the host tiler (tiler.cpp): every call below takes single-buffer or banded images and
+// gives the untiled result (K1/K2/K3 bit-exact, K4 the same float operations per pixel).
+
+/// A device image of the given size: one buffer when it fits Runtime::max_alloc(), else
+/// row bands. Throws out_of_memory naming the sizes when even one row does not fit.
+std::unique_ptr<ClBuffer> allocate_image(Runtime& rt, PixelType type, int width, int height,
+                                         detail::MemoryCounter& memory);
+void upload_image(Runtime& rt, ConstImageView src, ClBuffer& dst);
+void download_image(Runtime& rt, const ClBuffer& src, ImageView dst);
+/// Enqueues copies of rows [y0, y1) of src to rows [dst_y, dst_y + y1 - y0) of dst (same
+/// type and width; either may be banded).
+void copy_rows(Runtime& rt, const ClBuffer& src, int y0, int y1, ClBuffer& dst, int dst_y);
+
+void tiled_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w,
+                 detail::MemoryCounter& memory);
+std::vector<detail::RawCandidate> tiled_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
+                                               const detail::SelectArgs& args, SelectScratch& scratch,
+                                               detail::MemoryCounter& memory);
+std::vector<Fit> tiled_fit(Runtime& rt, const ClBuffer& frame, std::span<const Point> at, const ClFitPlan& plan,
+                           detail::MemoryCounter& memory);
+void tiled_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
+                        const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
 
 /// The device-resident K1 -> K2 -> K3 pipeline (frame_pipeline.cpp).
 std::unique_ptr<detail::PipelineImpl> make_frame_pipeline(Runtime& rt, detail::MemoryCounter& memory,

@@ -15,7 +15,67 @@ std::string pixel_options(PixelType type) {
   return "";
 }
 
+namespace {
+
+// The K1 schedule per device type. GPUs and accelerators: local-memory tiles with halos
+// (global memory is the bottleneck, local memory is on-chip). CPUs (PoCL): the register
+// window below; local memory is ordinary cached memory there, so staging through it only adds
+// a copy and barriers. $DAA_OPENCL_K1_PATH = local | register overrides (test knob, so PoCL
+// checks the tile kernel too).
+bool use_local_path(const Runtime& rt) {
+  if (const char* e = std::getenv("DAA_OPENCL_K1_PATH"); e && *e) {
+    const std::string v = e;
+    if (v == "local") return true;
+    if (v == "register") return false;
+    throw Error(ErrorCategory::invalid_argument,
+                "DAA_OPENCL_K1_PATH = '" + v + "' is not a K1 path (allowed: local, register)");
+  }
+  return !rt.device().is_cpu();
+}
+
+std::size_t pow2_at_most(std::size_t cap) {
+  std::size_t n = 1;
+  while (n * 2 <= cap) n *= 2;
+  return n;
+}
+
+// The local-memory tile kernel with the largest tile the device allows: the work-group is the
+// tile (at most 32 x 8 = 256 work-items, within CL_DEVICE_MAX_WORK_ITEM_SIZES and the kernel's
+// own CL_KERNEL_WORK_GROUP_SIZE), and its two halo'd strips must fit local memory. Returns
+// false (use the register path) when not even an 8 x 1 tile fits, e.g. a huge w.
+bool launch_morph_local(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
+  const DeviceDesc& d = rt.device();
+  const std::size_t ps = pixel_size(in.type), local_mem = static_cast<std::size_t>(d.local_mem);
+  std::size_t tx = pow2_at_most(std::min<std::size_t>({32, d.max_item[0], d.max_work_group}));
+  std::size_t ty = pow2_at_most(std::min<std::size_t>({8, d.max_item[1], std::max<std::size_t>(1, d.max_work_group / tx)}));
+  auto bytes = [&](std::size_t x, std::size_t y) { return ps * (y * (x + 4 * w) + (y + 4 * w) * x); };
+  while (bytes(tx, ty) + 256 > local_mem && (tx > 8 || ty > 1)) (ty > 1 ? ty : tx) /= 2;
+  if (bytes(tx, ty) + 256 > local_mem) return false;
+  for (;;) {
+    const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DTILE_W=" +
+                                std::to_string(tx) + " -DTILE_H=" + std::to_string(ty);
+    cl_kernel k = rt.kernel(kMorphSource, options, "morph_local");
+    if (rt.kernel_work_group(k) < tx * ty) {  // the compiled kernel allows less: a smaller tile
+      if (ty > 1)
+        ty /= 2;
+      else if (tx > 1)
+        tx /= 2;
+      else
+        return false;
+      continue;
+    }
+    Runtime::set_args(k, in.mem, bright.mem, dark.mem, in.width, in.height);
+    const std::size_t global[2] = {static_cast<std::size_t>(in.width), static_cast<std::size_t>(in.height)};
+    const std::size_t local[2] = {tx, ty};
+    rt.launch(k, 2, global, local, "morph_local");
+    return true;
+  }
+}
+
+}  // namespace
+
 void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
+  if (use_local_path(rt) && launch_morph_local(rt, in, bright, dark, w)) return;
   // Rows per work-item, per device type. CPU (PoCL): 16 rows, so the vertical register window
   // reads each input row once per column instead of 4w+1 times; issue 3 measured 27-41 ms for
   // such a shape vs 210-270 ms with one pixel per work-item (16 MP f32), and PoCL already has

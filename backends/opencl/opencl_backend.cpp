@@ -17,60 +17,34 @@ class OpenCLBackend final : public detail::Backend {
 
   std::string name() const override { return "opencl"; }
   DeviceInfo device() const override { return info_of(rt_.device()); }
-  detail::Limits limits() const override { return {rt_.max_alloc()}; }
+  // The largest image: device memory. An image above the largest single allocation
+  // (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or DAA_OPENCL_MAX_ALLOC_BYTES) is held as row bands and the
+  // kernels run on it through the tiler (tiler.cpp).
+  detail::Limits limits() const override { return {static_cast<std::size_t>(rt_.device().global_mem)}; }
   bool usable() const override { return !rt_.lost(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
-    auto b = std::make_unique<ClBuffer>();
-    b->type = type;
-    b->width = width;
-    b->height = height;
-    const std::size_t bytes = b->bytes();
-    if (bytes > rt_.max_alloc())
-      throw Error(ErrorCategory::out_of_memory, "opencl: a buffer of " + std::to_string(bytes) +
-                                                    " bytes exceeds the device's largest allocation of " +
-                                                    std::to_string(rt_.max_alloc()) + " bytes on '" +
+    const std::size_t bytes = pixel_size(type) * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+    if (bytes > limits().max_buffer_bytes)
+      throw Error(ErrorCategory::out_of_memory, "opencl: an image of " + std::to_string(bytes) +
+                                                    " bytes exceeds the device's memory of " +
+                                                    std::to_string(limits().max_buffer_bytes) + " bytes on '" +
                                                     rt_.device().name + "'");
-    b->mem = DeviceMemory(rt_.context(), bytes, memory_);
-    return b;
+    return allocate_image(rt_, type, width, height, memory_);
   }
 
-  void upload(ConstImageView src, detail::Buffer& dst) override {
-    const std::size_t ps = pixel_size(src.type), row = ps * static_cast<std::size_t>(src.width);
-    if (src.stride == static_cast<std::size_t>(src.width)) {
-      check(clEnqueueWriteBuffer(rt_.queue(), cl(dst).mem.get(), CL_TRUE, 0, row * src.height, src.data, 0, nullptr,
-                                 nullptr),
-            "clEnqueueWriteBuffer");
-    } else {
-      const std::size_t origin[3] = {0, 0, 0}, region[3] = {row, static_cast<std::size_t>(src.height), 1};
-      check(clEnqueueWriteBufferRect(rt_.queue(), cl(dst).mem.get(), CL_TRUE, origin, origin, region, row, 0,
-                                     ps * src.stride, 0, src.data, 0, nullptr, nullptr),
-            "clEnqueueWriteBufferRect");
-    }
-  }
+  void upload(ConstImageView src, detail::Buffer& dst) override { upload_image(rt_, src, cl(dst)); }
 
-  void download(const detail::Buffer& src, ImageView dst) override {
-    const std::size_t ps = pixel_size(dst.type), row = ps * static_cast<std::size_t>(dst.width);
-    if (dst.stride == static_cast<std::size_t>(dst.width)) {
-      check(clEnqueueReadBuffer(rt_.queue(), cl(src).mem.get(), CL_TRUE, 0, row * dst.height, dst.data, 0, nullptr,
-                                nullptr),
-            "clEnqueueReadBuffer");
-    } else {
-      const std::size_t origin[3] = {0, 0, 0}, region[3] = {row, static_cast<std::size_t>(dst.height), 1};
-      check(clEnqueueReadBufferRect(rt_.queue(), cl(src).mem.get(), CL_TRUE, origin, origin, region, row, 0,
-                                    ps * dst.stride, 0, dst.data, 0, nullptr, nullptr),
-            "clEnqueueReadBufferRect");
-    }
-  }
+  void download(const detail::Buffer& src, ImageView dst) override { download_image(rt_, cl(src), dst); }
 
   void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
-    launch_morph(rt_, cl(in), cl(bright), cl(dark), p.w);
+    tiled_morph(rt_, cl(in), cl(bright), cl(dark), p.w, memory_);
     rt_.finish();
   }
 
   std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
                                            const detail::SelectArgs& args) override {
-    return launch_select(rt_, cl(response), mask ? &cl(*mask) : nullptr, args, select_scratch_, memory_);
+    return tiled_select(rt_, cl(response), mask ? &cl(*mask) : nullptr, args, select_scratch_, memory_);
   }
 
   std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override {
@@ -80,9 +54,9 @@ class OpenCLBackend final : public detail::Backend {
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                        const void* plan) override {
     // The host always passes the plan this backend made; without one, make it for this call.
-    if (plan) return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(plan), memory_);
+    if (plan) return tiled_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(plan), memory_);
     auto own = opencl::make_fit_plan(rt_, std::make_shared<detail::FitTemplates>(t), memory_);
-    return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(own.get()), memory_);
+    return tiled_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(own.get()), memory_);
   }
 
   std::unique_ptr<detail::PipelineImpl> make_pipeline(const PipelineConfig& config) override {
@@ -95,7 +69,8 @@ class OpenCLBackend final : public detail::Backend {
       throw Error(ErrorCategory::unsupported,
                   "variant = gauss_seidel_lex is reference-only (raster order is sequential); backend 'opencl' runs "
                   "jacobi, gauss_seidel (four-colour) and sor");
-    launch_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(args.params.variant, rt_.device().is_cpu()), memory_);
+    tiled_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(args.params.variant, rt_.device().is_cpu()),
+                       memory_);
     rt_.finish();
   }
 

@@ -231,6 +231,12 @@ Runtime::Runtime(DeviceDesc device) : device_(std::move(device)) {
     clReleaseContext(context_);
     check(err, "clCreateCommandQueue on '" + device_.name + "'");
   }
+  transfer_queue_ = clCreateCommandQueue(context_, device_.id, 0, &err);
+  if (err != CL_SUCCESS) {
+    clReleaseCommandQueue(queue_);
+    clReleaseContext(context_);
+    check(err, "clCreateCommandQueue(transfers) on '" + device_.name + "'");
+  }
   max_alloc_ = static_cast<std::size_t>(device_.max_alloc);
   // Test-only knob: a small artificial allocation limit exercises the host's splitting.
   if (const char* lim = std::getenv("DAA_OPENCL_MAX_ALLOC_BYTES"); lim && *lim) {
@@ -239,9 +245,22 @@ Runtime::Runtime(DeviceDesc device) : device_(std::move(device)) {
   }
 }
 
+DeviceMemory Runtime::image_memory(std::size_t bytes, detail::MemoryCounter& counter, const std::string& what,
+                                   cl_mem_flags flags) const {
+  if (bytes > max_alloc_)
+    throw Error(ErrorCategory::out_of_memory, "opencl: " + what + " of " + std::to_string(bytes) +
+                                                  " bytes exceeds the device's largest allocation of " +
+                                                  std::to_string(max_alloc_) + " bytes on '" + device_.name + "'");
+  return DeviceMemory(context_, bytes, counter, flags);
+}
+
 Runtime::~Runtime() {
   for (auto& [k, v] : kernels_) clReleaseKernel(v);
   for (auto& [k, v] : programs_) clReleaseProgram(v);
+  if (transfer_queue_) {
+    clFinish(transfer_queue_);
+    clReleaseCommandQueue(transfer_queue_);
+  }
   if (queue_) {
     clFinish(queue_);
     clReleaseCommandQueue(queue_);

@@ -105,8 +105,15 @@ class Runtime {
   const DeviceDesc& device() const { return device_; }
   cl_context context() const { return context_; }
   cl_command_queue queue() const { return queue_; }
+  /// A second in-order queue on the same device for host<->device transfers that overlap the
+  /// compute queue's work (FrameStream); synchronised with it by the host.
+  cl_command_queue transfer_queue() const { return transfer_queue_; }
   /// Largest single buffer (CL_DEVICE_MAX_MEM_ALLOC_SIZE, lowered by DAA_OPENCL_MAX_ALLOC_BYTES).
   std::size_t max_alloc() const { return max_alloc_; }
+  /// A buffer that scales with the image size, refused (out_of_memory, naming `what`, the
+  /// size and the limit) above max_alloc(), so the test knob behaves like a small device.
+  DeviceMemory image_memory(std::size_t bytes, detail::MemoryCounter& counter, const std::string& what,
+                            cl_mem_flags flags = CL_MEM_READ_WRITE) const;
 
   /// The kernel `name` of `source` built with `options` (built once per context; the binary
   /// comes from the disk cache when a previous process built it).
@@ -145,6 +152,7 @@ class Runtime {
   DeviceDesc device_;
   cl_context context_ = nullptr;
   cl_command_queue queue_ = nullptr;
+  cl_command_queue transfer_queue_ = nullptr;
   std::size_t max_alloc_ = 0;
   bool lost_ = false;
   std::map<std::string, cl_program> programs_;

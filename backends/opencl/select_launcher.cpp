@@ -15,7 +15,7 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   if (!scratch.count.get()) scratch.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory);
   if (scratch.list.bytes() < capacity * sizeof(cl_uint2)) {
     scratch.list.reset();
-    scratch.list = DeviceMemory(rt.context(), capacity * sizeof(cl_uint2), memory);
+    scratch.list = rt.image_memory(capacity * sizeof(cl_uint2), memory, "the K2 candidate list");
   }
   const cl_uint zero = 0;
   check(clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr),

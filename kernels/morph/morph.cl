@@ -6,6 +6,7 @@
 //   -DPIXEL=uchar|ushort|float   pixel type of input and both maps
 //   -DW=<w>                      half window (1..64), so every loop below has fixed bounds
 //   -DROWS=<n>                   output rows per work-item (schedule, chosen by the host)
+//   -DTILE_W=<x> -DTILE_H=<y>    also build morph_local, the local-memory tile (work-group size)
 //
 // Algorithm: min/max are exact in every type, so the result is bit-exact whatever the order
 // of evaluation. Schedule: one work-item owns one column x and ROWS consecutive rows. The
@@ -33,18 +34,9 @@ typedef PIXEL T;
 
 #define SPAN (4 * W + 1)
 
-// Horizontal opening and closing at column x of one row: max_i min_j and min_i max_j of
-// row[x+i+j] over |i|,|j| <= W, reads clamped to [0, width-1].
-inline void line_h(__global const T* row, int x, int width, int interior, T* open, T* close) {
-  T a[SPAN];
-  // Interior work-groups read without clamping: consecutive work-items then load consecutive
-  // addresses, which the CPU vectoriser turns into vector loads instead of gathers.
-  if (interior)
-    #pragma unroll
-    for (int k = 0; k < SPAN; ++k) a[k] = row[x - 2 * W + k];
-  else
-    #pragma unroll
-    for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
+// Opening and closing at the centre of a line of SPAN values: max_i min_j and min_i max_j of
+// a[2W+i+j] over |i|,|j| <= W.
+inline void line_open_close(const T* a, T* open, T* close) {
   // van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
   T lo_l[2 * W + 1], hi_l[2 * W + 1];
   lo_l[2 * W] = a[2 * W];
@@ -65,6 +57,20 @@ inline void line_h(__global const T* row, int x, int width, int interior, T* ope
   }
   *open = o;
   *close = c;
+}
+
+// Horizontal opening and closing at column x of one row, reads clamped to [0, width-1].
+inline void line_h(__global const T* row, int x, int width, int interior, T* open, T* close) {
+  T a[SPAN];
+  // Interior work-groups read without clamping: consecutive work-items then load consecutive
+  // addresses, which the CPU vectoriser turns into vector loads instead of gathers.
+  if (interior)
+    #pragma unroll
+    for (int k = 0; k < SPAN; ++k) a[k] = row[x - 2 * W + k];
+  else
+    #pragma unroll
+    for (int k = 0; k < SPAN; ++k) a[k] = row[clamp(x - 2 * W + k, 0, width - 1)];
+  line_open_close(a, open, close);
 }
 
 __kernel void morph(__global const T* in, __global T* bright, __global T* dark, int width, int height) {
@@ -111,3 +117,41 @@ __kernel void morph(__global const T* in, __global T* bright, __global T* dark, 
     dark[o] = (T)(MINV(ch, cv) - I);
   }
 }
+
+#ifdef TILE_W
+// Local-memory tile (GPUs, accelerators; -DTILE_W=.. -DTILE_H=.., the work-group size): the
+// group loads its tile's rows with a 2W halo left and right and its columns with a 2W halo
+// above and below (the cross the two line filters read, clamped once at the image border),
+// then each work-item filters one pixel from local memory. Each input pixel is read from
+// global memory about (1 + 4W/TILE_W + 4W/TILE_H) times instead of 2 (4W + 1) times.
+#define HROW (TILE_W + 4 * W)
+__kernel void morph_local(__global const T* in, __global T* bright, __global T* dark, int width, int height) {
+  __local T hrow[TILE_H * HROW];
+  __local T vcol[(TILE_H + 4 * W) * TILE_W];
+  const int lx = get_local_id(0), ly = get_local_id(1);
+  const int gx0 = get_group_id(0) * TILE_W, gy0 = get_group_id(1) * TILE_H;
+  const int lid = ly * TILE_W + lx;
+  for (int i = lid; i < TILE_H * HROW; i += TILE_W * TILE_H) {
+    const int r = i / HROW, c = i - r * HROW;
+    hrow[i] = in[(size_t)clamp(gy0 + r, 0, height - 1) * width + clamp(gx0 - 2 * W + c, 0, width - 1)];
+  }
+  for (int i = lid; i < (TILE_H + 4 * W) * TILE_W; i += TILE_W * TILE_H) {
+    const int r = i / TILE_W, c = i - r * TILE_W;
+    vcol[i] = in[(size_t)clamp(gy0 - 2 * W + r, 0, height - 1) * width + clamp(gx0 + c, 0, width - 1)];
+  }
+  barrier(CLK_LOCAL_MEM_FENCE);
+  const int x = gx0 + lx, y = gy0 + ly;
+  if (x >= width || y >= height) return;  // after the barrier: every work-item loads
+  T a[SPAN], oh, ch, ov, cv;
+  #pragma unroll
+  for (int k = 0; k < SPAN; ++k) a[k] = hrow[ly * HROW + lx + k];
+  line_open_close(a, &oh, &ch);
+  #pragma unroll
+  for (int k = 0; k < SPAN; ++k) a[k] = vcol[(ly + k) * TILE_W + lx];
+  line_open_close(a, &ov, &cv);
+  const T I = a[2 * W];
+  const size_t o = (size_t)y * width + x;
+  bright[o] = (T)(I - MAXV(oh, ov));
+  dark[o] = (T)(MINV(ch, cv) - I);
+}
+#endif
