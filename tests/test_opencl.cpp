@@ -167,19 +167,20 @@ TEST(OpenCL, AllocationLimitKnobLowersLimits) {
 
 // ---------------------------------------------------------------- K1 paths
 
-// The local-memory tile K1 (GPUs, accelerators), forced on this device, bit-exact against the
+// The K1 kernels this device does not pick by default, forced: the local-memory tile (GPUs,
+// accelerators) and the scalar register window (the fallback), bit-exact against the
 // reference for every pixel type on the odd sizes (tiles of up to 32 x 8 cut everywhere), with
-// ties. The register window (what a CPU picks) is checked by the MorphBackend suite. One w per
-// type keeps the program builds (W is a build option) to three.
-TEST(OpenCL, MorphLocalTilePathBitExact) {
+// ties. The default on a CPU (the 16-lane vector path) is checked by the MorphBackend suite.
+// One w per type keeps the program builds (W is a build option) to six.
+TEST(OpenCL, MorphForcedPathsBitExact) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
-  {
-    ScopedEnv env("DAA_OPENCL_K1_PATH", "local");
+  for (const char* path : {"local", "register"}) {
+    ScopedEnv env("DAA_OPENCL_K1_PATH", path);
     for (auto [t, mw] : std::vector<std::pair<PixelType, int>>{{PixelType::u8, 2}, {PixelType::u16, 1}, {PixelType::f32, 5}})
       for (auto [w, h] : test::odd_sizes()) {
-        SCOPED_TRACE(test::trace("opencl", seed, std::string("local ") + to_string(t) + " " + std::to_string(w) + "x" +
+        SCOPED_TRACE(test::trace("opencl", seed, std::string(path) + " " + to_string(t) + " " + std::to_string(w) + "x" +
                                                      std::to_string(h) + " w=" + std::to_string(mw)));
         const HostImage in = test::random_image(t, w, h, rng, rng() % 2 ? 3 : 0);  // ties too
         Image bright = test::poisoned(ctx, t, w, h), dark = test::poisoned(ctx, t, w, h);

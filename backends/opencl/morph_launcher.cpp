@@ -17,20 +17,53 @@ std::string pixel_options(PixelType type) {
 
 namespace {
 
+enum class K1Path { local, registers, vector };
+
 // The K1 schedule per device type. GPUs and accelerators: local-memory tiles with halos
-// (global memory is the bottleneck, local memory is on-chip). CPUs (PoCL): the register
-// window below; local memory is ordinary cached memory there, so staging through it only adds
-// a copy and barriers. $DAA_OPENCL_K1_PATH = local | register overrides (test knob, so PoCL
-// checks the tile kernel too).
-bool use_local_path(const Runtime& rt) {
+// (global memory is the bottleneck, local memory is on-chip). CPUs (PoCL): local memory is
+// ordinary cached memory there, so staging through it only adds a copy and barriers; the
+// vector path (16 pixels per work-item as one vector). $DAA_OPENCL_K1_PATH = local | register
+// | vector overrides (test knob, so PoCL checks every kernel).
+K1Path k1_path(const Runtime& rt) {
   if (const char* e = std::getenv("DAA_OPENCL_K1_PATH"); e && *e) {
     const std::string v = e;
-    if (v == "local") return true;
-    if (v == "register") return false;
+    if (v == "local") return K1Path::local;
+    if (v == "register") return K1Path::registers;
+    if (v == "vector") return K1Path::vector;
     throw Error(ErrorCategory::invalid_argument,
-                "DAA_OPENCL_K1_PATH = '" + v + "' is not a K1 path (allowed: local, register)");
+                "DAA_OPENCL_K1_PATH = '" + v + "' is not a K1 path (allowed: local, register, vector)");
   }
-  return !rt.device().is_cpu();
+  return rt.device().is_cpu() ? K1Path::vector : K1Path::local;
+}
+
+const char* vector_type(PixelType t) {
+  switch (t) {
+    case PixelType::u8: return "uchar16";
+    case PixelType::u16: return "ushort16";
+    case PixelType::f32: return "float16";
+  }
+  return "";
+}
+
+// 16 pixels of 8 rows per work-item (rows: the vertical register window), 16 work-items a
+// group. Measured on PoCL, 16 MP u8, w = 2, loaded 2-core machine, OpenCV CPU in the same run:
+// rows 4 / 8 / 16 -> 0.27 / 0.23 / 0.27 x OpenCV's time (8 also compiles in a third of 16's
+// time); groups of 4 / 16 / 64 -> 0.18 / 0.18 / 0.39 x.
+void launch_morph_vector(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
+  int rows = 8;
+  if (const char* e = std::getenv("DAA_OPENCL_MORPH_ROWS")) rows = std::max(1, std::atoi(e));
+  const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DROWS=" +
+                              std::to_string(rows) + " -DVEC_T=" + vector_type(in.type);
+  cl_kernel k = rt.kernel(kMorphSource, options, "morph_vec");
+  Runtime::set_args(k, in.mem, bright.mem, dark.mem, in.width, in.height);
+  const std::size_t gx = static_cast<std::size_t>((in.width + 15) / 16);
+  std::size_t lx = 1;
+  std::size_t cap = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 16});
+  if (const char* e = std::getenv("DAA_OPENCL_MORPH_LX")) cap = std::max(1, std::atoi(e));
+  while (lx * 2 <= cap && lx < gx) lx *= 2;
+  const std::size_t global[2] = {gx, static_cast<std::size_t>((in.height + rows - 1) / rows)};
+  const std::size_t local[2] = {lx, 1};
+  rt.launch(k, 2, global, local, "morph_vec");
 }
 
 std::size_t pow2_at_most(std::size_t cap) {
@@ -75,7 +108,14 @@ bool launch_morph_local(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuf
 }  // namespace
 
 void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
-  if (use_local_path(rt) && launch_morph_local(rt, in, bright, dark, w)) return;
+  const K1Path path = k1_path(rt);
+  if (path == K1Path::local && launch_morph_local(rt, in, bright, dark, w)) return;
+  if (path == K1Path::vector) {
+    launch_morph_vector(rt, in, bright, dark, w);
+    return;
+  }
+  // The scalar register window: the fallback (a GPU whose local memory cannot hold a tile) and
+  // the previous CPU default (16 MP u8 ~15x slower than the vector path on PoCL, same run).
   // Rows per work-item, per device type. CPU (PoCL): 16 rows, so the vertical register window
   // reads each input row once per column instead of 4w+1 times; issue 3 measured 27-41 ms for
   // such a shape vs 210-270 ms with one pixel per work-item (16 MP f32), and PoCL already has

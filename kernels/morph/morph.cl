@@ -7,6 +7,7 @@
 //   -DW=<w>                      half window (1..64), so every loop below has fixed bounds
 //   -DROWS=<n>                   output rows per work-item (schedule, chosen by the host)
 //   -DTILE_W=<x> -DTILE_H=<y>    also build morph_local, the local-memory tile (work-group size)
+//   -DVEC_T=<T>16                also build morph_vec, 16 pixels per work-item as one vector
 //
 // Algorithm: min/max are exact in every type, so the result is bit-exact whatever the order
 // of evaluation. Schedule: one work-item owns one column x and ROWS consecutive rows. The
@@ -35,29 +36,30 @@ typedef PIXEL T;
 #define SPAN (4 * W + 1)
 
 // Opening and closing at the centre of a line of SPAN values: max_i min_j and min_i max_j of
-// a[2W+i+j] over |i|,|j| <= W.
-inline void line_open_close(const T* a, T* open, T* close) {
-  // van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
-  T lo_l[2 * W + 1], hi_l[2 * W + 1];
-  lo_l[2 * W] = a[2 * W];
-  hi_l[2 * W] = a[2 * W];
-  #pragma unroll
-  for (int i = 2 * W - 1; i >= 0; --i) {
-    lo_l[i] = MINV(lo_l[i + 1], a[i]);
-    hi_l[i] = MAXV(hi_l[i + 1], a[i]);
+// a[2W+i+j] over |i|,|j| <= W. One definition for scalars and for 16-lane vectors (the
+// vector path), so both compute the same thing in the same order.
+// van Herk: lo_l[i] = min a[i..2W], lo_r[i] = min a[2W..2W+i]; window i = a[i..i+2W].
+#define DEFINE_LINE_OPEN_CLOSE(NAME, TYPE, MIN, MAX)          \
+  inline void NAME(const TYPE* a, TYPE* open, TYPE* close) { \
+    TYPE lo_l[2 * W + 1], hi_l[2 * W + 1];                    \
+    lo_l[2 * W] = a[2 * W];                                   \
+    hi_l[2 * W] = a[2 * W];                                   \
+    _Pragma("unroll") for (int i = 2 * W - 1; i >= 0; --i) {  \
+      lo_l[i] = MIN(lo_l[i + 1], a[i]);                       \
+      hi_l[i] = MAX(hi_l[i + 1], a[i]);                       \
+    }                                                         \
+    TYPE lo_r = a[2 * W], hi_r = a[2 * W];                    \
+    TYPE o = MIN(lo_l[0], lo_r), c = MAX(hi_l[0], hi_r);      \
+    _Pragma("unroll") for (int i = 1; i <= 2 * W; ++i) {      \
+      lo_r = MIN(lo_r, a[2 * W + i]);                         \
+      hi_r = MAX(hi_r, a[2 * W + i]);                         \
+      o = MAX(o, MIN(lo_l[i], lo_r));                         \
+      c = MIN(c, MAX(hi_l[i], hi_r));                         \
+    }                                                         \
+    *open = o;                                                \
+    *close = c;                                               \
   }
-  T lo_r = a[2 * W], hi_r = a[2 * W];
-  T o = MINV(lo_l[0], lo_r), c = MAXV(hi_l[0], hi_r);
-  #pragma unroll
-  for (int i = 1; i <= 2 * W; ++i) {
-    lo_r = MINV(lo_r, a[2 * W + i]);
-    hi_r = MAXV(hi_r, a[2 * W + i]);
-    o = MAXV(o, MINV(lo_l[i], lo_r));
-    c = MINV(c, MAXV(hi_l[i], hi_r));
-  }
-  *open = o;
-  *close = c;
-}
+DEFINE_LINE_OPEN_CLOSE(line_open_close, T, MINV, MAXV)
 
 // Horizontal opening and closing at column x of one row, reads clamped to [0, width-1].
 inline void line_h(__global const T* row, int x, int width, int interior, T* open, T* close) {
@@ -153,5 +155,79 @@ __kernel void morph_local(__global const T* in, __global T* bright, __global T* 
   const size_t o = (size_t)y * width + x;
   bright[o] = (T)(I - MAXV(oh, ov));
   dark[o] = (T)(MINV(ch, cv) - I);
+}
+#endif
+
+#ifdef VEC_T
+// Vector path (CPU devices: -DVEC_T=uchar16|ushort16|float16): one work-item owns 16
+// consecutive pixels of ROWS rows and computes them as one 16-lane vector, so the SIMD width
+// does not depend on the driver's work-group vectoriser. Rows of vectors: the vertical filters
+// slide a register window down the rows as the scalar path; the horizontal filters load the
+// row at 4W + 1 shifted offsets. Vectors that reach past the image (first and last vectors
+// of a row) gather their lanes through the clamp; a partial last vector stores only its lanes.
+// select() keeps the first argument on ties, as MINV / MAXV.
+#define MINW(a, b) select((a), (b), (b) < (a))
+#define MAXW(a, b) select((a), (b), (a) < (b))
+DEFINE_LINE_OPEN_CLOSE(line_open_close_v, VEC_T, MINW, MAXW)
+
+inline VEC_T load_lanes(__global const T* row, int x, int width, int plain) {
+  if (plain) return vload16(0, row + x);
+  T t[16];
+  #pragma unroll
+  for (int i = 0; i < 16; ++i) t[i] = row[clamp(x + i, 0, width - 1)];
+  return vload16(0, t);
+}
+
+inline void store_lanes(VEC_T v, __global T* row, int x, int width) {
+  if (x + 16 <= width) {
+    vstore16(v, 0, row + x);
+    return;
+  }
+  T t[16];
+  vstore16(v, 0, t);
+  for (int i = 0; x + i < width; ++i) row[x + i] = t[i];
+}
+
+__kernel void morph_vec(__global const T* in, __global T* bright, __global T* dark, int width, int height) {
+  const int x0 = get_global_id(0) * 16;
+  const int y0 = get_global_id(1) * ROWS;
+  if (x0 >= width || y0 >= height) return;
+  const int centre_plain = x0 + 16 <= width;
+  const int shifted_plain = x0 >= 2 * W && x0 + 16 + 2 * W <= width;
+  VEC_T col[ROWS + 4 * W];
+  #pragma unroll
+  for (int k = 0; k < ROWS + 4 * W; ++k)
+    col[k] = load_lanes(in + (size_t)clamp(y0 - 2 * W + k, 0, height - 1) * width, x0, width, centre_plain);
+  VEC_T ero[ROWS + 2 * W], dil[ROWS + 2 * W];
+  #pragma unroll
+  for (int m = 0; m < ROWS + 2 * W; ++m) {
+    VEC_T lo = col[m], hi = col[m];
+    #pragma unroll
+    for (int j = 1; j <= 2 * W; ++j) {
+      lo = MINW(lo, col[m + j]);
+      hi = MAXW(hi, col[m + j]);
+    }
+    ero[m] = lo;
+    dil[m] = hi;
+  }
+  #pragma unroll
+  for (int r = 0; r < ROWS; ++r) {
+    const int y = y0 + r;
+    if (y >= height) break;
+    VEC_T ov = ero[r], cv = dil[r];
+    #pragma unroll
+    for (int i = 1; i <= 2 * W; ++i) {
+      ov = MAXW(ov, ero[r + i]);
+      cv = MINW(cv, dil[r + i]);
+    }
+    __global const T* row = in + (size_t)y * width;
+    VEC_T a[SPAN], oh, ch;
+    #pragma unroll
+    for (int k = 0; k < SPAN; ++k) a[k] = load_lanes(row, x0 - 2 * W + k, width, shifted_plain);
+    line_open_close_v(a, &oh, &ch);
+    const VEC_T I = col[r + 2 * W];
+    store_lanes(I - MAXW(oh, ov), bright + (size_t)y * width, x0, width);
+    store_lanes(MINW(ch, cv) - I, dark + (size_t)y * width, x0, width);
+  }
 }
 #endif
