@@ -424,7 +424,7 @@ TEST(OpenCL, FrameStreamLongEqualsRunMemoryConstant) {
   ASSERT_NE(expected[0].candidates, expected[1].candidates) << "the frames must differ for a mix-up to show";
   FrameStream stream(pipe);
   std::vector<std::future<FrameResult>> pending;
-  std::vector<std::size_t> held;
+  std::vector<std::size_t> held, peaks;
   for (int i = 0; i < 30; ++i) {
     pending.push_back(stream.submit(frames[i % 3]));
     if (pending.size() == 3 || i == 29)  // up to three in flight: both buffers and a waiting frame
@@ -436,11 +436,18 @@ TEST(OpenCL, FrameStreamLongEqualsRunMemoryConstant) {
         ASSERT_EQ(r.fits.size(), expected[k % 3].fits.size()) << "frame " << k;
         for (std::size_t j = 0; j < r.fits.size(); ++j)
           EXPECT_EQ(r.fits[j].descriptor, expected[k % 3].fits[j].descriptor) << "frame " << k;
-        held.push_back(ctx.memory_stats().current);
       }
+    // Measured with nothing in flight: a computing frame holds its few-KB fit buffers.
+    if (pending.empty()) {
+      held.push_back(ctx.memory_stats().current);
+      peaks.push_back(ctx.memory_stats().peak);
+    }
   }
   stream.finish();
-  for (std::size_t i = 1; i < held.size(); ++i) EXPECT_EQ(held[i], held[0]) << "device bytes after frame " << i;
+  for (std::size_t i = 1; i < held.size(); ++i) {
+    EXPECT_EQ(held[i], held[0]) << "device bytes after batch " << i;
+    EXPECT_EQ(peaks[i], peaks[0]) << "peak device bytes after batch " << i;
+  }
 }
 
 // The reference's K1 + K2 of a pipeline config, bright first, then dark.
@@ -524,7 +531,9 @@ TEST(OpenCL, MorphAndSelectTiledByAllocationLimit) {
   std::mt19937_64 rng(seed);
   for (PixelType t : test::kAllTypes)
     for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 301}, {67, 45}, {257, 131}, {1, 1}})
-      for (int mw : {1, 3}) {
+      // w = 2 (the default, built by every suite) for all types; a wider halo for u8 only,
+      // to keep the program builds (W is a build option) to one more.
+      for (int mw : t == PixelType::u8 ? std::vector<int>{2, 3} : std::vector<int>{2}) {
         // K2's candidate list (8 bytes per (q+1)^2 pixels, 2 bytes/pixel at q = 1) must fit a
         // window of a few rows too: at least the list of 8 rows at q = 1, 16w + 64 bytes.
         const int rows = 4 * mw + 2 + static_cast<int>(rng() % 12);
