@@ -511,6 +511,11 @@ TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
         EXPECT_EQ(rt.fits[i].y, rw.fits[i].y);
         EXPECT_EQ(rt.fits[i].descriptor, rw.fits[i].descriptor) << i;
       }
+      // A stream on a banded pipeline uploads band by band inside each frame's compute.
+      FrameStream stream(pt, with_mask ? &mt : nullptr);
+      auto f1 = stream.submit(frame.view()), f2 = stream.submit(frame.view());
+      EXPECT_EQ(f1.get().candidates, want);
+      EXPECT_EQ(f2.get().candidates, want);
     }
   }
 }
