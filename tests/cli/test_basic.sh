@@ -2,16 +2,8 @@
 # CLI: info, morph, candidates, fit on small files; bad input; exit codes (0 ok, 2 usage, 1 failure).
 set -euo pipefail
 daa="$1"
-work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/lib.sh"
 cd "$work"
-fail() { echo "FAIL: $*"; exit 1; }
-expect_code() {  # expect_code CODE NEEDLE -- command...
-  local code="$1" needle="$2"; shift 3
-  set +e; "$@" >out.txt 2>err.txt; local got=$?; set -e
-  [ "$got" -eq "$code" ] || fail "'$*' exited $got, expected $code; stderr: $(cat err.txt)"
-  if [ -n "$needle" ]; then grep -qF -- "$needle" err.txt || fail "'$*' stderr lacks '$needle': $(cat err.txt)"; fi
-  if [ "$code" -ne 0 ]; then [ "$(wc -l < err.txt)" -ge 1 ] || fail "'$*' printed no error line"; fi
-}
 
 # A 40x30 grey frame (value 60) with a bright dot at (25, 12) and a dark dot at (9, 20):
 # 8-bit and 16-bit PGM.
@@ -29,7 +21,6 @@ with open("truncated.png", "wb") as f:
     f.write(bytes([0x89, 0x50, 0x4E, 0x47, 0x0D, 0x0A, 0x1A, 0x0A, 0, 0, 0, 13]))
 PY
 
-png_info() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(33); w,h=struct.unpack('>II',d[16:24]); print(w,h,d[24])" "$1"; }
 
 # info
 expect_code 0 "" -- "$daa" info
@@ -46,9 +37,9 @@ PY
 
 # morph: outputs keep the input's bit depth
 expect_code 0 "" -- "$daa" morph --backend reference --w 2 frame8.pgm --bright b8.png --dark d8.png
-[ "$(png_info b8.png)" = "40 30 8" ] || fail "b8.png is $(png_info b8.png)"
+[ "$(png_info b8.png)" = "40 30 8 0" ] || fail "b8.png is $(png_info b8.png)"
 expect_code 0 "" -- "$daa" morph frame16.pgm --bright b16.png --dark d16.png
-[ "$(png_info d16.png)" = "40 30 16" ] || fail "d16.png is $(png_info d16.png)"
+[ "$(png_info d16.png)" = "40 30 16 0" ] || fail "d16.png is $(png_info d16.png)"
 
 # candidates: the bright dot and the dark dot, in JSON with the documented field names
 expect_code 0 "" -- "$daa" candidates --polarity both --threshold 0.1 --radius 3 frame8.pgm --json

@@ -8,15 +8,8 @@ set -euo pipefail
 daa="$1"
 data="$2"
 src="$(cd "$(dirname "$0")/../.." && pwd)"
-work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/lib.sh"
 cd "$work"
-fail() { echo "FAIL: $*"; exit 1; }
-expect_code() {  # expect_code CODE NEEDLE -- command...
-  local code="$1" needle="$2"; shift 3
-  set +e; "$@" >out.txt 2>err.txt; local got=$?; set -e
-  [ "$got" -eq "$code" ] || fail "'$*' exited $got, expected $code; stderr: $(cat err.txt)"
-  if [ -n "$needle" ]; then grep -qF -- "$needle" err.txt || fail "'$*' stderr lacks '$needle': $(cat err.txt)"; fi
-}
 spec="synth:frames=14,seed=5,width=320,height=240,targets=3,sbr=1.4"
 
 # detect (cascade, default model) + the scene's truth, annotated PNGs

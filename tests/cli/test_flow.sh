@@ -5,20 +5,10 @@
 set -euo pipefail
 daa="$1"
 data="$2"
-work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/lib.sh"
 cd "$work"
-fail() { echo "FAIL: $*"; exit 1; }
-expect_code() {  # expect_code CODE NEEDLE -- command...
-  local code="$1" needle="$2"; shift 3
-  set +e; "$@" >out.txt 2>err.txt; local got=$?; set -e
-  [ "$got" -eq "$code" ] || fail "'$*' exited $got, expected $code; stderr: $(cat err.txt)"
-  if [ -n "$needle" ]; then grep -qF -- "$needle" err.txt || fail "'$*' stderr lacks '$needle': $(cat err.txt)"; fi
-  if [ "$code" -ne 0 ]; then [ "$(wc -l < err.txt)" -ge 1 ] || fail "'$*' printed no error line"; fi
-}
 # flo_header FILE -> "magic width height bytes"
 flo_header() { python3 -c "import struct,sys,os; d=open(sys.argv[1],'rb').read(12); m,w,h=struct.unpack('<fii',d); print(m,w,h,os.path.getsize(sys.argv[1]))" "$1"; }
-# png_info FILE -> "width height bitdepth colourtype"
-png_info() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(33); assert d[:8]==b'\x89PNG\r\n\x1a\n'; w,h=struct.unpack('>II',d[16:24]); print(w,h,d[24],d[25])" "$1"; }
 # no_outputs: nothing but the inputs and the captured streams in the work folder
 no_outputs() {
   local extra

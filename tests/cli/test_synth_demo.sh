@@ -3,17 +3,8 @@
 # behind) and daa demo on a small frame (PNG written, candidates reported).
 set -euo pipefail
 daa="$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"  # absolute: the test runs in a temporary folder
-work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/lib.sh"
 cd "$work"
-fail() { echo "FAIL: $*"; exit 1; }
-expect_code() {  # expect_code CODE NEEDLE -- command...
-  local code="$1" needle="$2"; shift 3
-  set +e; "$@" >out.txt 2>err.txt; local got=$?; set -e
-  [ "$got" -eq "$code" ] || fail "'$*' exited $got, expected $code; stderr: $(cat err.txt)"
-  if [ -n "$needle" ]; then grep -qF -- "$needle" err.txt || fail "'$*' stderr lacks '$needle': $(cat err.txt)"; fi
-  if [ "$code" -ne 0 ]; then [ "$(wc -l < err.txt)" -ge 1 ] || fail "'$*' printed no error line"; fi
-}
-png_info() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(33); w,h=struct.unpack('>II',d[16:24]); print(w,h,d[24],d[25])" "$1"; }
 
 # --help on both commands
 expect_code 0 "" -- "$daa" synth --help
