@@ -9,6 +9,7 @@
 
 #include "daa/detect.h"
 #include "daa/error.h"
+#include "detect_util.h"
 
 namespace daa {
 
@@ -125,17 +126,7 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     }
     out.detections.push_back(d);
   }
-  const std::vector<TrackOutput> tracked = s.tracker.update(inputs);
-  for (std::size_t k = 0; k < tracked.size(); ++k) {
-    Detection& d = out.detections[input_of[k]];
-    d.track_id = tracked[k].track_id;
-    d.track_length = tracked[k].track_length;
-    d.moving = tracked[k].moving;
-    if (tracked[k].declared) {
-      d.stage = 3;
-      d.score = tracked[k].track_llr;
-    }
-  }
+  detail::apply_tracks(out.detections, input_of, s.tracker.update(inputs), /*score_from_track=*/true);
   ++s.frame;
   out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -18,4 +18,18 @@ cv::Mat to_float_mat(ConstImageView f) {
   return out;
 }
 
+void apply_tracks(std::vector<Detection>& detections, const std::vector<std::size_t>& input_of,
+                  const std::vector<TrackOutput>& tracked, bool score_from_track) {
+  for (std::size_t k = 0; k < tracked.size(); ++k) {
+    Detection& d = detections[input_of[k]];
+    d.track_id = tracked[k].track_id;
+    d.track_length = tracked[k].track_length;
+    d.moving = tracked[k].moving;
+    if (tracked[k].declared) {
+      d.stage = 3;
+      if (score_from_track) d.score = tracked[k].track_llr;
+    }
+  }
+}
+
 }  // namespace daa::detail

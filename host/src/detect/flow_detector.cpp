@@ -233,14 +233,8 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     }
     out.detections.push_back(d);
   }
-  const std::vector<TrackOutput> tracked = s.persist.update(inputs);
-  for (std::size_t k = 0; k < tracked.size(); ++k) {
-    Detection& d = out.detections[input_of[k]];
-    d.track_id = tracked[k].track_id;
-    d.track_length = tracked[k].track_length;
-    d.moving = tracked[k].moving;
-    if (tracked[k].declared) d.stage = 3;
-  }
+  // The flow detector's score stays the motion peak; persistence only confirms.
+  detail::apply_tracks(out.detections, input_of, s.persist.update(inputs), /*score_from_track=*/false);
   s.prev = cur;
   ++s.frame;
   out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
