@@ -66,7 +66,9 @@ struct FlowArgs {
 
 /// Capability limits the host checks before it calls a backend.
 struct Limits {
-  std::size_t max_buffer_bytes = SIZE_MAX;  ///< largest single buffer
+  /// The largest image the backend holds (a single buffer, or device memory where the
+  /// backend splits images into bands itself).
+  std::size_t max_buffer_bytes = SIZE_MAX;
 };
 
 /// A frame pipeline's backend state. The default one (make_default_pipeline) composes the
