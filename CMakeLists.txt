@@ -12,13 +12,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(DAA_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(DAA_BUILD_TESTS "Build the test suite" ON)
+# The kernels alone (context, reference and accelerated backends, their test suites), without
+# OpenCV: no daa/io.h image files, detectors, benchmark or daa tool. For boards and cross
+# builds that have no OpenCV (scripts/cross-aarch64).
+option(DAA_KERNELS_ONLY "Build only the kernels library and its kernel tests (no OpenCV)" OFF)
 
 include(GNUInstallDirs)
 # The installed tool finds the installed library wherever the prefix is moved.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio ml calib3d)
+if(NOT DAA_KERNELS_ONLY)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio ml calib3d)
+endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
@@ -37,18 +43,21 @@ add_library(daa_core SHARED
   host/src/context.cpp
   host/src/pipeline.cpp
   host/src/registry.cpp
-  host/src/io.cpp
-  host/src/io_flow.cpp
   host/src/synth.cpp
   backends/reference/reference_backend.cpp
   backends/reference/morph.cpp
   backends/reference/select.cpp
   backends/reference/fit.cpp
   backends/reference/horn_schunck.cpp
-  host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp
-  host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp
-  host/src/detect/flow_detector.cpp host/src/detect/eval.cpp
 )
+if(NOT DAA_KERNELS_ONLY)
+  target_sources(daa_core PRIVATE
+    host/src/io.cpp
+    host/src/io_flow.cpp
+    host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp
+    host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp
+    host/src/detect/flow_detector.cpp host/src/detect/eval.cpp)
+endif()
 add_library(daa::daa ALIAS daa_core)
 set_target_properties(daa_core PROPERTIES OUTPUT_NAME daa VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                       CXX_VISIBILITY_PRESET default)
@@ -68,16 +77,18 @@ foreach(backend opencl vulkan halide)
   endif()
 endforeach()
 
-# ---------------------------------------------------------------- the benchmark harness
-add_subdirectory(bench)
+if(NOT DAA_KERNELS_ONLY)
+  # -------------------------------------------------------------- the benchmark harness
+  add_subdirectory(bench)
 
-# ---------------------------------------------------------------- the daa tool
-# Every host/cli/*.cpp is part of the tool (one file per command).
-file(GLOB DAA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/host/cli/*.cpp)
-add_executable(daa_tool ${DAA_CLI_SOURCES})
-set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
-target_link_libraries(daa_tool PRIVATE daa_core daa_bench daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+  # -------------------------------------------------------------- the daa tool
+  # Every host/cli/*.cpp is part of the tool (one file per command).
+  file(GLOB DAA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/host/cli/*.cpp)
+  add_executable(daa_tool ${DAA_CLI_SOURCES})
+  set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
+  target_link_libraries(daa_tool PRIVATE daa_core daa_bench daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+endif()
 
 # ---------------------------------------------------------------- install and package
 include(cmake/install.cmake)

@@ -1,15 +1,32 @@
-find_package(GTest REQUIRED)
+find_package(GTest QUIET)
+if(NOT GTest_FOUND AND EXISTS /usr/src/googletest/CMakeLists.txt)
+  # No GoogleTest for this target (a cross build): build it from Debian's sources (apt: googletest).
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL SYSTEM)
+elseif(NOT GTest_FOUND)
+  message(FATAL_ERROR "GoogleTest not found (apt: libgtest-dev, or googletest's sources for a cross build)")
+endif()
 include(GoogleTest)
 
 # The kernel suites: each runs on the reference and every backend built (harness.h).
 # Every tests/test_*.cpp is part of it.
 file(GLOB DAA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(DAA_KERNELS_ONLY)
+  # The detectors are not in a kernels-only library; tests that need OpenCV or image files
+  # check DAA_KERNELS_ONLY.
+  list(FILTER DAA_TEST_SOURCES EXCLUDE REGEX "/test_detect_[^/]*$")
+endif()
 add_executable(daa_tests harness.cpp ${DAA_TEST_SOURCES})
 target_include_directories(daa_tests PRIVATE ${CMAKE_SOURCE_DIR})
-target_compile_definitions(daa_tests PRIVATE DAA_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+target_compile_definitions(daa_tests PRIVATE DAA_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data"
+                           $<$<BOOL:${DAA_KERNELS_ONLY}>:DAA_KERNELS_ONLY=1>)
 target_link_libraries(daa_tests PRIVATE daa_core daa_warnings GTest::gtest GTest::gtest_main ${OpenCV_LIBS}
                       Eigen3::Eigen nlohmann_json::nlohmann_json)
 gtest_discover_tests(daa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+if(DAA_KERNELS_ONLY)
+  return()  # no daa tool to test or install
+endif()
 
 # CLI tests: each tests/cli/*.sh runs against the built daa tool.
 file(GLOB DAA_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)

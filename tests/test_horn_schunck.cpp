@@ -340,6 +340,8 @@ TEST(FlowReference, EnergyFallsEveryGaussSeidelSweep) {
   }
 }
 
+#if !DAA_KERNELS_ONLY  // RubberWhale and .flo files need daa/io.h (OpenCV)
+
 /// Average end-point error against Middlebury ground truth, unknown (> 1e9) pixels left out.
 double end_point_error(const Flow& f, const Flow& truth, long long* counted = nullptr) {
   double sum = 0.0;
@@ -387,6 +389,7 @@ TEST(FlowReference, RubberWhaleEndPointError) {
     EXPECT_LT(epe, 0.6 * zero) << to_string(var);
   }
 }
+#endif
 
 // iterations = 0 returns the initial flow bit for bit; a run continued from a stored result
 // equals one longer run (to f32 storage of the intermediate).
@@ -637,6 +640,7 @@ INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_ba
                          [](const auto& info) { return info.param; });
 
 // ------------------------------------------------------------------ .flo files
+#if !DAA_KERNELS_ONLY
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("daa_flo_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" + name)).string();
@@ -745,6 +749,7 @@ TEST(FlowFile, ColourPicture) {
   EXPECT_NE(grey.at<std::uint8_t>(0, 20), grey.at<std::uint8_t>(40, 20));
   std::filesystem::remove(path);
 }
+#endif
 
 }  // namespace
 }  // namespace daa

@@ -2,7 +2,9 @@
 // reference, bit-exact for every pixel type.
 #include <gtest/gtest.h>
 
+#if !DAA_KERNELS_ONLY  // a kernels-only build (e.g. aarch64 under qemu) has no OpenCV
 #include <opencv2/imgproc.hpp>
+#endif
 
 #include "backends/reference/reference.h"
 #include "harness.h"
@@ -10,6 +12,7 @@
 namespace daa {
 namespace {
 
+#if !DAA_KERNELS_ONLY
 int cv_type(PixelType t) { return t == PixelType::u8 ? CV_8U : t == PixelType::u16 ? CV_16U : CV_32F; }
 
 cv::Mat as_mat(const HostImage& img) {
@@ -39,6 +42,7 @@ HostImage from_mat(const cv::Mat& m, PixelType t) {
   for (int y = 0; y < m.rows; ++y) std::memcpy(out.row<unsigned char>(0) + y * m.cols * pixel_size(t), m.ptr(y), m.cols * pixel_size(t));
   return out;
 }
+#endif
 
 HostImage reference_map(const HostImage& in, int w, bool bright) {
   HostImage b(in.type(), in.width(), in.height()), d(in.type(), in.width(), in.height());
@@ -46,6 +50,7 @@ HostImage reference_map(const HostImage& in, int w, bool bright) {
   return bright ? b : d;
 }
 
+#if !DAA_KERNELS_ONLY
 TEST(MorphReference, MatchesOpenCVLineKernels) {
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
@@ -74,6 +79,7 @@ TEST(MorphReference, SixteenMegapixelMatchesOpenCV) {
   EXPECT_EQ(test::bit_difference(b, from_mat(cb, PixelType::u8)), "");
   EXPECT_EQ(test::bit_difference(d, from_mat(cd, PixelType::u8)), "");
 }
+#endif
 
 TEST(MorphReference, NonNegativeAndFlatGivesZero) {
   const std::uint64_t seed = test::fresh_seed();

@@ -14,7 +14,8 @@ if(Halide_DIR)
   get_filename_component(_hd "${Halide_DIR}/../../.." ABSOLUTE)
   list(PREPEND _daa_halide_hints ${_hd})
 endif()
-find_path(DAA_HALIDE_ROOT include/Halide.h HINTS ${_daa_halide_hints} NO_DEFAULT_PATH)
+# The SDK is the build host's (a cross build's target tree has none): not re-rooted.
+find_path(DAA_HALIDE_ROOT include/Halide.h HINTS ${_daa_halide_hints} NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
 set(_found OFF)
 if(DAA_HALIDE_ROOT AND EXISTS ${DAA_HALIDE_ROOT}/lib64/libHalide.so AND EXISTS ${DAA_HALIDE_ROOT}/lib64/libHalide_GenGen.a)
   set(_found ON)
@@ -33,7 +34,19 @@ set(_out ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${_out})
 
 # ---------------------------------------------------------------- generators (build host)
+# A cross build cannot run generators it compiles: it runs those of a host build instead,
+# -DDAA_HALIDE_GENERATOR_DIR=<host build>/backends/halide (scripts/cross-aarch64).
+set(DAA_HALIDE_GENERATOR_DIR "" CACHE PATH "Folder with daa_<kernel>.generator built for the build host (cross builds)")
+if(CMAKE_CROSSCOMPILING AND NOT DAA_HALIDE_GENERATOR_DIR)
+  message(FATAL_ERROR "A cross build runs the Halide generators of a host build: set DAA_HALIDE_GENERATOR_DIR "
+                      "(see scripts/cross-aarch64) or DAA_WITH_HALIDE=OFF")
+endif()
 foreach(gen morph select fit horn_schunck)
+  if(DAA_HALIDE_GENERATOR_DIR)
+    add_executable(daa_${gen}.generator IMPORTED)
+    set_target_properties(daa_${gen}.generator PROPERTIES IMPORTED_LOCATION ${DAA_HALIDE_GENERATOR_DIR}/daa_${gen}.generator)
+    continue()
+  endif()
   add_executable(daa_${gen}.generator ${_k}/${gen}/${gen}_generator.cpp)
   target_include_directories(daa_${gen}.generator SYSTEM PRIVATE ${DAA_HALIDE_ROOT}/include)
   target_link_libraries(daa_${gen}.generator PRIVATE daa_warnings ${_hl_lib}/libHalide_GenGen.a ${_hl_lib}/libHalide.so
@@ -47,8 +60,13 @@ endforeach()
 # run (halide_can_use_target_features), so one binary runs AVX-512 where the CPU has it,
 # AVX2 elsewhere, plain x86-64 as the last resort. Every pipeline takes a user_context (the
 # error handler reports into the launcher's call) and shares one runtime.
-set(DAA_HALIDE_CPU_TARGETS x86-64-linux-avx512_skylake x86-64-linux-avx2 x86-64-linux
-    CACHE STRING "Halide targets of the 'halide' backend, most specific first")
+# 64-bit ARM (cross or native): plain ARMv8-A with NEON runs on every aarch64 board.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  set(_cpu_targets arm-64-linux)
+else()
+  set(_cpu_targets x86-64-linux-avx512_skylake x86-64-linux-avx2 x86-64-linux)
+endif()
+set(DAA_HALIDE_CPU_TARGETS ${_cpu_targets} CACHE STRING "Halide targets of the 'halide' backend, most specific first")
 set(_features user_context-no_runtime)
 
 set(DAA_HALIDE_ARCHIVES "")

@@ -73,6 +73,9 @@ std::atomic<bool> g_flow_untiled{false};
 
 // The x86 level Halide's multi-target wrapper picks on this CPU (the same feature tests).
 std::string cpu_level() {
+#if defined(__aarch64__)
+  return "arm-64 (NEON)";  // one target (DAA_HALIDE_CPU_TARGETS), no dispatch
+#else
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512bw") &&
       __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
@@ -80,6 +83,7 @@ std::string cpu_level() {
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c"))
     return "avx2";
   return "x86-64 (sse2)";
+#endif
 }
 
 class HalideCpuBackend final : public detail::Backend {
