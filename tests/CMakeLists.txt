@@ -1,9 +1,10 @@
 find_package(GTest QUIET)
-if(NOT GTest_FOUND AND EXISTS /usr/src/googletest/CMakeLists.txt)
-  # No GoogleTest for this target (a cross build): build it from Debian's sources (apt: googletest).
+set(DAA_GTEST_SOURCE_DIR /usr/src/googletest CACHE PATH "GoogleTest's sources, built when the target has no GoogleTest")
+if(NOT GTest_FOUND AND EXISTS ${DAA_GTEST_SOURCE_DIR}/CMakeLists.txt)
+  # No GoogleTest for this target (a cross build): build it from its sources (apt: googletest).
   set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
   set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
-  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL SYSTEM)
+  add_subdirectory(${DAA_GTEST_SOURCE_DIR} ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL SYSTEM)
 elseif(NOT GTest_FOUND)
   message(FATAL_ERROR "GoogleTest not found (apt: libgtest-dev, or googletest's sources for a cross build)")
 endif()
