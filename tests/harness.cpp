@@ -2,6 +2,7 @@
 
 #include "backends/backend.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -15,14 +16,20 @@ std::vector<std::string> all_backends() {
   return names;
 }
 
-bool required(const std::string& backend) {
+std::vector<std::string> required_backends() {
+  std::vector<std::string> names;
   const char* env = std::getenv("DAA_REQUIRE_BACKENDS");
-  if (!env) return false;
+  if (!env) return names;
   std::stringstream s(env);
   std::string item;
   while (std::getline(s, item, ','))
-    if (item == backend) return true;
-  return false;
+    if (!item.empty()) names.push_back(item);
+  return names;
+}
+
+bool required(const std::string& backend) {
+  const auto names = required_backends();
+  return std::find(names.begin(), names.end(), backend) != names.end();
 }
 
 void open_or_skip(const std::string& backend, std::optional<Context>& out) {

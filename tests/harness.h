@@ -19,6 +19,8 @@ namespace daa::test {
 std::vector<std::string> all_backends();
 /// Names listed in DAA_REQUIRE_BACKENDS (comma separated): missing ones fail, not skip.
 bool required(const std::string& backend);
+/// The names in DAA_REQUIRE_BACKENDS, in order (empty when it is not set).
+std::vector<std::string> required_backends();
 
 /// Opens `backend` into `out`, or leaves it empty after GTEST_SKIP (ADD_FAILURE when the
 /// backend is required).

@@ -1,6 +1,7 @@
 // Host API: backend registry, contexts, images, and the errors bad input must give.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "harness.h"
@@ -29,6 +30,21 @@ TEST(Registry, ListsReferenceAvailable) {
     if (!b.available) {
       EXPECT_FALSE(b.reason.empty()) << b.name << " unavailable without a reason";
     }
+  }
+}
+
+TEST(Registry, RequiredBackendsAreBuiltAndAvailable) {
+  // The backend-parameterised suites only see what the registry lists: a backend in
+  // DAA_REQUIRE_BACKENDS that was not built at all (its SDK missing at configure time) would
+  // pass CI silently without this check.
+  const auto backends = list_backends();
+  for (const std::string& name : test::required_backends()) {
+    const auto it = std::find_if(backends.begin(), backends.end(), [&](const auto& b) { return b.name == name; });
+    if (it == backends.end()) {
+      ADD_FAILURE() << "backend '" << name << "' is listed in DAA_REQUIRE_BACKENDS but this build does not have it";
+      continue;
+    }
+    EXPECT_TRUE(it->available) << "backend '" << name << "' is required but unavailable: " << it->reason;
   }
 }
 
