@@ -2,6 +2,7 @@
 
 #include "backends/backend.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -13,6 +14,13 @@ std::vector<std::string> all_backends() {
   std::vector<std::string> names;
   for (const auto& b : list_backends()) names.push_back(b.name);
   return names;
+}
+
+std::string backend_test_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string name = info.param;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return name;
 }
 
 bool required(const std::string& backend) {

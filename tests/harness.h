@@ -17,6 +17,9 @@ namespace daa::test {
 
 /// Every backend name in the registry (the reference too: its host path is checked as well).
 std::vector<std::string> all_backends();
+/// The gtest name of a backend parameter: "halide-opencl" -> "halide_opencl" (gtest allows
+/// only letters, digits and '_').
+std::string backend_test_name(const ::testing::TestParamInfo<std::string>& info);
 /// Names listed in DAA_REQUIRE_BACKENDS (comma separated): missing ones fail, not skip.
 bool required(const std::string& backend);
 

@@ -739,7 +739,7 @@ TEST_P(FitBackend, SixteenMegapixelFrame) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, FitBackend, ::testing::ValuesIn(test::all_backends()),
-                         [](const auto& info) { return info.param; });
+                         test::backend_test_name);
 
 // ---------------------------------------------------------------- (f) API errors
 

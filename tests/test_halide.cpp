@@ -59,17 +59,48 @@ TEST(Halide, RegistryRowsWithReasons) {
 
 TEST(Halide, RuntimeErrorBecomesDaaError) {
   DAA_NEED_HALIDE();
-  try {
-    halide::testing::call_pipeline_with_bad_argument();
-    FAIL() << "the pipeline accepted w = 0";
-  } catch (const Error& e) {
-    const std::string msg = e.what();
-    EXPECT_EQ(e.category(), ErrorCategory::device) << msg;
-    // Halide's own message, carried through: it names the parameter and its bound.
-    EXPECT_NE(msg.find("morph"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("w"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("1"), std::string::npos) << msg;
+  for (const BackendInfo& b : list_backends()) {
+    if (b.name.rfind("halide", 0) != 0 || !b.available) continue;
+    SCOPED_TRACE(b.name);
+    try {
+      halide::testing::call_pipeline_with_bad_argument(b.name);
+      ADD_FAILURE() << "the pipeline accepted w = 0";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(e.category(), ErrorCategory::device) << msg;
+      // Halide's own message, carried through: it names the parameter and its bound.
+      EXPECT_NE(msg.find(b.name + " pipeline morph"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("w"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("1"), std::string::npos) << msg;
+    }
   }
+}
+
+// The GPU targets: each built API has its row; where its runtime finds no device (CUDA on a
+// machine without an NVIDIA driver), the probe says so with Halide's reason and opening it
+// is `unsupported`: the runtime neither aborts nor prints.
+TEST(Halide, GpuRowsSayWhetherTheirRuntimeFindsADevice) {
+  DAA_NEED_HALIDE();
+  int gpu_rows = 0;
+  for (const BackendInfo& b : list_backends()) {
+    if (b.name.rfind("halide-", 0) != 0) continue;
+    SCOPED_TRACE(b.name);
+    ++gpu_rows;
+    if (b.available) {
+      Context ctx = Context::open(b.name);
+      EXPECT_EQ(ctx.device().type, "gpu");
+      EXPECT_THROW(Context::open(b.name + ":3"), Error);
+      continue;
+    }
+    EXPECT_NE(b.reason.find("Halide"), std::string::npos) << b.reason;
+    try {
+      Context::open(b.name);
+      ADD_FAILURE() << "opened without a device";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
+    }
+  }
+  std::printf("[halide] %d GPU target rows\n", gpu_rows);
 }
 
 TEST(Halide, LexicographicGaussSeidelIsUnsupported) {

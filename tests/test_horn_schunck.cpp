@@ -634,7 +634,7 @@ TEST_P(FlowBackend, SixteenMegapixelFrame) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_backends()),
-                         [](const auto& info) { return info.param; });
+                         test::backend_test_name);
 
 // ------------------------------------------------------------------ .flo files
 

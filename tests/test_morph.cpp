@@ -153,7 +153,7 @@ TEST_P(MorphBackend, SixteenMegapixelFrame) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, MorphBackend, ::testing::ValuesIn(test::all_backends()),
-                         [](const auto& info) { return std::string(info.param == "reference" ? "reference" : info.param); });
+                         test::backend_test_name);
 
 }  // namespace
 }  // namespace daa

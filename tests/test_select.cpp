@@ -149,7 +149,7 @@ TEST_P(SelectBackend, SixteenMegapixelMorphMap) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, SelectBackend, ::testing::ValuesIn(test::all_backends()),
-                         [](const auto& info) { return info.param; });
+                         test::backend_test_name);
 
 }  // namespace
 }  // namespace daa

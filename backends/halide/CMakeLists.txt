@@ -52,6 +52,7 @@ set(DAA_HALIDE_CPU_TARGETS x86-64-linux-avx512_skylake x86-64-linux-avx2 x86-64-
 set(_features user_context-no_runtime)
 
 set(DAA_HALIDE_ARCHIVES "")
+set(DAA_HALIDE_HEADERS "")
 # daa_halide_library(<name> <kernel folder> <generator> [TARGETS ...] [PARAMS ...] [AUTOSCHEDULER <name>])
 function(daa_halide_library name kernel gen)
   cmake_parse_arguments(A "" "AUTOSCHEDULER" "TARGETS;PARAMS" ${ARGN})
@@ -72,6 +73,7 @@ function(daa_halide_library name kernel gen)
     DEPENDS daa_${kernel}.generator
     COMMENT "Halide: ${name} (${gen} ${A_PARAMS} ${A_AUTOSCHEDULER})" VERBATIM)
   set(DAA_HALIDE_ARCHIVES ${DAA_HALIDE_ARCHIVES} ${_out}/${name}.a PARENT_SCOPE)
+  set(DAA_HALIDE_HEADERS ${DAA_HALIDE_HEADERS} ${name}.h PARENT_SCOPE)
 endfunction()
 
 # The one runtime (thread pool, allocator, error reporting) every CPU pipeline links.
@@ -80,25 +82,79 @@ add_custom_command(OUTPUT ${_out}/daa_halide_runtime.a
                    COMMAND daa_morph.generator -r daa_halide_runtime -o ${_out} -e static_library target=${_base}-user_context
                    DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_base})" VERBATIM)
 
-foreach(t u8:uint8 u16:uint16 f32:float32)
-  string(REPLACE ":" ";" t ${t})
-  list(GET t 0 s)
-  list(GET t 1 ht)
-  daa_halide_library(daa_hl_morph_${s} morph morph PARAMS input.type=${ht})
-  daa_halide_library(daa_hl_select_${s} select select PARAMS response.type=${ht})
-  daa_halide_library(daa_hl_hs_derivs_${s} horn_schunck hs_derivs PARAMS i1.type=${ht} i2.type=${ht})
-  daa_halide_library(daa_hl_fit_${s} fit fit PARAMS frame.type=${ht})
-endforeach()
-# K4 sweeps: `fused` sweeps per call in tiles with a halo of fused (jacobi) or 4*fused
-# (colour orders) pixels; fused=1 is the untiled definition the tests compare against.
-foreach(v jacobi gauss_seidel sor)
-  daa_halide_library(daa_hl_hs_${v}_1 horn_schunck hs_iterate PARAMS variant=${v} fused=1)
-endforeach()
-daa_halide_library(daa_hl_hs_jacobi_f horn_schunck hs_iterate PARAMS variant=jacobi fused=8)
-daa_halide_library(daa_hl_hs_gauss_seidel_f horn_schunck hs_iterate PARAMS variant=gauss_seidel fused=2)
-daa_halide_library(daa_hl_hs_sor_f horn_schunck hs_iterate PARAMS variant=sor fused=2)
+# Every library the launchers use, for one target set: daa_hl_<prefix><kernel>_<type>.
+# K4 sweeps: `fused` sweeps per call (on the CPU in tiles with a halo of fused (jacobi) or
+# 4*fused (colour orders) pixels); fused=1 is the untiled definition the tests compare
+# against. The counts are the launchers' kFusedJacobi / kFusedColour.
+macro(daa_halide_kernel_set prefix targets)
+  foreach(_t u8:uint8 u16:uint16 f32:float32)
+    string(REPLACE ":" ";" _t ${_t})
+    list(GET _t 0 _s)
+    list(GET _t 1 _ht)
+    daa_halide_library(daa_hl_${prefix}morph_${_s} morph morph TARGETS ${targets} PARAMS input.type=${_ht} ${ARGN})
+    daa_halide_library(daa_hl_${prefix}select_${_s} select select TARGETS ${targets} PARAMS response.type=${_ht} ${ARGN})
+    daa_halide_library(daa_hl_${prefix}hs_derivs_${_s} horn_schunck hs_derivs TARGETS ${targets}
+                       PARAMS i1.type=${_ht} i2.type=${_ht} ${ARGN})
+    daa_halide_library(daa_hl_${prefix}fit_${_s} fit fit TARGETS ${targets} PARAMS frame.type=${_ht} ${ARGN})
+  endforeach()
+  foreach(_v jacobi gauss_seidel sor)
+    daa_halide_library(daa_hl_${prefix}hs_${_v}_1 horn_schunck hs_iterate TARGETS ${targets} PARAMS variant=${_v} fused=1 ${ARGN})
+  endforeach()
+  daa_halide_library(daa_hl_${prefix}hs_jacobi_f horn_schunck hs_iterate TARGETS ${targets} PARAMS variant=jacobi fused=8 ${ARGN})
+  daa_halide_library(daa_hl_${prefix}hs_gauss_seidel_f horn_schunck hs_iterate TARGETS ${targets}
+                     PARAMS variant=gauss_seidel fused=2 ${ARGN})
+  daa_halide_library(daa_hl_${prefix}hs_sor_f horn_schunck hs_iterate TARGETS ${targets} PARAMS variant=sor fused=2 ${ARGN})
+endmacro()
+daa_halide_kernel_set("" "${DAA_HALIDE_CPU_TARGETS}")
+set(_cpu_archives ${DAA_HALIDE_ARCHIVES})
+set(_runtimes ${_out}/daa_halide_runtime.a)
 
-add_custom_target(daa_halide_kernels DEPENDS ${DAA_HALIDE_ARCHIVES} ${_out}/daa_halide_runtime.a)
+# ---------------------------------------------------------------- GPU targets
+# The halide-<api> backends: the same generators with their GPU schedule branch, host code
+# plain x86-64 (it only launches kernels). One runtime per API besides the CPU one: the
+# runtimes define their common part (thread pool, allocator, error handler) as weak symbols,
+# and those are the same code in every runtime of one Halide version, so the linker keeps
+# one copy; the API parts (halide_opencl_*, halide_vulkan_*, halide_cuda_*) are disjoint.
+# (Checked with nm: the only strong symbols are the Vulkan runtime's own allocator classes.)
+# Each runtime loads its driver (libOpenCL.so, libvulkan.so, libcuda.so) at first use, so
+# libdaa links none of them, and a machine without one reports the backend unsupported.
+#   opencl  cl_doubles: K3 centres the window in float64
+#   vulkan  vk_int8/vk_int16: u8/u16 frames and maps; vk_float64: K3 as above
+#   cuda    cuda_capability_50 (Maxwell; PTX, so newer GPUs and every Jetson JIT it)
+# vulkan is built on request only: Halide 21.0.0's Vulkan code generation gives wrong pixels
+# here (lavapipe) as soon as a kernel uses a scalar pipeline argument together with an input
+# buffer (K1's w, K2's q, ...; README.md: "halide-vulkan"), so it would fail the kernel suites.
+set(DAA_HALIDE_GPU_APIS opencl cuda CACHE STRING "GPU APIs of the halide-<api> backends (any of opencl vulkan cuda)")
+set(DAA_HALIDE_GPU_TILE 16x8 CACHE STRING "Work-group size XxY of the GPU schedules (kernels/halide_gpu_schedule.h)")
+set(_gpu_target_opencl x86-64-linux-opencl-cl_doubles)
+set(_gpu_target_vulkan x86-64-linux-vulkan-vk_int8-vk_int16-vk_float64)
+set(_gpu_target_cuda x86-64-linux-cuda-cuda_capability_50)
+string(REPLACE "x" ";" _tile ${DAA_HALIDE_GPU_TILE})
+list(GET _tile 0 _tile_x)
+list(GET _tile 1 _tile_y)
+foreach(api IN LISTS DAA_HALIDE_GPU_APIS)
+  if(NOT DEFINED _gpu_target_${api})
+    message(FATAL_ERROR "DAA_HALIDE_GPU_APIS: unknown API '${api}' (opencl, vulkan, cuda)")
+  endif()
+  set(_tg ${_gpu_target_${api}})
+  daa_halide_kernel_set(${api}_ "${_tg}" gpu_tile_x=${_tile_x} gpu_tile_y=${_tile_y})
+  add_custom_command(OUTPUT ${_out}/daa_halide_runtime_${api}.a
+                     COMMAND daa_morph.generator -r daa_halide_runtime_${api} -o ${_out} -e static_library
+                             target=${_tg}-user_context
+                     DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_tg})" VERBATIM)
+  list(APPEND _runtimes ${_out}/daa_halide_runtime_${api}.a)
+  string(TOUPPER ${api} _API)
+  target_compile_definitions(daa_core PRIVATE DAA_HALIDE_${_API}=1)
+endforeach()
+
+# One header declaring every generated pipeline (the launchers include it).
+set(_decl "// Generated by backends/halide/CMakeLists.txt: every Halide pipeline libdaa links.\n#pragma once\n")
+foreach(h IN LISTS DAA_HALIDE_HEADERS)
+  string(APPEND _decl "#include \"${h}\"\n")
+endforeach()
+file(CONFIGURE OUTPUT ${_out}/daa_halide_pipelines.h CONTENT "${_decl}" @ONLY)
+
+add_custom_target(daa_halide_kernels DEPENDS ${DAA_HALIDE_ARCHIVES} ${_runtimes})
 add_dependencies(daa_core daa_halide_kernels)
 target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/halide_backend.cpp
@@ -106,7 +162,7 @@ target_sources(daa_core PRIVATE
 target_include_directories(daa_core SYSTEM PRIVATE ${_out} ${DAA_HALIDE_ROOT}/include)
 target_compile_definitions(daa_core PRIVATE DAA_WITH_HALIDE=1
                            INTERFACE $<BUILD_INTERFACE:DAA_HALIDE_TEST_HOOKS=1>)  # tests/test_halide.cpp
-target_link_libraries(daa_core PRIVATE ${DAA_HALIDE_ARCHIVES} ${_out}/daa_halide_runtime.a ${CMAKE_DL_LIBS} Threads::Threads)
+target_link_libraries(daa_core PRIVATE ${DAA_HALIDE_ARCHIVES} ${_runtimes} ${CMAKE_DL_LIBS} Threads::Threads)
 
 # ---------------------------------------------------------------- autoscheduled baselines
 # The same generators scheduled by the autoschedulers shipped in the wheel (Mullapudi2016,
@@ -127,7 +183,6 @@ function(daa_halide_auto name kernel gen sched)
   set(DAA_HALIDE_ARCHIVES ${DAA_HALIDE_ARCHIVES} PARENT_SCOPE)
   set(_auto_libs ${_auto_libs} ${_out}/${name}_${sched}.a PARENT_SCOPE)
 endfunction()
-set(_hand_archives ${DAA_HALIDE_ARCHIVES})
 foreach(sched Mullapudi2016 Adams2019)
   daa_halide_auto(daa_hl_auto_morph_u8 morph morph ${sched} input.type=uint8)
   daa_halide_auto(daa_hl_auto_morph_f32 morph morph ${sched} input.type=float32)
@@ -146,7 +201,7 @@ add_custom_target(daa_halide_auto_kernels DEPENDS ${_auto_libs})
 add_executable(halide_autoschedule_bench EXCLUDE_FROM_ALL
                ${PROJECT_SOURCE_DIR}/bench/halide_autoschedule/halide_autoschedule_bench.cpp)
 target_include_directories(halide_autoschedule_bench SYSTEM PRIVATE ${_out} ${DAA_HALIDE_ROOT}/include)
-target_link_libraries(halide_autoschedule_bench PRIVATE daa_warnings ${_hand_archives} ${_auto_libs}
+target_link_libraries(halide_autoschedule_bench PRIVATE daa_warnings ${_cpu_archives} ${_auto_libs}
                       ${_out}/daa_halide_runtime.a ${CMAKE_DL_LIBS} Threads::Threads)
 add_dependencies(halide_autoschedule_bench daa_halide_kernels daa_halide_auto_kernels)
 set_target_properties(halide_autoschedule_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

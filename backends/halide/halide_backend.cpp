@@ -1,5 +1,6 @@
-// backends/halide/halide_backend.cpp - the "halide" backend (host CPU): buffers in host
-// memory, the error handler, the registry row. The kernels are in halide_launchers.cpp.
+// backends/halide/halide_backend.cpp - the Halide backends ("halide" on the host CPU, and
+// "halide-opencl", "halide-vulkan", "halide-cuda"): buffers, the error handler, the device
+// probes, the registry rows. The kernels are in halide_launchers.cpp.
 #include "halide_backend.h"
 
 #include <atomic>
@@ -12,7 +13,19 @@ namespace daa::halide {
 
 // ---------------------------------------------------------------- buffers
 
-HostBuffer::HostBuffer(detail::MemoryCounter& c, PixelType t, int w, int h) : counter(c) {
+namespace {
+halide_type_t halide_type(PixelType t) {
+  return t == PixelType::u8    ? halide_type_t(halide_type_uint, 8)
+         : t == PixelType::u16 ? halide_type_t(halide_type_uint, 16)
+                               : halide_type_t(halide_type_float, 32);
+}
+std::string shape(PixelType t, int w, int h) {
+  return std::to_string(w) + "x" + std::to_string(h) + " " + to_string(t);
+}
+}  // namespace
+
+HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const halide_device_interface_t* d)
+    : counter(c), device(d) {
   type = t;
   width = w;
   height = h;
@@ -22,25 +35,48 @@ HostBuffer::HostBuffer(detail::MemoryCounter& c, PixelType t, int w, int h) : co
   data = std::aligned_alloc(64, padded);
   if (!data)
     throw Error(ErrorCategory::out_of_memory,
-                "halide: cannot allocate " + std::to_string(size) + " bytes for a " + std::to_string(w) + "x" +
-                    std::to_string(h) + " image");
+                "halide: cannot allocate " + std::to_string(size) + " bytes for a " + shape(t, w, h) + " image");
+  buf_ = Halide::Runtime::Buffer<void, 2>(halide_type(t), data, w, h);
+  if (device) {
+    Call call;
+    const int rc = buf_.device_malloc(device, &call);
+    if (rc != 0) {
+      std::free(data);
+      check(rc, call, "halide device allocation of " + std::to_string(size) + " bytes (" + shape(t, w, h) + ")");
+    }
+  }
   counter.add(size);
 }
 
-HostBuffer::~HostBuffer() {
+HlBuffer::~HlBuffer() {
+  if (device) {
+    Call call;  // nowhere to report a failure from a destructor; the runtime frees on its own
+    buf_.device_free(&call);
+  }
+  buf_ = Halide::Runtime::Buffer<void, 2>();
   std::free(data);
   counter.remove(size);
 }
 
-Halide::Runtime::Buffer<void, 2> HostBuffer::hb() const {
-  halide_type_t t = type == PixelType::u8    ? halide_type_t(halide_type_uint, 8)
-                    : type == PixelType::u16 ? halide_type_t(halide_type_uint, 16)
-                                             : halide_type_t(halide_type_float, 32);
-  return Halide::Runtime::Buffer<void, 2>(t, data, width, height);
+void HlBuffer::to_host() const {
+  if (!buf_.device_dirty()) return;
+  Call call;
+  check(buf_.copy_to_host(&call), call, "halide copy to the host (" + shape(type, width, height) + ")");
 }
 
-const HostBuffer& host(const detail::Buffer& b) { return static_cast<const HostBuffer&>(b); }
-HostBuffer& host(detail::Buffer& b) { return static_cast<HostBuffer&>(b); }
+void HlBuffer::host_written() {
+  if (!device) return;
+  buf_.set_device_dirty(false);
+  buf_.set_host_dirty(true);
+}
+
+void HlBuffer::swap_storage(HlBuffer& o) {
+  std::swap(data, o.data);
+  std::swap(buf_, o.buf_);
+}
+
+const HlBuffer& hl(const detail::Buffer& b) { return static_cast<const HlBuffer&>(b); }
+HlBuffer& hl(detail::Buffer& b) { return static_cast<HlBuffer&>(b); }
 
 // ---------------------------------------------------------------- errors
 
@@ -56,16 +92,16 @@ void install_error_handler() {
   std::call_once(once, [] { halide_set_error_handler(&on_halide_error); });
 }
 
-void check(int rc, const Call& call, const char* pipeline) {
+void check(int rc, const Call& call, const std::string& what) {
   if (rc == 0) return;
   std::string msg = call.message;
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
   if (msg.empty()) msg = "(no message)";
   const auto cat = rc == halide_error_code_out_of_memory ? ErrorCategory::out_of_memory : ErrorCategory::device;
-  throw Error(cat, "halide pipeline " + std::string(pipeline) + " failed (error " + std::to_string(rc) + "): " + msg);
+  throw Error(cat, what + " failed (error " + std::to_string(rc) + "): " + msg);
 }
 
-// ---------------------------------------------------------------- the backend
+// ---------------------------------------------------------------- the backends
 
 namespace {
 
@@ -82,42 +118,93 @@ std::string cpu_level() {
   return "x86-64 (sse2)";
 }
 
-class HalideCpuBackend final : public detail::Backend {
- public:
-  explicit HalideCpuBackend(bool untiled) : untiled_(untiled) { install_error_handler(); }
+// One row per target this build holds.
+struct TargetRow {
+  Api api;
+  const char* name;
+  const char* what;  // the API in words
+  int priority;
+};
+// Priorities ("auto"): the GPU targets below the host CPU one and below the hand-written
+// backends of the same API (opencl 10, vulkan 5), since on this project's machines the OpenCL
+// and Vulkan devices are CPU emulations (PoCL, lavapipe).
+constexpr TargetRow kRows[] = {
+    {Api::cpu, "halide", "host cpu", 20},
+    {Api::opencl, "halide-opencl", "OpenCL", 8},
+    {Api::vulkan, "halide-vulkan", "Vulkan", 4},
+    {Api::cuda, "halide-cuda", "CUDA", 15},
+};
 
-  std::string name() const override { return "halide"; }
-  DeviceInfo device() const override { return info(); }
-  static DeviceInfo info() {
-    return {"host cpu (Halide AOT, " + cpu_level() + ")", "", "Halide 21.0.0", "cpu"};
+// A GPU target runs here iff its runtime finds a device: a 1x1 device allocation through
+// its interface loads the driver (libOpenCL.so, libvulkan.so, libcuda.so), creates the
+// context and allocates. Any failure comes back through the error handler as Halide's
+// message, never as an abort.
+void require_device(const TargetRow& row, const halide_device_interface_t* device) {
+  install_error_handler();
+  Call call;
+  Halide::Runtime::Buffer<std::uint8_t, 2> probe(1, 1);
+  const int rc = probe.device_malloc(device, &call);
+  if (rc == 0) {
+    probe.device_free(&call);
+    return;
   }
+  std::string msg = call.message;
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  throw Error(ErrorCategory::unsupported, "backend '" + std::string(row.name) + "': the Halide " + row.what +
+                                              " runtime finds no usable device (error " + std::to_string(rc) +
+                                              "): " + (msg.empty() ? "(no message)" : msg));
+}
+
+DeviceInfo info(const TargetRow& row) {
+  if (row.api == Api::cpu) return {"host cpu (Halide AOT, " + cpu_level() + ")", "", "Halide 21.0.0", "cpu"};
+  return {std::string(row.what) + " device (Halide AOT, its runtime's default device)", "", "Halide 21.0.0", "gpu"};
+}
+
+class HalideBackend final : public detail::Backend {
+ public:
+  HalideBackend(const TargetRow& row, const Pipelines& pl, bool untiled)
+      : row_(row), pl_(pl), device_(device_interface(pl)), untiled_(untiled) {
+    install_error_handler();
+  }
+
+  std::string name() const override { return row_.name; }
+  DeviceInfo device() const override { return info(row_); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
-    return std::make_unique<HostBuffer>(memory_, type, width, height);
+    return std::make_unique<HlBuffer>(memory_, type, width, height, device_);
   }
-  void upload(ConstImageView src, detail::Buffer& dst) override { copy_image(src, host(dst).view()); }
-  void download(const detail::Buffer& src, ImageView dst) override { copy_image(host(src).view(), dst); }
+  void upload(ConstImageView src, detail::Buffer& dst) override {
+    copy_image(src, hl(dst).view());
+    hl(dst).host_written();  // the next pipeline that reads it copies it to the device
+  }
+  void download(const detail::Buffer& src, ImageView dst) override {
+    hl(src).to_host();
+    copy_image(hl(src).view(), dst);
+  }
 
   void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
-    launch_morph(host(in), host(bright), host(dark), p);
+    launch_morph(pl_, hl(in), hl(bright), hl(dark), p);
   }
   std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
                                            const detail::SelectArgs& args) override {
-    return launch_select(memory_, host(response), mask ? &host(*mask) : nullptr, args);
+    return launch_select(pl_, memory_, hl(response), mask ? &hl(*mask) : nullptr, args);
   }
   std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override {
     return halide::make_fit_plan(*t);
   }
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                        const void* plan) override {
-    return launch_fit(host(frame), at, t, *static_cast<const FitPlan*>(plan));
+    return launch_fit(pl_, hl(frame), at, t, *static_cast<const FitPlan*>(plan));
   }
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    launch_horn_schunck(memory_, flow_scratch_, host(i1), host(i2), host(u), host(v), args, untiled_);
+    launch_horn_schunck(pl_, memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, untiled_);
   }
 
  private:
+  const TargetRow& row_;
+  const Pipelines& pl_;
+  const halide_device_interface_t* device_;
   bool untiled_;
   std::unique_ptr<FlowScratch> flow_scratch_;
 };
@@ -126,21 +213,50 @@ class HalideCpuBackend final : public detail::Backend {
 
 namespace testing {
 void set_flow_untiled(bool untiled) { g_flow_untiled = untiled; }
+
+void call_pipeline_with_bad_argument(const std::string& backend) {
+  for (const TargetRow& row : kRows) {
+    if (backend != row.name) continue;
+    const Pipelines* pl = pipelines(row.api);
+    if (!pl) throw Error(ErrorCategory::unsupported, "backend '" + backend + "' is not built");
+    const halide_device_interface_t* device = device_interface(*pl);
+    if (device) require_device(row, device);
+    install_error_handler();
+    detail::MemoryCounter memory;
+    HlBuffer in(memory, PixelType::u8, 1, 1, device), b(memory, PixelType::u8, 1, 1, device),
+        d(memory, PixelType::u8, 1, 1, device);
+    in.host_written();
+    MorphParams p;
+    p.w = 0;  // below the generator's minimum 1; the host's validation is bypassed here
+    launch_morph(*pl, in, b, d, p);
+    return;
+  }
+  throw Error(ErrorCategory::invalid_argument, "backend = '" + backend + "' is not a Halide backend");
+}
 }  // namespace testing
 
 std::vector<detail::BackendEntry> registry_entries() {
   std::vector<detail::BackendEntry> out;
-  detail::BackendEntry e;
-  e.name = "halide";
-  e.priority = 20;
-  e.probe = [] { return std::vector<DeviceInfo>{HalideCpuBackend::info()}; };
-  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
-    if (!selector.empty() && selector != "0" && selector != "cpu")
-      throw Error(ErrorCategory::invalid_argument,
-                  "device = '" + selector + "' is unknown for backend 'halide' (its one device is 0, 'cpu')");
-    return std::make_unique<HalideCpuBackend>(g_flow_untiled.load());
-  };
-  out.push_back(std::move(e));
+  for (const TargetRow& row : kRows) {
+    const Pipelines* pl = pipelines(row.api);
+    if (!pl) continue;  // not built (DAA_HALIDE_GPU_APIS)
+    detail::BackendEntry e;
+    e.name = row.name;
+    e.priority = row.priority;
+    e.probe = [&row, pl] {
+      if (const auto* device = device_interface(*pl)) require_device(row, device);
+      return std::vector<DeviceInfo>{info(row)};
+    };
+    e.open = [&row, pl](const std::string& selector) -> std::unique_ptr<detail::Backend> {
+      const char* one = row.api == Api::cpu ? "cpu" : "gpu";
+      if (!selector.empty() && selector != "0" && selector != one)
+        throw Error(ErrorCategory::invalid_argument, "device = '" + selector + "' is unknown for backend '" +
+                                                         row.name + "' (its one device is 0, '" + one + "')");
+      if (const auto* device = device_interface(*pl)) require_device(row, device);
+      return std::make_unique<HalideBackend>(row, *pl, g_flow_untiled.load());
+    };
+    out.push_back(std::move(e));
+  }
   return out;
 }
 

@@ -2,6 +2,7 @@
 // internals the tests reach (the fused/untiled K4 switch, the error handler).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "../backend.h"
@@ -9,7 +10,9 @@
 namespace daa::halide {
 
 /// The registry rows of every Halide backend built: "halide" (host CPU, AVX-512/AVX2/x86-64
-/// chosen at run time, multithreaded).
+/// chosen at run time, multithreaded), and "halide-opencl", "halide-vulkan", "halide-cuda"
+/// (the GPU targets of DAA_HALIDE_GPU_APIS; `unsupported` where their runtime finds no
+/// device).
 std::vector<detail::BackendEntry> registry_entries();
 
 /// Test hooks (not for callers of the library).
@@ -17,9 +20,10 @@ namespace testing {
 /// K4 through the untiled libraries only (one sweep per call, every colour a full pass):
 /// the definition the fused tiles must reproduce. Applies to backends opened afterwards.
 void set_flow_untiled(bool untiled);
-/// Calls a generated pipeline with an argument its own checks reject (w = 0); the installed
-/// error handler must turn that into daa::Error carrying Halide's message.
-void call_pipeline_with_bad_argument();
+/// Calls the generated K1 pipeline of `backend` ("halide", "halide-opencl", ...) with an
+/// argument its own checks reject (w = 0); the installed error handler must turn that into
+/// daa::Error carrying Halide's message.
+void call_pipeline_with_bad_argument(const std::string& backend = "halide");
 }  // namespace testing
 
 }  // namespace daa::halide

@@ -1,67 +1,121 @@
-// backends/halide/halide_launchers.cpp - one launcher per kernel of the "halide" backend:
-// the generated library of the pixel type, the buffers wrapped as halide_buffer_t, the
-// result checked. Each generated function is a multi-target wrapper (AVX-512 / AVX2 /
-// x86-64, chosen at run time) and runs on Halide's thread pool.
+// backends/halide/halide_launchers.cpp - one launcher per kernel of every Halide backend:
+// the generated library of the target and pixel type, the buffers as halide_buffer_t, the
+// result checked. A CPU library is a multi-target wrapper (AVX-512 / AVX2 / x86-64, chosen
+// at run time) on Halide's thread pool; a GPU library runs its stages as kernels on the
+// device of its runtime, the buffers' device allocations in and out.
 #include <algorithm>
 #include <cstring>
 
 #include "../reference/reference.h"
 #include "halide_launchers.h"
-// Generated into the build folder by add_halide_library (kernels/<kernel>/*_generator.cpp).
-#include "daa_hl_fit_f32.h"
-#include "daa_hl_fit_u16.h"
-#include "daa_hl_fit_u8.h"
-#include "daa_hl_hs_derivs_f32.h"
-#include "daa_hl_hs_derivs_u16.h"
-#include "daa_hl_hs_derivs_u8.h"
-#include "daa_hl_hs_gauss_seidel_1.h"
-#include "daa_hl_hs_gauss_seidel_f.h"
-#include "daa_hl_hs_jacobi_1.h"
-#include "daa_hl_hs_jacobi_f.h"
-#include "daa_hl_hs_sor_1.h"
-#include "daa_hl_hs_sor_f.h"
-#include "daa_hl_morph_f32.h"
-#include "daa_hl_morph_u16.h"
-#include "daa_hl_morph_u8.h"
-#include "daa_hl_select_f32.h"
-#include "daa_hl_select_u16.h"
-#include "daa_hl_select_u8.h"
+// Generated into the build folder by backends/halide/CMakeLists.txt: the headers of every
+// pipeline (daa_hl_<api>_<kernel>_<type>), from kernels/<kernel>/*_generator.cpp.
+#include "daa_halide_pipelines.h"
+#if DAA_HALIDE_OPENCL
+#include <HalideRuntimeOpenCL.h>
+#endif
+#if DAA_HALIDE_VULKAN
+#include <HalideRuntimeVulkan.h>
+#endif
+#if DAA_HALIDE_CUDA
+#include <HalideRuntimeCuda.h>
+#endif
 
 namespace daa::halide {
 
+// ---------------------------------------------------------------- targets
+
+// Every target's libraries come from the same generators with the same parameters, so one
+// function type per kernel fits them all; index [t] is the pixel type u8, u16, f32 and [v]
+// the K4 variant jacobi, gauss_seidel, sor.
+struct Pipelines {
+  const char* backend;                          ///< "halide", "halide-opencl", ...
+  const halide_device_interface_t* (*device)();  ///< null for the host CPU
+  decltype(&daa_hl_morph_u8) morph[3];
+  decltype(&daa_hl_select_u8) select[3];
+  decltype(&daa_hl_hs_derivs_u8) derivs[3];
+  decltype(&daa_hl_fit_u8) fit[3];
+  decltype(&daa_hl_hs_jacobi_1) iterate_one[3];    ///< one sweep per call, untiled
+  decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];  ///< kFusedJacobi / kFusedColour sweeps per call
+};
+
+#define DAA_HL_TYPES(p, k) {&daa_hl_##p##k##_u8, &daa_hl_##p##k##_u16, &daa_hl_##p##k##_f32}
+#define DAA_HL_VARIANTS(p, s) {&daa_hl_##p##hs_jacobi##s, &daa_hl_##p##hs_gauss_seidel##s, &daa_hl_##p##hs_sor##s}
+#define DAA_HL_PIPELINES(name, device, p)                                                                  \
+  Pipelines {                                                                                              \
+    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), DAA_HL_TYPES(p, hs_derivs),             \
+        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                                \
+  }
+
+const Pipelines* pipelines(Api api) {
+  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, );
+#if DAA_HALIDE_OPENCL
+  static const Pipelines opencl = DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_);
+#endif
+#if DAA_HALIDE_VULKAN
+  static const Pipelines vulkan = DAA_HL_PIPELINES("halide-vulkan", &halide_vulkan_device_interface, vulkan_);
+#endif
+#if DAA_HALIDE_CUDA
+  static const Pipelines cuda = DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_);
+#endif
+  switch (api) {
+    case Api::cpu: return &cpu;
+#if DAA_HALIDE_OPENCL
+    case Api::opencl: return &opencl;
+#endif
+#if DAA_HALIDE_VULKAN
+    case Api::vulkan: return &vulkan;
+#endif
+#if DAA_HALIDE_CUDA
+    case Api::cuda: return &cuda;
+#endif
+    default: return nullptr;
+  }
+}
+
+const halide_device_interface_t* device_interface(const Pipelines& pl) { return pl.device ? pl.device() : nullptr; }
+
+namespace {
+int type_index(PixelType t) { return t == PixelType::u8 ? 0 : t == PixelType::u16 ? 1 : 2; }
+std::string what(const Pipelines& pl, const char* pipeline) {
+  return std::string(pl.backend) + " pipeline " + pipeline;
+}
+}  // namespace
+
 // ---------------------------------------------------------------- K1
 
-void launch_morph(const HostBuffer& in, HostBuffer& bright, HostBuffer& dark, const MorphParams& p) {
-  auto i = in.hb(), b = bright.hb(), d = dark.hb();
-  auto* fn = in.type == PixelType::u8 ? &daa_hl_morph_u8 : in.type == PixelType::u16 ? &daa_hl_morph_u16 : &daa_hl_morph_f32;
+void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark, const MorphParams& p) {
   Call call;
-  check(fn(&call, i, p.w, b, d), call, "morph");
+  check(pl.morph[type_index(in.type)](&call, in.in(), p.w, bright.out(), dark.out()), call, what(pl, "morph"));
 }
 
 // ---------------------------------------------------------------- K2
 
-std::vector<detail::RawCandidate> launch_select(detail::MemoryCounter& memory, const HostBuffer& response,
-                                                const HostBuffer* mask, const detail::SelectArgs& args) {
+std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::MemoryCounter& memory,
+                                                const HlBuffer& response, const HlBuffer* mask,
+                                                const detail::SelectArgs& args) {
   // The map: 1 byte per pixel, a scratch buffer of this call.
-  HostBuffer map(memory, PixelType::u8, response.width, response.height);
-  HostBuffer one(memory, PixelType::u8, 1, 1);  // the mask argument when there is none
+  HlBuffer map(memory, PixelType::u8, response.width, response.height, response.device);
+  HlBuffer one(memory, PixelType::u8, 1, 1, response.device);  // the mask argument when there is none
   static_cast<std::uint8_t*>(one.data)[0] = 255;
+  one.host_written();
   // R is >= 0 for integer maps, so clamping the threshold to [-1, 65535] keeps R > T exact
   // and fits the generator's int32.
   const int thr = static_cast<int>(std::clamp<std::int64_t>(args.threshold_int, -1, 65535));
-  auto r = response.hb(), m = (mask ? *mask : one).hb(), out = map.hb();
-  auto* fn = response.type == PixelType::u8    ? &daa_hl_select_u8
-             : response.type == PixelType::u16 ? &daa_hl_select_u16
-                                               : &daa_hl_select_f32;
   Call call;
-  check(fn(&call, r, m, mask != nullptr, thr, args.threshold_f32, args.radius, out), call, "select");
+  check(pl.select[type_index(response.type)](&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr,
+                                             args.threshold_f32, args.radius, map.out()),
+        call, what(pl, "select"));
+  // The host collects and orders: it reads the map, and R at the marked pixels.
+  map.to_host();
+  response.to_host();
 
   // Host side: collect the marked pixels in raster order (8 map bytes at a time: candidates
   // are sparse), then the SPEC order. Collecting in raster order and sorting stably by R
   // descending gives R desc, y, x.
   std::vector<detail::RawCandidate> found;
   const auto* bytes = static_cast<const std::uint8_t*>(map.data);
-  const std::size_t n = map.size;
+  const std::size_t n = static_cast<std::size_t>(map.width) * map.height;
   auto value = [&](std::size_t idx) -> double {
     switch (response.type) {
       case PixelType::u8: return static_cast<const std::uint8_t*>(response.data)[idx];
@@ -95,8 +149,8 @@ std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t) {
   return plan;
 }
 
-std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
-                            const FitPlan& plan) {
+std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::span<const Point> at,
+                            const detail::FitTemplates& t, const FitPlan& plan) {
   std::vector<Fit> fits(at.size());
   if (at.empty()) return fits;
   constexpr int kCols = 24;  // the generator's output column: descriptor, sse, u0, v0, cell
@@ -105,14 +159,18 @@ std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, 
   for (int k = 0; k < n; ++k) pts[2 * k] = at[k].x, pts[2 * k + 1] = at[k].y;
   std::vector<float> res(static_cast<std::size_t>(kCols) * n);
   const int K = static_cast<int>(plan.sigmas.size());
+  // Host buffers: on a GPU target the pipeline copies the inputs to the device and leaves
+  // the output there (its device allocations are freed with these wrappers).
   Halide::Runtime::Buffer<std::int32_t, 2> bp(pts.data(), 2, n);
   Halide::Runtime::Buffer<const float, 2> bt(plan.templates.data(), t.span(), K);
   Halide::Runtime::Buffer<const float, 1> bs(plan.sigmas.data(), K);
   Halide::Runtime::Buffer<float, 2> bo(res.data(), kCols, n);
-  auto fr = frame.hb();
-  auto* fn = frame.type == PixelType::u8 ? &daa_hl_fit_u8 : frame.type == PixelType::u16 ? &daa_hl_fit_u16 : &daa_hl_fit_f32;
+  bp.set_host_dirty();
+  bt.set_host_dirty();
+  bs.set_host_dirty();
   Call call;
-  check(fn(&call, fr, bp, bt, bs, t.params.r, bo), call, "fit");
+  check(pl.fit[type_index(frame.type)](&call, frame.in(), bp, bt, bs, t.params.r, bo), call, what(pl, "fit"));
+  check(bo.copy_to_host(&call), call, what(pl, "fit (copy of the results)"));
   for (int k = 0; k < n; ++k) {
     const float* c = &res[static_cast<std::size_t>(kCols) * k];
     Fit& f = fits[k];
@@ -127,7 +185,10 @@ std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, 
   }
   // Refinement (m > 0) in float64 from the grid cell found here, as on the device backends:
   // near the optimum LM resolves SSE differences below float32's rounding.
-  if (t.params.refine > 0) reference::refine_fits(frame.view(), fits, t);
+  if (t.params.refine > 0) {
+    frame.to_host();
+    reference::refine_fits(frame.view(), fits, t);
+  }
   return fits;
 }
 
@@ -135,32 +196,28 @@ std::vector<Fit> launch_fit(const HostBuffer& frame, std::span<const Point> at, 
 
 namespace {
 
-using IterateFn = int (*)(const void*, halide_buffer_t*, halide_buffer_t*, halide_buffer_t*, halide_buffer_t*,
-                          halide_buffer_t*, halide_buffer_t*, float, halide_buffer_t*, halide_buffer_t*);
-
 // Sweeps per call of each fused library (the `fused` of CMakeLists.txt).
 constexpr int kFusedJacobi = 8;
 constexpr int kFusedColour = 2;
 
 }  // namespace
 
-void launch_horn_schunck(detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch, const HostBuffer& i1,
-                         const HostBuffer& i2, HostBuffer& u, HostBuffer& v, const detail::FlowArgs& args,
+void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch,
+                         const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u, HlBuffer& v, const detail::FlowArgs& args,
                          bool untiled) {
   const FlowParams& p = args.params;
-  IterateFn one = nullptr, fused = nullptr;
-  int per_call = 1;
+  int variant = 0, per_call = 1;
   switch (p.variant) {
-    case FlowVariant::jacobi: one = &daa_hl_hs_jacobi_1, fused = &daa_hl_hs_jacobi_f, per_call = kFusedJacobi; break;
-    case FlowVariant::gauss_seidel:
-      one = &daa_hl_hs_gauss_seidel_1, fused = &daa_hl_hs_gauss_seidel_f, per_call = kFusedColour;
-      break;
-    case FlowVariant::sor: one = &daa_hl_hs_sor_1, fused = &daa_hl_hs_sor_f, per_call = kFusedColour; break;
+    case FlowVariant::jacobi: variant = 0, per_call = kFusedJacobi; break;
+    case FlowVariant::gauss_seidel: variant = 1, per_call = kFusedColour; break;
+    case FlowVariant::sor: variant = 2, per_call = kFusedColour; break;
     case FlowVariant::gauss_seidel_lex:
       throw Error(ErrorCategory::unsupported,
-                  "variant = gauss_seidel_lex is not available on backend 'halide' (raster-order Gauss-Seidel is "
-                  "sequential; it is on backend 'reference' only; use jacobi, gauss_seidel or sor)");
+                  "variant = gauss_seidel_lex is not available on backend '" + std::string(pl.backend) +
+                      "' (raster-order Gauss-Seidel is sequential; it is on backend 'reference' only; use jacobi, "
+                      "gauss_seidel or sor)");
   }
+  const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   if (untiled) per_call = 1;
   const int w = u.width, h = u.height;
   Call call;
@@ -168,57 +225,48 @@ void launch_horn_schunck(detail::MemoryCounter& memory, std::unique_ptr<FlowScra
   // Coefficients once per frame pair.
   if (!scratch || scratch->ix.width != w || scratch->ix.height != h) {
     scratch.reset();
-    scratch = std::make_unique<FlowScratch>(memory, w, h);
+    scratch = std::make_unique<FlowScratch>(memory, w, h, u.device);
   }
-  HostBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
-  {
-    auto a = i1.hb(), b = i2.hb(), cx = ix.hb(), cy = iy.hb(), ct = it.hb(), cr = rden.hb();
-    auto* fn = i1.type == PixelType::u8    ? &daa_hl_hs_derivs_u8
-               : i1.type == PixelType::u16 ? &daa_hl_hs_derivs_u16
-                                           : &daa_hl_hs_derivs_f32;
-    check(fn(&call, a, b, static_cast<float>(p.alpha), cx, cy, ct, cr), call, "hs_derivs");
-  }
+  HlBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
+  check(pl.derivs[type_index(i1.type)](&call, i1.in(), i2.in(), static_cast<float>(p.alpha), ix.out(), iy.out(),
+                                       it.out(), rden.out()),
+        call, what(pl, "hs_derivs"));
 
   // Ping-pong between the caller's u, v and a second pair (a sweep reads its neighbours, so
-  // it cannot write in place).
-  HostBuffer *su = &u, *sv = &v, *du = &scratch->u2, *dv = &scratch->v2;
-  auto bx = ix.hb(), by = iy.hb(), bt = it.hb(), br = rden.hb();
+  // it cannot write in place); an odd number of calls ends in the second pair, whose
+  // storage then changes places with the caller's.
+  HlBuffer *su = &u, *sv = &v, *du = &scratch->u2, *dv = &scratch->v2;
   const float omega = static_cast<float>(p.omega);
   int left = p.iterations;
   while (left > 0) {
     const bool use_fused = left >= per_call && per_call > 1;
-    auto a = su->hb(), b = sv->hb(), c = du->hb(), d = dv->hb();
-    check((use_fused ? fused : one)(&call, bx, by, bt, br, a, b, omega, c, d), call, "hs_iterate");
+    check((use_fused ? fused : one)(&call, ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in(), omega,
+                                    du->out(), dv->out()),
+          call, what(pl, "hs_iterate"));
     left -= use_fused ? per_call : 1;
     std::swap(su, du);
     std::swap(sv, dv);
   }
-  const std::size_t n = static_cast<std::size_t>(w) * h;
   if (su != &u) {
-    std::memcpy(u.data, su->data, n * sizeof(float));
-    std::memcpy(v.data, sv->data, n * sizeof(float));
+    u.swap_storage(*su);
+    v.swap_storage(*sv);
   }
+  if (!args.magnitude && !args.mask) return;
+  // |w|^2 and the mask on the host (SPEC compares in double), from u, v there.
+  u.to_host();
+  v.to_host();
+  const std::size_t n = static_cast<std::size_t>(w) * h;
   const float* pu = static_cast<const float*>(u.data);
   const float* pv = static_cast<const float*>(v.data);
-  float* mag = args.magnitude ? static_cast<float*>(host(*args.magnitude).data) : nullptr;
-  std::uint8_t* mask = args.mask ? static_cast<std::uint8_t*>(host(*args.mask).data) : nullptr;
-  if (mag || mask)
-    for (std::size_t k = 0; k < n; ++k) {
-      const float m2 = pu[k] * pu[k] + pv[k] * pv[k];
-      if (mag) mag[k] = m2;
-      if (mask) mask[k] = m2 > p.tau ? 255 : 0;  // in double, as the reference compares
-    }
+  float* mag = args.magnitude ? static_cast<float*>(hl(*args.magnitude).data) : nullptr;
+  std::uint8_t* mask = args.mask ? static_cast<std::uint8_t*>(hl(*args.mask).data) : nullptr;
+  for (std::size_t k = 0; k < n; ++k) {
+    const float m2 = pu[k] * pu[k] + pv[k] * pv[k];
+    if (mag) mag[k] = m2;
+    if (mask) mask[k] = m2 > p.tau ? 255 : 0;  // in double, as the reference compares
+  }
+  if (mag) hl(*args.magnitude).host_written();
+  if (mask) hl(*args.mask).host_written();
 }
-
-namespace testing {
-void call_pipeline_with_bad_argument() {
-  install_error_handler();
-  detail::MemoryCounter memory;
-  HostBuffer in(memory, PixelType::u8, 1, 1), b(memory, PixelType::u8, 1, 1), d(memory, PixelType::u8, 1, 1);
-  auto i = in.hb(), ob = b.hb(), od = d.hb();
-  Call call;
-  check(daa_hl_morph_u8(&call, i, 0, ob, od), call, "morph");  // w = 0: below the generator's minimum 1
-}
-}  // namespace testing
 
 }  // namespace daa::halide

@@ -1,6 +1,6 @@
-// backends/halide/halide_runtime.h - host-side glue shared by the Halide launchers: buffers in
-// host memory, halide_buffer_t views of them, and the error handler that turns a pipeline's
-// failure into daa::Error.
+// backends/halide/halide_runtime.h - host-side glue shared by the Halide launchers: images
+// in host memory (plus a device allocation on a GPU target), the halide_buffer_t each
+// pipeline call receives, and the error handler that turns a failure into daa::Error.
 #pragma once
 
 #include <HalideBuffer.h>
@@ -14,27 +14,7 @@
 
 namespace daa::halide {
 
-/// A host-memory image, 64-byte aligned (a full AVX-512 vector) and tightly packed.
-struct HostBuffer final : detail::Buffer {
-  HostBuffer(detail::MemoryCounter& counter, PixelType t, int w, int h);
-  ~HostBuffer() override;
-  HostBuffer(const HostBuffer&) = delete;
-  HostBuffer& operator=(const HostBuffer&) = delete;
-
-  detail::MemoryCounter& counter;
-  std::size_t size = 0;
-  void* data = nullptr;
-
-  /// A halide_buffer_t over this memory (x = dim 0, y = dim 1), valid while *this lives.
-  Halide::Runtime::Buffer<void, 2> hb() const;
-  ConstImageView view() const { return ConstImageView(data, type, width, height, width); }
-  ImageView view() { return ImageView(data, type, width, height, width); }
-};
-
-const HostBuffer& host(const detail::Buffer& b);
-HostBuffer& host(detail::Buffer& b);
-
-/// The user_context every pipeline call passes (the libraries are built with the
+/// The user_context every pipeline and device call passes (the libraries are built with the
 /// user_context feature): the error handler appends Halide's message here, whichever worker
 /// thread reports it, so concurrent contexts never mix their errors.
 struct Call {
@@ -43,7 +23,50 @@ struct Call {
 
 /// Installs the error handler (once per process).
 void install_error_handler();
-/// Throws daa::Error with Halide's message when a pipeline returned rc != 0.
-void check(int rc, const Call& call, const char* pipeline);
+/// Throws daa::Error with Halide's message when a pipeline or device call returned rc != 0.
+void check(int rc, const Call& call, const std::string& what);
+
+/// An image of a Halide backend: 64-byte aligned (a full AVX-512 vector), tightly packed host
+/// memory, and on a GPU target (device != nullptr) a device allocation of the same size made
+/// up front through that target's device interface. One halide_buffer_t describes both for
+/// the buffer's lifetime, so its host/device dirty bits say where the current pixels are:
+/// a pipeline copies a host-dirty input to the device itself, and leaves its outputs
+/// device-dirty; host code calls to_host() before it reads and host_written() after it writes.
+struct HlBuffer final : detail::Buffer {
+  HlBuffer(detail::MemoryCounter& counter, PixelType t, int w, int h,
+           const halide_device_interface_t* device = nullptr);
+  ~HlBuffer() override;
+  HlBuffer(const HlBuffer&) = delete;
+  HlBuffer& operator=(const HlBuffer&) = delete;
+
+  detail::MemoryCounter& counter;
+  std::size_t size = 0;  ///< bytes counted in `counter` (the device allocation's, or the host's)
+  void* data = nullptr;  ///< host memory
+  const halide_device_interface_t* device = nullptr;
+
+  /// The buffer as a pipeline input.
+  halide_buffer_t* in() const { return buf_.raw_buffer(); }
+  /// The buffer as a pipeline output that the call overwrites whole: stale host writes (a
+  /// poison pattern, an earlier upload) must not count as newer than the result.
+  halide_buffer_t* out() {
+    buf_.set_host_dirty(false);
+    return buf_.raw_buffer();
+  }
+  /// Makes the host memory current (a copy from the device only when the device is newer).
+  void to_host() const;
+  /// After host code wrote `data`: the device copy is stale.
+  void host_written();
+  /// Exchanges the pixels (host memory and device allocation) with `o`, of the same shape.
+  void swap_storage(HlBuffer& o);
+
+  ConstImageView view() const { return ConstImageView(data, type, width, height, width); }
+  ImageView view() { return ImageView(data, type, width, height, width); }
+
+ private:
+  mutable Halide::Runtime::Buffer<void, 2> buf_;
+};
+
+const HlBuffer& hl(const detail::Buffer& b);
+HlBuffer& hl(detail::Buffer& b);
 
 }  // namespace daa::halide

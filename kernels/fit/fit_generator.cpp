@@ -19,6 +19,7 @@
 #include <cmath>
 
 #include "Halide.h"
+#include "../halide_gpu_schedule.h"
 
 using namespace Halide;
 
@@ -32,6 +33,9 @@ class Fit : public Generator<Fit> {
   Input<Buffer<float, 1>> sigmas{"sigmas"};         // the grid, K values
   Input<int> r{"r", 7, 1, 32};
   Output<Buffer<float, 2>> out{"out"};
+  // GPU targets only: work-items per work-group gpu_tile_x * gpu_tile_y
+  // (kernels/halide_gpu_schedule.h).
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
   Var j{"j"}, i{"i"}, u{"u"}, v{"v"}, k{"k"}, k2{"k2"};
 
@@ -143,6 +147,19 @@ class Fit : public Generator<Fit> {
       sigmas.set_estimates({{0, 15}});
       r.set_estimate(7);
       out.set_estimates({{0, 24}, {0, 4096}});
+      return;
+    }
+    if (get_target().has_gpu_feature()) {
+      // GPU: every stage a batch pass in device memory with one work-item per point of it
+      // (window pixel, sigma cell, candidate); the sums over the window and the arg-maxima run
+      // inside a work-item. A candidate's stages cannot live in one work-group's local memory
+      // without bounding r at build time (their sizes are (2r+1)^2 and K x (2r+1)).
+      const int threads = int(gpu_tile_x) * int(gpu_tile_y);
+      for (Func fn : {mud, centre, Vc, P, Q, s1x, s2x, s1y, s2y, best, fit_params, sums})
+        daa_gpu::root_flat(fn, threads);
+      if (!frame.type().is_float()) daa_gpu::root_flat(isum, threads);
+      Var io, ii;
+      out.bound(j, 0, 24).unroll(j).gpu_tile(i, io, ii, threads, TailStrategy::GuardWithIf);
       return;
     }
     // CPU: candidates in parallel, one window at a time in L1. Inside a window the two

@@ -15,6 +15,7 @@
 // intermediate sweeps are clamped where the definition clamps, and nowhere else: the fused
 // result is the untiled one (the halo, fused or 4*fused pixels, comes from bounds inference).
 #include "Halide.h"
+#include "../halide_gpu_schedule.h"
 
 using namespace Halide;
 
@@ -32,6 +33,8 @@ class HsDerivs : public Generator<HsDerivs> {
   Input<Buffer<void, 2>> i2{"i2"};
   Input<float> alpha{"alpha"};
   Output<Func> coeffs{"coeffs", 2};  // Tuple (Ix, Iy, It, rden), float32
+  // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
   Var x{"x"}, y{"y"};
 
@@ -62,8 +65,9 @@ class HsDerivs : public Generator<HsDerivs> {
     }
     const Target t = get_target();
     if (t.has_gpu_feature()) {
+      // GPU: one work-item per pixel (the 2x2x2 cube is read straight from the frames).
       Var xo, yo, xi, yi;
-      coeffs.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      coeffs.gpu_tile(x, y, xo, yo, xi, yi, gpu_tile_x, gpu_tile_y, TailStrategy::GuardWithIf);
       return;
     }
     // CPU: once per frame pair and memory bound; strips in parallel, vectorised.
@@ -80,6 +84,8 @@ class HsIterate : public Generator<HsIterate> {
   GeneratorParam<Variant> variant{"variant", Variant::jacobi,
                                   {{"jacobi", Variant::jacobi}, {"gauss_seidel", Variant::gauss_seidel}, {"sor", Variant::sor}}};
   GeneratorParam<int> fused{"fused", 1};  // sweeps per call; 1 = the untiled definition
+  // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
   Input<Buffer<float, 2>> ix{"ix"}, iy{"iy"}, it{"it"}, rden{"rden"};
   Input<Buffer<float, 2>> u_in{"u_in"}, v_in{"v_in"};
@@ -146,11 +152,14 @@ class HsIterate : public Generator<HsIterate> {
     }
     const Target t = get_target();
     if (t.has_gpu_feature()) {
-      // One kernel per stage: a GPU has no cheap way to keep a fused tile's sweeps in fast
-      // memory without hand-staged halos; each stage is a full-image pass.
+      // GPU: one kernel per stage (a jacobi sweep, or one colour), each a full-frame pass in
+      // device memory; `fused` sweeps are one pipeline call, with no host round trip between
+      // them. (Temporal blocking as on the CPU would keep a tile's sweeps in local memory with
+      // a halo that grows per stage; not done yet.)
+      const int tx = gpu_tile_x, ty = gpu_tile_y;
+      for (Func& g : stages) daa_gpu::root_2d(g, tx, ty);
       Var xo, yo, xi, yi;
-      for (Func& g : stages) g.compute_root().gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
-      flow.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
+      flow.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       return;
     }
     const int vec = t.natural_vector_size<float>();

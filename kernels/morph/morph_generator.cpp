@@ -9,6 +9,7 @@
 // clamping it again; that is exactly "pad once, read Ĩ at the summed offset". min/max and
 // the final subtraction are exact in every type, so the maps are bit-exact.
 #include "Halide.h"
+#include "../halide_gpu_schedule.h"
 
 using namespace Halide;
 
@@ -19,6 +20,8 @@ class Morph : public Generator<Morph> {
   Input<Buffer<void, 2>> input{"input"};  // type set by the build: input.type=uint8|uint16|float32
   Input<int> w{"w", 2, 1, 64};
   Output<Func> maps{"maps", 2};  // Tuple (M+, M-): two output buffers of the input's type
+  // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
   Var x{"x"}, y{"y"};
 
@@ -52,15 +55,16 @@ class Morph : public Generator<Morph> {
     }
     const Target t = get_target();
     if (t.has_gpu_feature()) {
-      // GPU: 2-D blocks; each stage in shared/register memory per block would need the halo
-      // staged by hand; the row/column stages are cheap, so they are recomputed inline-ish
-      // per block at the thread level.
+      // GPU (OpenCL, Vulkan, CUDA): the erosion/dilation pairs along y and along x are
+      // full-frame passes in device memory (one kernel each); the outer max/min of each
+      // direction and the maps are a third kernel, one work-item per pixel reading its 2w+1
+      // neighbours of each pass. Every stage's size is the frame's (no w-dependent local
+      // memory, which Vulkan would need as specialisation constants).
+      const int tx = gpu_tile_x, ty = gpu_tile_y;
+      daa_gpu::root_2d(ed_v, tx, ty);
+      daa_gpu::root_2d(ed_h, tx, ty);
       Var xo, yo, xi, yi;
-      maps.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
-      ed_v.compute_at(maps, xo).gpu_threads(x, y);
-      ed_v.update().gpu_threads(x, y);
-      ed_h.compute_at(maps, xo).gpu_threads(x, y);
-      ed_h.update().gpu_threads(x, y);
+      maps.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       oc_h.compute_at(maps, xi);
       oc_v.compute_at(maps, xi);
       return;

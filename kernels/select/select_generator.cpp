@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "Halide.h"
+#include "../halide_gpu_schedule.h"
 
 using namespace Halide;
 
@@ -26,6 +27,8 @@ class Select : public Generator<Select> {
   Input<float> threshold_f32{"threshold_f32"};  // f32 maps: R > threshold_f32
   Input<int> q{"q", 7, 1, 256};
   Output<Buffer<uint8_t, 2>> candidates{"candidates"};
+  // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
   Var x{"x"}, y{"y"};
 
@@ -66,10 +69,14 @@ class Select : public Generator<Select> {
     }
     const Target t = get_target();
     if (t.has_gpu_feature()) {
+      // GPU: the row maxima are a full-frame pass in device memory; the half windows and the
+      // decision are one work-item per pixel (2q + 1 reads of the row maxima and of R each).
+      const int tx = gpu_tile_x, ty = gpu_tile_y;
+      daa_gpu::root_2d(row_max, tx, ty);
       Var xo, yo, xi, yi;
-      candidates.gpu_tile(x, y, xo, yo, xi, yi, 32, 8);
-      row_max.compute_at(candidates, xo).gpu_threads(x, y);
-      row_max.update().gpu_threads(x, y);
+      candidates.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
+      before.compute_at(candidates, xi);
+      after.compute_at(candidates, xi);
       return;
     }
     // CPU: 256 x 32 output tiles, rows of tiles in parallel; the row maxima of a tile (plus
