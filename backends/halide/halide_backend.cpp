@@ -150,9 +150,8 @@ void require_device(const TargetRow& row, const halide_device_interface_t* devic
   }
   std::string msg = call.message;
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  throw Error(ErrorCategory::unsupported, "backend '" + std::string(row.name) + "': the Halide " + row.what +
-                                              " runtime finds no usable device (error " + std::to_string(rc) +
-                                              "): " + (msg.empty() ? "(no message)" : msg));
+  throw Error(ErrorCategory::unsupported, std::string("the Halide ") + row.what + " runtime finds no usable device (error " +
+                                              std::to_string(rc) + "): " + (msg.empty() ? "(no message)" : msg));
 }
 
 DeviceInfo info(const TargetRow& row) {
