@@ -88,7 +88,8 @@ TEST(Halide, GpuRowsSayWhetherTheirRuntimeFindsADevice) {
     ++gpu_rows;
     if (b.available) {
       Context ctx = Context::open(b.name);
-      EXPECT_EQ(ctx.device().type, "gpu");
+      EXPECT_FALSE(ctx.device().name.empty());
+      EXPECT_NE(ctx.device().driver.find("Halide"), std::string::npos) << ctx.device().driver;
       EXPECT_THROW(Context::open(b.name + ":3"), Error);
       continue;
     }

@@ -3,6 +3,8 @@
 // probes, the registry rows. The kernels are in halide_launchers.cpp.
 #include "halide_backend.h"
 
+#include <dlfcn.h>
+
 #include <atomic>
 #include <cstring>
 #include <mutex>
@@ -154,9 +156,53 @@ void require_device(const TargetRow& row, const halide_device_interface_t* devic
                                               std::to_string(rc) + "): " + (msg.empty() ? "(no message)" : msg));
 }
 
+#if DAA_HALIDE_OPENCL
+// The OpenCL runtime's context (defined in it; not in HalideRuntimeOpenCL.h).
+extern "C" int halide_acquire_cl_context(void* user_context, void** ctx, void** queue, bool create);
+extern "C" int halide_release_cl_context(void* user_context);
+
+// The device Halide's OpenCL runtime picked: its queue's device, asked through the OpenCL
+// library the runtime loaded (looked up, not linked: libdaa may be built without OpenCL).
+bool opencl_device(DeviceInfo& out) {
+  void* lib = dlopen("libOpenCL.so.1", RTLD_LAZY | RTLD_NOLOAD);
+  if (!lib) lib = dlopen("libOpenCL.so", RTLD_LAZY | RTLD_NOLOAD);
+  if (!lib) return false;
+  using QueueInfo = int (*)(void*, unsigned, std::size_t, void*, std::size_t*);
+  using DevInfo = int (*)(void*, unsigned, std::size_t, void*, std::size_t*);
+  auto queue_info = reinterpret_cast<QueueInfo>(dlsym(lib, "clGetCommandQueueInfo"));
+  auto dev_info = reinterpret_cast<DevInfo>(dlsym(lib, "clGetDeviceInfo"));
+  bool ok = false;
+  void *ctx = nullptr, *queue = nullptr;
+  Call call;
+  if (queue_info && dev_info && halide_acquire_cl_context(&call, &ctx, &queue, true) == 0) {
+    void* dev = nullptr;
+    if (queue && queue_info(queue, 0x1091 /* CL_QUEUE_DEVICE */, sizeof dev, &dev, nullptr) == 0 && dev) {
+      auto text = [&](unsigned what) {
+        char buf[256] = {};
+        return dev_info(dev, what, sizeof buf - 1, buf, nullptr) == 0 ? std::string(buf) : std::string();
+      };
+      std::uint64_t type = 0;
+      dev_info(dev, 0x1000 /* CL_DEVICE_TYPE */, sizeof type, &type, nullptr);
+      out.name = text(0x102B /* CL_DEVICE_NAME */) + " (Halide AOT, OpenCL)";
+      out.vendor = text(0x102C /* CL_DEVICE_VENDOR */);
+      out.driver = "Halide 21.0.0, OpenCL driver " + text(0x102D /* CL_DRIVER_VERSION */);
+      out.type = (type & 4) ? "gpu" : (type & 2) ? "cpu" : (type & 8) ? "accelerator" : "other";
+      ok = true;
+    }
+    halide_release_cl_context(&call);
+  }
+  dlclose(lib);
+  return ok;
+}
+#endif
+
 DeviceInfo info(const TargetRow& row) {
   if (row.api == Api::cpu) return {"host cpu (Halide AOT, " + cpu_level() + ")", "", "Halide 21.0.0", "cpu"};
-  return {std::string(row.what) + " device (Halide AOT, its runtime's default device)", "", "Halide 21.0.0", "gpu"};
+  DeviceInfo d{std::string(row.what) + " device (Halide AOT, its runtime's default device)", "", "Halide 21.0.0", "gpu"};
+#if DAA_HALIDE_OPENCL
+  if (row.api == Api::opencl) opencl_device(d);
+#endif
+  return d;
 }
 
 class HalideBackend final : public detail::Backend {
