@@ -637,7 +637,7 @@ TEST_P(FlowBackend, SixteenMegapixelFrame) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_backends()),
-                         [](const auto& info) { return info.param; });
+                         test::backend_test_name);
 
 // ------------------------------------------------------------------ .flo files
 #if !DAA_KERNELS_ONLY
