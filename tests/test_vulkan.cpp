@@ -97,6 +97,39 @@ TEST(Vulkan, NoDriverIsUnsupportedAndSaysWhy) {
   EXPECT_NE(open_error.find("/nonexistent/daa_test_icd.json"), std::string::npos) << open_error;
 }
 
+// The loader is dlopen()ed (vk_loader.cpp): where it cannot be opened the registry says
+// `unsupported` with the reason, Context::open fails the same way, the reference backend is
+// untouched, and once the loader is back the backend opens again. DAA_VULKAN_LOADER names
+// the file to open; a missing one stands for a machine without libvulkan.so.1.
+TEST(Vulkan, MissingLoaderIsUnsupported) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const std::string want = "no Vulkan loader: /nonexistent/libvulkan.so.1 not found";
+  setenv("DAA_VULKAN_LOADER", "/nonexistent/libvulkan.so.1", 1);
+  BackendInfo info;
+  for (const auto& b : list_backends())
+    if (b.name == "vulkan") info = b;
+  std::string open_error;
+  ErrorCategory category = ErrorCategory::device;
+  try {
+    Context::open("vulkan");
+  } catch (const Error& e) {
+    open_error = e.what();
+    category = e.category();
+  }
+  Context ref = Context::open("reference");
+  unsetenv("DAA_VULKAN_LOADER");
+  EXPECT_FALSE(info.available);
+  EXPECT_NE(info.reason.find(want), std::string::npos) << info.reason;
+  EXPECT_EQ(category, ErrorCategory::unsupported);
+  EXPECT_NE(open_error.find(want), std::string::npos) << open_error;
+  HostImage in(PixelType::u8, 9, 7);
+  in.at<std::uint8_t>(4, 3) = 200;
+  EXPECT_EQ(ref.download(ref.morph(ref.upload(in)).bright).at<std::uint8_t>(4, 3), 200);
+  DAA_OPEN_OR_SKIP(ctx, "vulkan");
+  EXPECT_TRUE(ctx.usable());
+  EXPECT_EQ(messages(), 0u);
+}
+
 TEST(Vulkan, DeviceSelectors) {
   if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
   DAA_OPEN_OR_SKIP(first, "vulkan:0");
@@ -128,14 +161,8 @@ TEST(Vulkan, AllocationFailureIsOutOfMemoryAndContextStaysUsable) {
   EXPECT_EQ(alloc(&ctx.backend(), std::size_t{1} << 50), static_cast<int>(ErrorCategory::out_of_memory) + 1);
   EXPECT_EQ(alloc(&ctx.backend(), 4096), 0);
   EXPECT_EQ(ctx.memory_stats().current, held);  // nothing half-allocated stays counted
-  // An image above the buffer limit is refused up front, naming the limit.
-  try {
-    ctx.create_image(PixelType::f32, 1 << 14, 1 << 14);
-    ADD_FAILURE() << "a 1 GiB image was created";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
-    EXPECT_NE(std::string(e.what()).find("limit"), std::string::npos) << e.what();
-  }
+  // No image the API allows (<= 2^28 pixels, 1 GiB as f32) is refused for its size any more:
+  // one allocation holds 2 GiB on lavapipe and kernels bind bands of rows (VulkanBands).
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("vulkan", seed));
   std::mt19937_64 rng(seed);
@@ -214,26 +241,165 @@ TEST(Vulkan, StagingPathMatchesReference) {
   EXPECT_EQ(messages(), 0u);
 }
 
-// The widest verified window is bit-exact; a wider one is refused, not silently wrong.
-TEST(Vulkan, MorphWindowLimit) {
+// Every w the API allows is bit-exact. The direct form ran past llvmpipe's 65535 loop
+// iterations per invocation from w = 25 on and was silently cut short; wide windows now take
+// van Herk/Gil-Werman (morph.comp). Covered: both sides of the switch, w = 24/25 (the old
+// break), w = 64 (the API's maximum), windows wider than the image, odd sizes, every type;
+// and the van Herk form forced on w = 24 (DAA_VULKAN_MORPH_DIRECT_MAX=0), where the direct
+// form is also exact. (Not on w < 9: lavapipe's LLVM then unrolls it into a function that
+// takes minutes to compile, f32 w = 5 over 5 min; the backend never runs it there.)
+TEST(Vulkan, MorphEveryWindowBitExact) {
   VULKAN_OR_SKIP(ctx);
   const std::uint64_t seed = test::fresh_seed();
-  SCOPED_TRACE(test::trace("vulkan", seed, "f32 113x71 w=24"));
   std::mt19937_64 rng(seed);
-  const HostImage in = test::random_image(PixelType::f32, 113, 71, rng);
-  HostImage b(PixelType::f32, 113, 71), d(PixelType::f32, 113, 71);
-  reference::morph(in.view(), b.view(), d.view(), 24);
-  const Image dev = ctx.upload(in);
-  const MorphMaps maps = ctx.morph(dev, MorphParams{24});
-  EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
-  EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+  struct Case {
+    int w, width, height;
+    const char* direct_max;
+  };
+  const Case cases[] = {{8, 37, 29, nullptr}, {9, 37, 29, nullptr}, {24, 53, 41, nullptr}, {25, 53, 41, nullptr},
+                        {33, 1, 67, nullptr}, {47, 97, 1, nullptr}, {64, 61, 43, nullptr}, {24, 29, 37, "0"}};
+  for (PixelType t : test::kAllTypes)
+    for (const Case& c : cases) {
+      SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " " + std::to_string(c.width) + "x" +
+                                                   std::to_string(c.height) + " w=" + std::to_string(c.w) +
+                                                   (c.direct_max ? " direct_max=0" : "")));
+      // Spots on a background, and noise (distinct values: an off-by-one window shows).
+      const bool spotty = (&c - cases) % 2 == 0;
+      const HostImage in = spotty ? test::spotty_image(t, c.width, c.height, rng)
+                                  : test::random_image(t, c.width, c.height, rng);
+      HostImage b(t, c.width, c.height), d(t, c.width, c.height);
+      reference::morph(in.view(), b.view(), d.view(), c.w);
+      if (c.direct_max) setenv("DAA_VULKAN_MORPH_DIRECT_MAX", c.direct_max, 1);
+      const MorphMaps maps = ctx.morph(ctx.upload(in), MorphParams{c.w});
+      unsetenv("DAA_VULKAN_MORPH_DIRECT_MAX");
+      EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
+      EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+    }
+  EXPECT_EQ(messages(), 0u);
+}
+
+// Buffers above maxStorageBufferRange (128 MiB on lavapipe): every kernel binds bands of
+// rows. DAA_VULKAN_MAX_RANGE lowers the range so a 301x419 frame splits (96 KiB: u8 maps in
+// 2 bands, f32 arrays in 6+, K4's colour tiles with their 16-row halos in 7) and the split
+// path runs in CI. K1, K2 bit-exact against the reference; K3 and K4 against the same
+// backend unbanded, bit for bit (each output is computed by the same operations on the same
+// values, only the bound window moves), and K4 also within flow_tolerance of float64.
+Context open_banded(const char* range) {
+  setenv("DAA_VULKAN_MAX_RANGE", range, 1);
+  std::optional<Context> c;
   try {
-    ctx.morph(dev, MorphParams{25});
-    ADD_FAILURE() << "w = 25 ran";
+    c.emplace(Context::open("vulkan"));
+  } catch (...) {
+    unsetenv("DAA_VULKAN_MAX_RANGE");
+    throw;
+  }
+  unsetenv("DAA_VULKAN_MAX_RANGE");
+  return std::move(*c);
+}
+
+void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std::vector<double>& u,
+              std::vector<double>& v);
+double flow_tolerance(int iterations, double magnitude);
+
+TEST(VulkanBands, EveryKernelSplitsBeyondTheDescriptorRange) {
+  VULKAN_OR_SKIP(whole);
+  Context banded = open_banded("98304");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  const int w = 301, h = 419;
+  for (PixelType t : test::kAllTypes) {
+    SCOPED_TRACE(test::trace("vulkan(banded)", seed, std::string(to_string(t)) + " 301x419"));
+    const HostImage img = test::spotty_image(t, w, h, rng);
+    for (int mw : {2, 9}) {  // direct and van Herk K1
+      HostImage b(t, w, h), d(t, w, h);
+      reference::morph(img.view(), b.view(), d.view(), mw);
+      const MorphMaps maps = banded.morph(banded.upload(img), MorphParams{mw});
+      EXPECT_EQ(test::bit_difference(banded.download(maps.bright), b), "") << "w = " << mw;
+      EXPECT_EQ(test::bit_difference(banded.download(maps.dark), d), "") << "w = " << mw;
+    }
+    // The whole frame pipeline (K1, K2 with a mask, K3) against the unbanded context.
+    HostImage mask(PixelType::u8, w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) mask.at<std::uint8_t>(x, y) = (x + 3 * y) % 7 != 0;
+    PipelineConfig cfg;
+    cfg.width = w;
+    cfg.height = h;
+    cfg.type = t;
+    cfg.select.threshold = 0.02;
+    cfg.select.radius = 11;
+    FramePipeline pb = banded.make_pipeline(cfg), pw = whole.make_pipeline(cfg);
+    const Image mb = banded.upload(mask), mwh = whole.upload(mask);
+    const FrameResult rb = pb.run(img, &mb), rw = pw.run(img, &mwh);
+    // K2 against the reference too.
+    HostImage b(t, w, h), d(t, w, h);
+    reference::morph(img.view(), b.view(), d.view(), cfg.morph.w);
+    const ConstImageView mv = mask.view();
+    std::vector<Candidate> expect;
+    for (Polarity pol : {Polarity::bright, Polarity::dark})
+      for (const auto& c : reference::select(pol == Polarity::bright ? b.view() : d.view(), &mv,
+                                             detail::make_select_args(t, cfg.select)))
+        expect.push_back({c.x, c.y, c.response / pixel_scale(t), pol});
+    ASSERT_GT(expect.size(), 3u);
+    EXPECT_EQ(rb.candidates, expect);
+    EXPECT_EQ(rw.candidates, expect);
+    ASSERT_EQ(rb.fits.size(), rw.fits.size());
+    for (std::size_t i = 0; i < rb.fits.size(); ++i) {
+      EXPECT_EQ(rb.fits[i].descriptor, rw.fits[i].descriptor) << "fit " << i;
+      EXPECT_EQ(rb.fits[i].sse, rw.fits[i].sse) << "fit " << i;
+    }
+  }
+  // K4: every schedule, banded against unbanded and against float64.
+  const HostImage a = test::spotty_image(PixelType::u8, w, h, rng);
+  HostImage a2(PixelType::u8, w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) a2.at<std::uint8_t>(x, y) = a.at<std::uint8_t>(std::max(0, x - 1), y);
+  for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::sor})
+    for (const char* path : {"plain", "fused"}) {
+      SCOPED_TRACE(test::trace("vulkan(banded)", seed, std::string(to_string(var)) + " " + path + " u8 301x419"));
+      FlowParams p;
+      p.variant = var;
+      p.alpha = 0.05;
+      p.omega = 1.6;
+      p.iterations = 7;
+      p.want_magnitude = p.want_mask = true;
+      p.tau = 1e-4;
+      setenv("DAA_VULKAN_HS_PATH", path, 1);
+      const FlowResult fb = banded.horn_schunck(banded.upload(a), banded.upload(a2), p);
+      const FlowResult fw = whole.horn_schunck(whole.upload(a), whole.upload(a2), p);
+      unsetenv("DAA_VULKAN_HS_PATH");
+      const HostImage ub = banded.download(fb.u), vb = banded.download(fb.v);
+      EXPECT_EQ(test::bit_difference(ub, whole.download(fw.u)), "");
+      EXPECT_EQ(test::bit_difference(vb, whole.download(fw.v)), "");
+      EXPECT_EQ(test::bit_difference(banded.download(fb.magnitude), whole.download(fw.magnitude)), "");
+      EXPECT_EQ(test::bit_difference(banded.download(fb.mask), whole.download(fw.mask)), "");
+      std::vector<double> ru, rv;
+      flow_f64(a, a2, p, ru, rv);
+      double mag = 0, err = 0;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          mag = std::max({mag, std::abs(ru[y * w + x]), std::abs(rv[y * w + x])});
+          err = std::max({err, std::abs(ub.at<float>(x, y) - ru[y * w + x]), std::abs(vb.at<float>(x, y) - rv[y * w + x])});
+        }
+      EXPECT_LE(err, flow_tolerance(p.iterations, mag)) << "max |u|,|v| = " << mag;
+    }
+  EXPECT_EQ(messages(), 0u);
+}
+
+// A window that cannot fit the range even alone is refused, naming the range.
+TEST(VulkanBands, RowsTooLongForTheRangeAreUnsupported) {
+  VULKAN_OR_SKIP(whole);
+  (void)whole;
+  Context banded = open_banded("4096");
+  const Image big = banded.upload(HostImage(PixelType::f32, 1000, 40));  // 4 KB rows, 160 KB
+  try {
+    banded.morph(big);
+    ADD_FAILURE() << "morph ran";
   } catch (const Error& e) {
     EXPECT_EQ(e.category(), ErrorCategory::unsupported) << e.what();
-    EXPECT_NE(std::string(e.what()).find("w = 25"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("4096"), std::string::npos) << e.what();
   }
+  EXPECT_TRUE(banded.usable());
+  EXPECT_EQ(messages(), 0u);
 }
 
 TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
@@ -536,6 +702,83 @@ TEST(VulkanPipeline, SixteenMegapixelBudget) {
               r.candidates.size(), r.times.total_ms, r.times.upload_ms, r.times.morph_ms, r.times.select_ms,
               r.times.fit_ms);
   EXPECT_EQ(messages(), 0u);
+}
+
+// FrameStream double-buffers (two sets of frame buffers, a fence each): frame N+1's upload
+// and recording overlap frame N's K1 + K2 on the device. A long stream of different frames
+// gives exactly what run() gives frame by frame, in order, also with a run() in the middle;
+// device memory is flat once both sets exist (the second is made on the second frame).
+TEST(VulkanPipeline, StreamEqualsRunAndMemoryIsFlat) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "u16 173x101 x 16 frames"));
+  std::mt19937_64 rng(seed);
+  const int w = 173, h = 101, n = 16;
+  std::vector<HostImage> frames;
+  for (int i = 0; i < n; ++i) frames.push_back(test::spotty_image(PixelType::u16, w, h, rng));
+  PipelineConfig cfg;
+  cfg.width = w;
+  cfg.height = h;
+  cfg.type = PixelType::u16;
+  cfg.select.threshold = 0.02;
+  HostImage mask(PixelType::u8, w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) mask.at<std::uint8_t>(x, y) = y > 9;
+  const Image dmask = ctx.upload(mask);
+  FramePipeline ref = ctx.make_pipeline(cfg);
+  std::vector<FrameResult> expect;
+  for (const auto& f : frames) expect.push_back(ref.run(f, &dmask));
+
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  std::vector<std::future<FrameResult>> got;
+  std::size_t held = 0;
+  {
+    FrameStream stream(pipe, &dmask);
+    for (int i = 0; i < n; ++i) {
+      got.push_back(stream.submit(frames[i]));
+      if (i == 1) held = ctx.memory_stats().current;
+      if (i > 1) {
+        EXPECT_EQ(ctx.memory_stats().current, held) << "frame " << i;
+      }
+      if (i == n / 2) {  // a run() between stream frames completes those first and stays right
+        const FrameResult mid = pipe.run(frames[0], &dmask);
+        EXPECT_EQ(mid.candidates, expect[0].candidates);
+      }
+    }
+    stream.finish();
+  }
+  EXPECT_EQ(ctx.memory_stats().current, held);
+  std::size_t total = 0;
+  for (int i = 0; i < n; ++i) {
+    const FrameResult r = got[i].get();
+    EXPECT_EQ(r.candidates, expect[i].candidates) << "frame " << i;
+    ASSERT_EQ(r.fits.size(), expect[i].fits.size()) << "frame " << i;
+    for (std::size_t k = 0; k < r.fits.size(); ++k) {
+      EXPECT_EQ(r.fits[k].descriptor, expect[i].fits[k].descriptor) << "frame " << i << " fit " << k;
+      EXPECT_EQ(r.fits[k].sse, expect[i].fits[k].sse) << "frame " << i << " fit " << k;
+    }
+    total += r.candidates.size();
+  }
+  EXPECT_GT(total, 0u);
+  EXPECT_EQ(messages(), 0u);
+}
+
+// A stream dropped with frames in flight waits for them; nothing leaks.
+TEST(VulkanPipeline, StreamDroppedInFlight) {
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
+  const std::size_t before = messages();
+  {
+    DAA_OPEN_OR_SKIP(ctx, "vulkan");
+    PipelineConfig cfg;
+    cfg.width = 64;
+    cfg.height = 48;
+    FramePipeline pipe = ctx.make_pipeline(cfg);
+    const HostImage f(PixelType::u8, 64, 48);
+    FrameStream stream(pipe);
+    auto a = stream.submit(f), b = stream.submit(f), c = stream.submit(f);
+    EXPECT_TRUE(a.get().candidates.empty());
+  }
+  EXPECT_EQ(messages(), before);
 }
 
 // A pipeline that outlives its context's handle releases its buffers before the device.

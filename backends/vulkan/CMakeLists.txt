@@ -47,6 +47,7 @@ add_custom_target(daa_vulkan_spirv DEPENDS ${_daa_vk_headers})
 add_dependencies(daa_core daa_vulkan_spirv)
 
 target_sources(daa_core PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/vk_loader.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vk_device.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_backend.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_morph.cpp
@@ -57,4 +58,7 @@ target_sources(daa_core PRIVATE
   ${_daa_vk_headers})
 target_include_directories(daa_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_compile_definitions(daa_core PRIVATE DAA_WITH_VULKAN=1)
-target_link_libraries(daa_core PRIVATE Vulkan::Vulkan)
+# Headers only: the loader is dlopen()ed at run time (vk_loader.cpp), so the library loads
+# and runs its other backends on a machine without libvulkan.so.1.
+target_include_directories(daa_core PRIVATE ${Vulkan_INCLUDE_DIRS})
+target_link_libraries(daa_core PRIVATE ${CMAKE_DL_LIBS})

@@ -1,5 +1,8 @@
 // backends/vulkan/launch_morph.cpp - K1 launcher (kernels/morph/morph.comp).
-#include "vulkan_internal.h"
+#include <algorithm>
+#include <cstdlib>
+
+#include "bands.h"
 
 namespace daa::vulkan {
 
@@ -7,23 +10,35 @@ namespace {
 constexpr int kRun = 16;  // pixels per invocation and row, RUN in morph.comp
 constexpr int kRows = 4;  // rows per invocation, ROWS in morph.comp
 struct MorphPush {
-  std::int32_t width, height, stride, runs;
+  std::int32_t width, height, stride, runs, y_first, in_origin, out_origin;
 };
+static_assert(sizeof(MorphPush) == 28);
+
+// Windows up to kDirectMax are eroded directly (fastest for small w), wider ones by van
+// Herk/Gil-Werman: the direct form's ~64 w^2 loop iterations per invocation reach llvmpipe's
+// per-invocation limit of 65535 at w = 25, after which lavapipe silently ends the loops
+// (see morph.comp). DAA_VULKAN_MORPH_DIRECT_MAX=N moves the switch (tests run both forms on
+// the same w); it is clamped to 24, the widest the direct form completes on lavapipe.
+constexpr int kDirectMax = 8;
+
+int direct_max() {
+  const char* e = std::getenv("DAA_VULKAN_MORPH_DIRECT_MAX");
+  if (!e || !*e) return kDirectMax;
+  return std::clamp(std::atoi(e), 0, 24);
+}
 }  // namespace
 
-// Known bug, open: for w >= 25 the maps differ from the reference on lavapipe (checked up to
-// w = 24 bit for bit, w in {25, 28, 33, 64} differ; a direct O(w^2) loop variant differed
-// the same way, so the cause is not the private arrays). Refused until found.
-constexpr int kMaxW = 24;
-
 void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w) {
-  if (w > kMaxW)
-    throw Error(ErrorCategory::unsupported, "morph w = " + std::to_string(w) + " is above the vulkan backend's [1, " +
-                                                std::to_string(kMaxW) + "] (wider windows are not verified there)");
-  const MorphPush push{in.width, in.height, in.stride, in.stride / kRun * ((in.height + kRows - 1) / kRows)};
   const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
-  batch.dispatch(morph_k_, {wg, w, pixel_code(in.type)}, {in.mem.get(), bright.mem.get(), dark.mem.get()}, &push,
-                 static_cast<std::uint32_t>(push.runs));
+  // Bands of whole row blocks; each reads 2w rows above and below (clamped at the image).
+  for (auto [y0, y1] : plan_bands(dev_, in.height, row_bytes(in), 2 * w, 2 * w, kRows, "morph")) {
+    const RowsBinding src = bind_rows(dev_, in, y0 - 2 * w, y1 + 2 * w);
+    const RowsBinding b = bind_rows(dev_, bright, y0, y1), d = bind_rows(dev_, dark, y0, y1);
+    const MorphPush push{in.width,        in.height, in.stride, in.stride / kRun * ((y1 - y0 + kRows - 1) / kRows),
+                         y0,              src.origin, b.origin};
+    batch.dispatch(morph_k_, {wg, w, pixel_code(in.type), direct_max()}, {src.binding, b.binding, d.binding}, &push,
+                   static_cast<std::uint32_t>(push.runs));
+  }
 }
 
 void VulkanBackend::morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "vulkan_internal.h"
+#include "bands.h"
 
 namespace daa::vulkan {
 
@@ -13,8 +13,9 @@ struct SelectPush {
   float threshold_f32;
   std::int32_t threshold_int;
   std::uint32_t capacity;
+  std::int32_t y_first, rows, resp_origin, mask_origin;
 };
-static_assert(sizeof(SelectPush) == 28);
+static_assert(sizeof(SelectPush) == 44);
 }  // namespace
 
 std::uint32_t VulkanBackend::select_capacity(int width, int height, int radius) {
@@ -27,15 +28,30 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
   // Integer maps compare R > k with R <= 65535: clamping k to [-1, 65536] keeps every
   // comparison's outcome and lets the shader compare in float exactly.
   const std::int64_t t = std::clamp<std::int64_t>(args.threshold_int, -1, 65536);
-  const SelectPush push{response.width, response.height, response.stride, args.radius, args.threshold_f32,
-                        static_cast<std::int32_t>(t), capacity};
   const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
+  // The list is bound whole: 8 bytes per possible candidate, ceil(W/(q+1)) ceil(H/(q+1)).
+  if (8 + 8 * static_cast<VkDeviceSize>(capacity) > dev_.max_range())
+    throw Error(ErrorCategory::unsupported, "vulkan: K2's candidate list for radius " + std::to_string(args.radius) +
+                                                " on " + std::to_string(response.width) + "x" +
+                                                std::to_string(response.height) + " (" + std::to_string(capacity) +
+                                                " entries) exceeds the descriptor range " +
+                                                std::to_string(dev_.max_range()) + "; use a larger radius");
   batch.fill(out, 8, 0);
   batch.barrier();
-  // Without a mask the response buffer stands in for binding 1, which the shader skips.
-  batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0},
-                 {response.mem.get(), mask ? mask->mem.get() : response.mem.get(), &out}, &push,
-                 static_cast<std::uint32_t>(response.stride / kRowAlign) * static_cast<std::uint32_t>(response.height));
+  // Bands of rows; each reads q rows above and below of the response, its own of the mask.
+  // All bands append to the one list.
+  const int q = args.radius;
+  const auto bands = plan_bands(dev_, response.height, row_bytes(response), q, q, 1, "select");
+  for (auto [y0, y1] : bands) {
+    if (y0 > 0) batch.barrier();  // bands share the list's counter
+    const RowsBinding r = bind_rows(dev_, response, y0 - q, y1 + q);
+    // Without a mask the response stands in for binding 1, which the shader skips.
+    const RowsBinding m = mask ? bind_rows(dev_, *mask, y0, y1) : r;
+    const SelectPush push{response.width, response.height, response.stride, q, args.threshold_f32,
+                          static_cast<std::int32_t>(t), capacity, y0, y1 - y0, r.origin, m.origin};
+    batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0}, {r.binding, m.binding, &out}, &push,
+                   static_cast<std::uint32_t>(response.stride / kRowAlign) * static_cast<std::uint32_t>(y1 - y0));
+  }
 }
 
 std::vector<detail::RawCandidate> VulkanBackend::finish_select(const std::uint32_t* items, std::uint32_t count,

@@ -55,6 +55,7 @@ std::string icd_note() {
 // An instance, with the validation layer and a messenger chained in when asked for, so
 // that messages from vkCreateInstance / vkDestroyInstance are caught too.
 InstanceHandle make_instance(Messages* sink, bool& validation) {
+  load_vulkan();  // unsupported "no Vulkan loader: ..." where libvulkan.so.1 is missing
   validation = env_on("DAA_VULKAN_VALIDATION");
   std::vector<const char*> layers, extensions;
   VkDebugUtilsMessengerCreateInfoEXT dbg = messenger_info(sink);
@@ -299,11 +300,22 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
   // subgroup size seen, 8 or 16 on lavapipe).
   wg_size_ = std::min<std::uint32_t>({64u, props_.limits.maxComputeWorkGroupSize[0],
                                       props_.limits.maxComputeWorkGroupInvocations});
+
+  // Buffers may exceed the descriptor range: kernels bind bands of rows (see bands.h).
+  max_range_ = props_.limits.maxStorageBufferRange;
+  if (const char* e = std::getenv("DAA_VULKAN_MAX_RANGE"); e && *e)
+    max_range_ = std::clamp<VkDeviceSize>(std::strtoull(e, nullptr, 10), 4096, max_range_);
+  VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &m3;
+  vkGetPhysicalDeviceProperties2(phys_, &p2);
+  max_buffer_ = std::min<VkDeviceSize>(m3.maxMemoryAllocationSize, 0x7fffffffu);
   check_messages();
 }
 
 Device::~Device() {
   if (device_.get()) vkDeviceWaitIdle(device_.get());
+  while (!batches_.empty()) (*batches_.begin())->release();
   while (!live_.empty()) (*live_.begin())->release();
   cmd_pool_.reset();
 }
@@ -433,11 +445,24 @@ Batch::Batch(Device& device) : device_(device) {
     fail(r, "vkCreateFence");
   }
   fence_ = Fence(device.get(), f);
+  device.live_batches().insert(this);
   begin();
 }
 
-Batch::~Batch() {
+Batch::~Batch() { release(); }
+
+void Batch::release() {
+  if (released_) return;  // by the device, which may be gone now
+  released_ = true;
+  device_.live_batches().erase(this);
+  // Work still queued (a stream dropped mid-flight) must end before its buffers go.
+  if (in_flight_) vkWaitForFences(device_.get(), 1, fence_.ptr(), VK_TRUE, UINT64_MAX);
+  in_flight_ = false;
   if (cmd_) vkFreeCommandBuffers(device_.get(), device_.command_pool(), 1, &cmd_);
+  cmd_ = VK_NULL_HANDLE;
+  fence_.reset();
+  sets_.clear();
+  pools_.clear();
 }
 
 void Batch::begin() {
@@ -447,9 +472,9 @@ void Batch::begin() {
   recorded_ = false;
 }
 
-VkDescriptorSet Batch::descriptor_set(Kernel& kernel, std::initializer_list<const Allocation*> buffers) {
-  std::vector<VkBuffer> key;
-  for (const Allocation* a : buffers) key.push_back(a->buffer.get());
+VkDescriptorSet Batch::descriptor_set(Kernel& kernel, std::initializer_list<Binding> buffers) {
+  SetKey key;
+  for (const Binding& b : buffers) key.emplace_back(b.a->buffer.get(), b.offset, b.size);
   auto it = sets_.find({kernel.set_layout(), key});
   if (it != sets_.end()) return it->second;
   constexpr std::uint32_t kSetsPerPool = 64, kMaxBindings = 8;
@@ -473,7 +498,15 @@ VkDescriptorSet Batch::descriptor_set(Kernel& kernel, std::initializer_list<cons
   check(vkAllocateDescriptorSets(device_.get(), &ai, &set), "vkAllocateDescriptorSets");
   --pool_left_;
   std::vector<VkDescriptorBufferInfo> infos;
-  for (const Allocation* a : buffers) infos.push_back({a->buffer.get(), 0, a->size});
+  for (const Binding& b : buffers) {
+    const VkDeviceSize size = b.size == VK_WHOLE_SIZE ? b.a->size - b.offset : b.size;
+    if (size > device_.max_range() || b.offset % device_.offset_alignment() != 0)
+      throw Error(ErrorCategory::device, std::string("vulkan: kernel ") + kernel.name() + " would bind " +
+                                             std::to_string(size) + " bytes at offset " + std::to_string(b.offset) +
+                                             ", beyond the descriptor range " + std::to_string(device_.max_range()) +
+                                             " (a banding bug)");
+    infos.push_back({b.a->buffer.get(), b.offset, size});
+  }
   std::vector<VkWriteDescriptorSet> writes(infos.size());
   for (std::size_t i = 0; i < infos.size(); ++i) {
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
@@ -489,7 +522,7 @@ VkDescriptorSet Batch::descriptor_set(Kernel& kernel, std::initializer_list<cons
 }
 
 void Batch::dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spec,
-                            std::initializer_list<const Allocation*> buffers, const void* push, std::uint32_t groups_x,
+                            std::initializer_list<Binding> buffers, const void* push, std::uint32_t groups_x,
                             std::uint32_t groups_y) {
   if (static_cast<int>(buffers.size()) != kernel.bindings())
     throw Error(ErrorCategory::device, std::string("vulkan: kernel ") + kernel.name() + " bound with a wrong buffer count");
@@ -502,7 +535,7 @@ void Batch::dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spe
   recorded_ = true;
 }
 
-void Batch::dispatch(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<const Allocation*> buffers,
+void Batch::dispatch(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<Binding> buffers,
                      const void* push, std::uint32_t invocations) {
   const std::uint32_t wg = static_cast<std::uint32_t>(spec.at(0));
   const std::uint32_t groups = std::max<std::uint32_t>(1, (invocations + wg - 1) / wg);
@@ -532,7 +565,7 @@ void Batch::fill(const Allocation& dst, VkDeviceSize bytes, std::uint32_t value)
   recorded_ = true;
 }
 
-void Batch::submit() {
+void Batch::submit_async() {
   // A fence wait alone does not make device writes visible to the host (spec, 7.3): end
   // with a barrier to the host stage, since the host reads mapped memory afterwards.
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -546,8 +579,16 @@ void Batch::submit() {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd_;
-  VkResult r = vkQueueSubmit(device_.queue(), 1, &si, fence_.get());
-  if (r == VK_SUCCESS) r = vkWaitForFences(device_.get(), 1, fence_.ptr(), VK_TRUE, UINT64_MAX);
+  const VkResult r = vkQueueSubmit(device_.queue(), 1, &si, fence_.get());
+  if (r == VK_ERROR_DEVICE_LOST) device_.mark_lost();
+  check(r, "submitting a command buffer");
+  in_flight_ = true;
+}
+
+void Batch::wait() {
+  if (!in_flight_) return;
+  in_flight_ = false;
+  const VkResult r = vkWaitForFences(device_.get(), 1, fence_.ptr(), VK_TRUE, UINT64_MAX);
   if (r == VK_ERROR_DEVICE_LOST) device_.mark_lost();
   check(r, "running a command buffer");
   check(vkResetFences(device_.get(), 1, fence_.ptr()), "vkResetFences");

@@ -4,7 +4,7 @@
 // records dispatches and copies into one command buffer and submits it.
 #pragma once
 
-#include <vulkan/vulkan.h>
+#include "vk_loader.h"  // VK_NO_PROTOTYPES + the loader opened at run time
 
 #include <atomic>
 #include <cstdint>
@@ -14,6 +14,7 @@
 #include <set>
 #include <span>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -29,8 +30,9 @@ inline void check(VkResult r, const char* what) {
   if (r != VK_SUCCESS) fail(r, what);
 }
 
-/// Owns one device-level handle; destroyed with its device's Destroy function.
-template <class T, void (*Destroy)(VkDevice, T, const VkAllocationCallbacks*)>
+/// Owns one device-level handle; destroyed with its device's Destroy function (a reference
+/// to the loader's function pointer, read when the handle goes).
+template <class T, auto& Destroy>
 class Owned {
  public:
   Owned() = default;
@@ -152,6 +154,17 @@ struct Allocation {
 };
 
 class Device;
+class Batch;
+
+/// A storage-buffer descriptor: `size` bytes of `a` from `offset` (VK_WHOLE_SIZE: to the end).
+/// Converts from an Allocation* (the whole buffer).
+struct Binding {
+  const Allocation* a = nullptr;
+  VkDeviceSize offset = 0;
+  VkDeviceSize size = VK_WHOLE_SIZE;
+  Binding(const Allocation* whole) : a(whole) {}  // NOLINT: implicit on purpose
+  Binding(const Allocation* part, VkDeviceSize off, VkDeviceSize bytes) : a(part), offset(off), size(bytes) {}
+};
 
 /// One compute shader: module, descriptor layout (storage buffers 0..n-1), push block, and
 /// its pipelines per specialisation (constant_id i = spec[i]; id 0 is the work-group size).
@@ -194,6 +207,12 @@ class Device {
   bool unified() const { return unified_; }
   bool lost() const { return lost_; }
   std::uint32_t work_group_size() const { return wg_size_; }
+  /// The most bytes one descriptor may bind: maxStorageBufferRange, or less where the test
+  /// knob DAA_VULKAN_MAX_RANGE=BYTES lowers it (so the tests split modest frames into bands).
+  VkDeviceSize max_range() const { return max_range_; }
+  VkDeviceSize offset_alignment() const { return props_.limits.minStorageBufferOffsetAlignment; }
+  /// The largest single buffer (maxMemoryAllocationSize, capped so element indices fit int32).
+  VkDeviceSize max_buffer_bytes() const { return max_buffer_; }
 
   /// Storage buffer of `bytes` (>= 4): device-local; mapped when memory is unified.
   /// `host` = a staging buffer (host-visible, coherent). Throws out_of_memory on failure.
@@ -203,6 +222,8 @@ class Device {
   void check_messages();
 
   VkQueue queue() const { return queue_; }
+  /// Batches alive now (a frame pipeline keeps its own): released before the device goes.
+  std::set<Batch*>& live_batches() { return batches_; }
   VkCommandPool command_pool() const { return cmd_pool_.get(); }
   void mark_lost() { lost_ = true; }
 
@@ -221,11 +242,13 @@ class Device {
   bool unified_ = false;
   bool lost_ = false;
   std::uint32_t wg_size_ = 64;
+  VkDeviceSize max_range_ = 0, max_buffer_ = 0;
   std::size_t seen_messages_ = 0;
   CommandPool cmd_pool_;
   // Allocations still alive when the device goes (a FitPlan or FramePipeline drops its
   // context before its own state) are released first, so nothing outlives the VkDevice.
   std::set<Allocation*> live_;
+  std::set<Batch*> batches_;
 };
 
 /// Records dispatches and copies into one command buffer; submit() runs them and waits.
@@ -237,28 +260,42 @@ class Batch {
 
   /// Dispatches `kernel` over `invocations` 1-D invocations (or an explicit 2-D grid of work
   /// groups when groups_y > 0), buffers bound to bindings 0..n-1.
-  void dispatch(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<const Allocation*> buffers,
+  void dispatch(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<Binding> buffers,
                 const void* push, std::uint32_t invocations);
-  void dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spec,
-                       std::initializer_list<const Allocation*> buffers, const void* push, std::uint32_t groups_x,
-                       std::uint32_t groups_y);
+  void dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<Binding> buffers,
+                       const void* push, std::uint32_t groups_x, std::uint32_t groups_y);
   /// Makes every earlier shader or transfer write visible to every later shader or transfer.
   void barrier();
   void copy(const Allocation& src, const Allocation& dst, VkDeviceSize bytes);
   void fill(const Allocation& dst, VkDeviceSize bytes, std::uint32_t value);
   /// Submits, waits, and starts a fresh command buffer; marks the device lost on DEVICE_LOST.
-  void submit();
+  void submit() {
+    submit_async();
+    wait();
+  }
+  /// Submits with the batch's fence and returns at once (the frame stream's double buffer);
+  /// wait() then completes it. Nothing may be recorded in between.
+  void submit_async();
+  /// Waits for the submitted work (no-op when none), then starts a fresh command buffer.
+  void wait();
+  bool in_flight() const { return in_flight_; }
+  /// Waits and frees the Vulkan objects now (the device is going); the batch is dead after.
+  void release();
+  bool alive() const { return !released_; }
 
  private:
   void begin();
-  VkDescriptorSet descriptor_set(Kernel& kernel, std::initializer_list<const Allocation*> buffers);
+  VkDescriptorSet descriptor_set(Kernel& kernel, std::initializer_list<Binding> buffers);
   Device& device_;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
   Fence fence_;
   std::vector<DescriptorPool> pools_;
   std::uint32_t pool_left_ = 0;
-  std::map<std::pair<VkDescriptorSetLayout, std::vector<VkBuffer>>, VkDescriptorSet> sets_;
+  using SetKey = std::vector<std::tuple<VkBuffer, VkDeviceSize, VkDeviceSize>>;
+  std::map<std::pair<VkDescriptorSetLayout, SetKey>, VkDescriptorSet> sets_;
   bool recorded_ = false;
+  bool in_flight_ = false;
+  bool released_ = false;
 };
 
 }  // namespace daa::vulkan

@@ -16,23 +16,22 @@ namespace daa::vulkan {
 
 VulkanBackend::VulkanBackend(const std::string& selector)
     : dev_(selector, memory_),
-      morph_k_(dev_, kSpirv_morph, 3, 16, "morph"),
-      select_k_(dev_, kSpirv_select, 3, 28, "select"),
-      fit_k_(dev_, kSpirv_fit, 4, 16, "fit"),
-      hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 16, "horn_schunck_derivatives"),
-      hs_step_k_(dev_, kSpirv_horn_schunck, 7, 24, "horn_schunck"),
-      hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 28, "horn_schunck_fused"),
-      hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 20, "horn_schunck_finish") {
+      morph_k_(dev_, kSpirv_morph, 3, 28, "morph"),
+      select_k_(dev_, kSpirv_select, 3, 44, "select"),
+      fit_k_(dev_, kSpirv_fit, 4, 28, "fit"),
+      hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 28, "horn_schunck_derivatives"),
+      hs_step_k_(dev_, kSpirv_horn_schunck, 7, 44, "horn_schunck"),
+      hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 32, "horn_schunck_fused"),
+      hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 36, "horn_schunck_finish") {
   dev_.check_messages();
 }
 
 VulkanBackend::~VulkanBackend() = default;
 
 detail::Limits VulkanBackend::limits() const {
-  // Each image is one storage buffer bound whole, so one buffer may not exceed the
-  // descriptor range limit (128 MiB on lavapipe) nor one allocation.
-  const auto& l = dev_.properties().limits;
-  return {std::min<std::size_t>(l.maxStorageBufferRange, 0x80000000u)};
+  // Each image is one buffer, at most one allocation; kernels bind bands of its rows when it
+  // exceeds the descriptor range (bands.h).
+  return {static_cast<std::size_t>(dev_.max_buffer_bytes())};
 }
 
 std::unique_ptr<detail::Buffer> VulkanBackend::allocate(PixelType type, int width, int height) {
@@ -46,8 +45,8 @@ std::unique_ptr<detail::Buffer> VulkanBackend::allocate(PixelType type, int widt
   if (bytes > limits().max_buffer_bytes)
     throw Error(ErrorCategory::unsupported, "vulkan: a " + std::string(to_string(type)) + " " + std::to_string(width) +
                                                 "x" + std::to_string(height) + " image needs " + std::to_string(bytes) +
-                                                " bytes with rows padded to 16 pixels, above maxStorageBufferRange " +
-                                                std::to_string(dev_.properties().limits.maxStorageBufferRange));
+                                                " bytes with rows padded to 16 pixels, above the buffer limit " +
+                                                std::to_string(dev_.max_buffer_bytes()) + " (maxMemoryAllocationSize)");
   b->mem = dev_.allocate(bytes);
   return b;
 }

@@ -68,9 +68,12 @@ class VulkanBackend final : public detail::Backend {
                      const Allocation& out, std::uint32_t capacity);
   /// Most candidates K2 can find on a width x height map with radius q (see select.comp).
   static std::uint32_t select_capacity(int width, int height, int radius);
-  void record_fit(Batch& batch, const ImageBuffer& frame, const Allocation& points, std::uint32_t count,
-                  const FitPlanImpl& plan, const Allocation& out);
-  static std::vector<Fit> decode_fits(const float* records, std::span<const Point> at);
+  /// Writes `at` into `points` (2 ints each, >= at.size()) and records K3 into `out`; returns
+  /// the order the device holds them in (record i is the fit of at[order[i]]).
+  std::vector<std::uint32_t> record_fit(Batch& batch, const ImageBuffer& frame, std::span<const Point> at,
+                                        const Allocation& points, const FitPlanImpl& plan, const Allocation& out);
+  static std::vector<Fit> decode_fits(const float* records, std::span<const Point> at,
+                                      const std::vector<std::uint32_t>& order);
   /// Writes `bytes` into `a` from offset 0 (through a staging copy where memory is separate).
   void write(const Allocation& a, const void* src, std::size_t bytes);
   /// Reads `bytes` of `a` from offset 0 (through a staging copy where memory is separate).

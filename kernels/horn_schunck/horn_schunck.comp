@@ -25,11 +25,17 @@ layout(push_constant) uniform Push {
   int colour;    // -1 Jacobi, else 0..3
   float alpha2;  // α²
   float omega;   // 1 for Gauss-Seidel
+  int y_first;   // the band of rows this dispatch updates, [y_first, y_end), y_first even
+  int y_end;     // (backends/vulkan/bands.h)
+  int g_origin;  // element of (0, 0) in the bound parts of Ix, Iy, It (<= 0)
+  int in_origin;   // same for Uin, Vin (the band's rows and one more each side)
+  int out_origin;  // same for Uout, Vout
 } pc;
 
 float mean(bool of_u, int x, int y) {
   const int xm = max(x - 1, 0), xp = min(x + 1, pc.width - 1);
-  const int ym = max(y - 1, 0) * pc.stride, yp = min(y + 1, pc.height - 1) * pc.stride, yc = y * pc.stride;
+  const int ym = max(y - 1, 0) * pc.stride + pc.in_origin, yp = min(y + 1, pc.height - 1) * pc.stride + pc.in_origin;
+  const int yc = y * pc.stride + pc.in_origin;
   if (of_u)
     return (u_in[yc + xm] + u_in[yc + xp] + u_in[ym + x] + u_in[yp + x]) / 6.0 +
            (u_in[ym + xm] + u_in[ym + xp] + u_in[yp + xm] + u_in[yp + xp]) / 12.0;
@@ -38,17 +44,17 @@ float mean(bool of_u, int x, int y) {
 }
 
 void update(int x, int y) {
-  const int o = y * pc.stride + x;
+  const int p = y * pc.stride + x, g = p + pc.g_origin, o = p + pc.out_origin, i = p + pc.in_origin;
   const float ub = mean(true, x, y), vb = mean(false, x, y);
-  const float gx = ix[o], gy = iy[o];
-  const float t = (gx * ub + gy * vb + it[o]) / (pc.alpha2 + gx * gx + gy * gy);
+  const float gx = ix[g], gy = iy[g];
+  const float t = (gx * ub + gy * vb + it[g]) / (pc.alpha2 + gx * gx + gy * gy);
   const float u_gs = ub - gx * t, v_gs = vb - gy * t;
   if (pc.colour < 0) {
     u_out[o] = u_gs;
     v_out[o] = v_gs;
   } else {
-    u_out[o] = (1.0 - pc.omega) * u_in[o] + pc.omega * u_gs;
-    v_out[o] = (1.0 - pc.omega) * v_in[o] + pc.omega * v_gs;
+    u_out[o] = (1.0 - pc.omega) * u_in[i] + pc.omega * u_gs;
+    v_out[o] = (1.0 - pc.omega) * v_in[i] + pc.omega * v_gs;
   }
 }
 
@@ -60,17 +66,18 @@ void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   if (pc.colour < 0) {
     const int runs = (pc.width + RUN - 1) / RUN;
-    if (id >= uint(runs) * uint(pc.height)) return;
-    const int y = int(id) / runs;
-    const int x0 = (int(id) - y * runs) * RUN;
+    if (id >= uint(runs) * uint(pc.y_end - pc.y_first)) return;
+    const int row = int(id) / runs;
+    const int y = pc.y_first + row;
+    const int x0 = (int(id) - row * runs) * RUN;
     for (int k = 0; k < RUN && x0 + k < pc.width; ++k) update(x0 + k, y);
   } else {
     const int cx = pc.colour & 1, cy = pc.colour >> 1;
-    const int nx = (pc.width - cx + 1) / 2, ny = (pc.height - cy + 1) / 2;
+    const int nx = (pc.width - cx + 1) / 2, ny = (pc.y_end - pc.y_first - cy + 1) / 2;
     const int runs = (nx + RUN - 1) / RUN;
     if (id >= uint(runs) * uint(ny)) return;
     const int j = int(id) / runs;
     const int i0 = (int(id) - j * runs) * RUN;
-    for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), cy + 2 * j);
+    for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), pc.y_first + cy + 2 * j);
   }
 }

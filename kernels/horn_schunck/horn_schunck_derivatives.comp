@@ -16,18 +16,21 @@ layout(push_constant) uniform Push {
   int width;
   int height;
   int stride;
-  int pad_;
+  int y_first;     // the band of rows this dispatch writes (backends/vulkan/bands.h)
+  int rows;
+  int in_origin;   // element of (0, 0) in the bound parts of I1, I2 (<= 0)
+  int out_origin;  // same for Ix, Iy, It
 } pc;
 
 // f(I) through the replicate boundary: u8 / 255, u16 / 65535, f32 as given.
 float e1(int x, int y) {
-  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1));
+  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1) + pc.in_origin);
   if (PIXEL == 0) return float((i1[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) / 255.0;
   if (PIXEL == 1) return float((i1[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
   return uintBitsToFloat(i1[i]);
 }
 float e2(int x, int y) {
-  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1));
+  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1) + pc.in_origin);
   if (PIXEL == 0) return float((i2[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) / 255.0;
   if (PIXEL == 1) return float((i2[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
   return uintBitsToFloat(i2[i]);
@@ -35,12 +38,13 @@ float e2(int x, int y) {
 
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-  if (id >= uint(pc.width) * uint(pc.height)) return;
-  const int y = int(id / uint(pc.width));
-  const int x = int(id) - y * pc.width;
+  if (id >= uint(pc.width) * uint(pc.rows)) return;
+  const int row = int(id / uint(pc.width));
+  const int y = pc.y_first + row;
+  const int x = int(id) - row * pc.width;
   const float a00 = e1(x, y), a10 = e1(x + 1, y), a01 = e1(x, y + 1), a11 = e1(x + 1, y + 1);
   const float b00 = e2(x, y), b10 = e2(x + 1, y), b01 = e2(x, y + 1), b11 = e2(x + 1, y + 1);
-  const uint o = uint(y * pc.stride + x);
+  const uint o = uint(y * pc.stride + x + pc.out_origin);
   ix[o] = 0.25 * ((a10 - a00) + (a11 - a01) + (b10 - b00) + (b11 - b01));
   iy[o] = 0.25 * ((a01 - a00) + (a11 - a10) + (b01 - b00) + (b11 - b10));
   it[o] = 0.25 * ((b00 - a00) + (b10 - a10) + (b01 - a01) + (b11 - a11));

@@ -30,10 +30,14 @@ layout(push_constant) uniform Push {
   float threshold_f32;   // f32 maps: R > threshold_f32
   int threshold_int;     // u8/u16 maps: R > threshold_int (clamped by the host to [-1, 65536])
   uint capacity;
+  int y_first;      // the band of rows this dispatch tests (backends/vulkan/bands.h)
+  int rows;
+  int resp_origin;  // element of (0, 0) in the bound part of Response (<= 0)
+  int mask_origin;  // same for Mask
 } pc;
 
 float value(int x, int y) {
-  const uint i = uint(y * pc.stride + x);
+  const uint i = uint(y * pc.stride + x + pc.resp_origin);
   if (PIXEL == 0) return float((resp[i >> 2] >> ((i & 3u) * 8u)) & 0xffu);
   if (PIXEL == 1) return float((resp[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu);
   return uintBitsToFloat(resp[i]);
@@ -42,7 +46,7 @@ float value(int x, int y) {
 // Whether (x, y) is a candidate (SPEC K2); r is its response.
 bool candidate(int x, int y, float r) {
   if (HAS_MASK) {
-    const uint i = uint(y * pc.stride + x);
+    const uint i = uint(y * pc.stride + x + pc.mask_origin);
     if (((mask[i >> 2] >> ((i & 3u) * 8u)) & 0xffu) == 0u) return false;
   }
   if (PIXEL == 2) {
@@ -78,9 +82,10 @@ const int RUN = 16;
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int runs_per_row = pc.stride / RUN;
-  if (id >= uint(runs_per_row) * uint(pc.height)) return;
-  const int y = int(id) / runs_per_row;
-  const int x0 = (int(id) - y * runs_per_row) * RUN;
+  if (id >= uint(runs_per_row) * uint(pc.rows)) return;
+  const int row = int(id) / runs_per_row;
+  const int y = pc.y_first + row;
+  const int x0 = (int(id) - row * runs_per_row) * RUN;
   for (int k = 0; k < RUN; ++k) {
     const int x = x0 + k;
     if (x >= pc.width) break;
