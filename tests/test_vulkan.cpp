@@ -528,11 +528,10 @@ TEST(VulkanFit, GridSearchMatchesFloat64) {
   std::mt19937_64 rng(seed);
   for (PixelType t : test::kAllTypes)
     for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 1}, {5, 3}, {61, 37}})
-      // r = 1 is left to the generic suite's SPEC tolerances (tests/test_fit.cpp): on a 3x3
-      // window with sigma up to 4 px the template is nearly flat, the 2x2 solve's condition
-      // grows past what this test's fixed "4 rounding sources" bound on b and s allows
-      // (seen: s off by 3.3e-5 relative, seed 597967003982927347) - an open item, not a pass.
-      for (int r : {3, 7}) {
+      // r = 1 with σ up to 4 px: the template is nearly flat on a 3x3 window; fit.comp sums
+      // ΣTV' in a centred basis so b and s keep the "4 rounding sources" bound there too
+      // (the plain sum missed it: s off by 3.3e-5 relative, seed 597967003982927347).
+      for (int r : {1, 3, 7}) {
         SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
                                                      std::to_string(h) + " r=" + std::to_string(r)));
         const HostImage img = test::spotty_image(t, w, h, rng);

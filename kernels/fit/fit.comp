@@ -7,6 +7,7 @@
 //   ΣT = n Sx Sy, ΣT² = n² Sxx Syy, ΣTV' = n Σ_v g_y(v-v0) P_x(v), P_x(v) = Σ_u g_x(u-u0) V'(u,v)
 // with n = 1 / (2π σx σy). SSE = ΣV'² - s ΣTV' ranks the cells (ties: smaller σx index,
 // then σy); the winner's SSE is then summed from its residuals D = G* - V, as SPEC asks.
+// ΣTV' is summed in a centred basis (see project()): well conditioned for wide σ.
 // Schedule: thread kx of the group owns σx index kx (its projection P_x in registers) and
 // scans every σy; thread 0 does the serial parts (mean, centre, winner, residual sums) so
 // every sum has a fixed order: results do not depend on the thread count.
@@ -75,6 +76,37 @@ float det_n2(float a, float varx, float b, float vary) {
   return float(SIDE) * float(SIDE) * varx * vary + float(SIDE) * (varx * b * b + vary * a * a);
 }
 
+// ΣTV' / n in a centred basis. With g = ḡ + d (ḡ the window mean of the 1-D template, d
+// centred) and ΣV' = 0:
+//   ΣTV'/n = Σ_v dy(v) [Px(v) + ḡx R(v)] + ḡy Σ_v Px(v),  Px(v) = Σ_u dx(u) V'(u,v),
+// R(v) the row sums of V'. The plain Σ gx gy V' sums terms of size ḡx ḡy |V'| to a result
+// that, for σ wide against the window (T nearly flat, r = 1), is far smaller: float32 lost
+// most digits of s there. Here every term is of the result's own order.
+float Q[SIDE];  // Px(v) + ḡx R(v), for the σx index last projected
+float Sx;       // Σ_v Px(v)
+
+void project(int kx, int u0, float sx) {
+  const float mean_x = sx / float(SIDE);
+  Sx = 0.0;
+  for (int v = 0; v < SIDE; ++v) {
+    float p = 0.0, row = 0.0;
+    for (int u = 0; u < SIDE; ++u) {
+      const float w = win[v * SIDE + u];
+      p += (g(kx, u - RAD - u0) - mean_x) * w;
+      row += w;
+    }
+    Q[v] = p + mean_x * row;
+    Sx += p;
+  }
+}
+
+float stv_n(int ky, int v0, float sy) {
+  const float mean_y = sy / float(SIDE);
+  float t = 0.0;
+  for (int v = 0; v < SIDE; ++v) t += (g(ky, v - RAD - v0) - mean_y) * Q[v];
+  return t + mean_y * Sx;
+}
+
 float log_ratio(float s, float b_ref) { return log(max(s, 1e-6) / b_ref); }
 
 void main() {
@@ -131,25 +163,17 @@ void main() {
 
   if (lid < NSIG) {
     const int kx = lid;
-    float P[SIDE];
     float sx, varx;
     slice_sums(kx, u0, sx, varx);
     float v2 = 0.0;
-    for (int v = 0; v < SIDE; ++v) {
-      float p = 0.0;
-      for (int u = 0; u < SIDE; ++u) {
-        p += g(kx, u - RAD - u0) * win[v * SIDE + u];
-        v2 += win[v * SIDE + u] * win[v * SIDE + u];
-      }
-      P[v] = p;
-    }
+    for (int i = 0; i < N; ++i) v2 += win[i] * win[i];
+    project(kx, u0, sx);
     float best = 0.0;
     int arg = -1;
     for (int ky = 0; ky < NSIG; ++ky) {
       float sy, vary;
       slice_sums(ky, v0, sy, vary);
-      float stv = 0.0;  // ΣTV' / n
-      for (int v = 0; v < SIDE; ++v) stv += g(ky, v - RAD - v0) * P[v];
+      const float stv = stv_n(ky, v0, sy);
       // s = N ΣTV' / det; SSE = ΣV'² - s ΣTV' = ΣV'² - N (ΣTV'/n)² / (det/n²).
       const float sse = v2 - float(N) * stv * stv / det_n2(sx, varx, sy, vary);
       if (arg < 0 || sse < best) {
@@ -170,14 +194,11 @@ void main() {
   const float sgx = sigma(kx), sgy = sigma(ky);
   const float n = 1.0 / (6.283185307179586 * sgx * sgy);
   // The winner's b', s again (same arithmetic as the scan), then its residuals.
-  float sx, varx, sy, vary, stv = 0.0;
+  float sx, varx, sy, vary;
   slice_sums(kx, u0, sx, varx);
   slice_sums(ky, v0, sy, vary);
-  for (int v = 0; v < SIDE; ++v) {
-    float p = 0.0;
-    for (int u = 0; u < SIDE; ++u) p += g(kx, u - RAD - u0) * win[v * SIDE + u];
-    stv += g(ky, v - RAD - v0) * p;
-  }
+  project(kx, u0, sx);
+  const float stv = stv_n(ky, v0, sy);
   const float s = float(N) * stv / (n * det_n2(sx, varx, sy, vary));
   const float bc = -n * sx * sy * s / float(N);
   const float b = bc + mu_s;
