@@ -402,6 +402,38 @@ TEST(VulkanBands, RowsTooLongForTheRangeAreUnsupported) {
   EXPECT_EQ(messages(), 0u);
 }
 
+// K2 at large radii: a pixel's window scan is (2q+1)^2 reads, past llvmpipe's 65535 loop
+// iterations per invocation from q ~ 128 (see morph.comp); a cut-short scan would report a
+// pixel that a larger one far down its window beats. Planted: a weak peak near the top
+// left, a strong one near the bottom right inside its window, noise below the threshold.
+TEST(Vulkan, SelectLargeRadiusScansTheWholeWindow) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "f32 277x263 q=256"));
+  std::mt19937_64 rng(seed);
+  HostImage r = test::random_image(PixelType::f32, 277, 263, rng);
+  for (int y = 0; y < r.height(); ++y)
+    for (int x = 0; x < r.width(); ++x) r.at<float>(x, y) *= 0.01f;  // below the threshold
+  // (5, 3)'s scan meets (258, 258) after ~259 x 262 = 68k reads at q = 256.
+  r.at<float>(5, 3) = 0.5f;
+  r.at<float>(258, 258) = 0.9f;
+  r.at<float>(140, 130) = 0.7f;
+  for (int q : {256, 150}) {
+    SelectParams sp;
+    sp.threshold = 0.1;
+    sp.radius = q;
+    ConstImageView rv = r.view();
+    const auto expect = reference::select(rv, nullptr, detail::make_select_args(PixelType::f32, sp));
+    const auto got = ctx.select(ctx.upload(r), Polarity::bright, sp);
+    ASSERT_EQ(got.size(), expect.size()) << "q = " << q;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].x, expect[i].x) << "q = " << q;
+      EXPECT_EQ(got[i].y, expect[i].y) << "q = " << q;
+    }
+  }
+  EXPECT_EQ(messages(), 0u);
+}
+
 TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
   VULKAN_OR_SKIP(ctx);
   HostImage a(PixelType::u8, 8, 8);

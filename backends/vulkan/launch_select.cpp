@@ -41,6 +41,11 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
   // Bands of rows; each reads q rows above and below of the response, its own of the mask.
   // All bands append to the one list.
   const int q = args.radius;
+  // Pixels per invocation (select.comp's RUN): 16 while 16 full window scans, at
+  // (2q+1) (ceil((2q+1)/8) + 1) + 12 loop iterations each, stay under llvmpipe's 65535 per
+  // invocation (q <= 80); else 1 (q = 256: 34k).
+  const long long side = 2LL * q + 1, scan = side * ((side + 7) / 8 + 1) + 12;
+  const int run = 16 * scan <= 60000 ? 16 : 1;
   const auto bands = plan_bands(dev_, response.height, row_bytes(response), q, q, 1, "select");
   for (auto [y0, y1] : bands) {
     if (y0 > 0) batch.barrier();  // bands share the list's counter
@@ -49,8 +54,8 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
     const RowsBinding m = mask ? bind_rows(dev_, *mask, y0, y1) : r;
     const SelectPush push{response.width, response.height, response.stride, q, args.threshold_f32,
                           static_cast<std::int32_t>(t), capacity, y0, y1 - y0, r.origin, m.origin};
-    batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0}, {r.binding, m.binding, &out}, &push,
-                   static_cast<std::uint32_t>(response.stride / kRowAlign) * static_cast<std::uint32_t>(y1 - y0));
+    batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0, run}, {r.binding, m.binding, &out}, &push,
+                   static_cast<std::uint32_t>(response.stride / run) * static_cast<std::uint32_t>(y1 - y0));
   }
 }
 

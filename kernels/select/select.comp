@@ -13,6 +13,10 @@
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const int PIXEL = 0;     // 0 u8, 1 u16, 2 f32
 layout(constant_id = 2) const bool HAS_MASK = false;
+// Pixels per invocation: 16 (per-invocation overhead dominated one pixel per invocation on
+// lavapipe: 0.8 s for a 16 MP map with no pixel above threshold), 1 for large radii where
+// 16 window scans could pass llvmpipe's loop limit (see candidate()).
+layout(constant_id = 3) const int RUN = 16;
 
 layout(std430, set = 0, binding = 0) readonly buffer Response { uint resp[]; };
 layout(std430, set = 0, binding = 1) readonly buffer Mask { uint mask[]; };
@@ -64,21 +68,31 @@ bool candidate(int x, int y, float r) {
       if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return false;
     }
   }
+  // Rows in chunks of 8 pixels: the chunk's loop has a constant trip count and unrolls, so
+  // a window costs (2q+1) ceil((2q+1)/8) loop iterations. llvmpipe (lavapipe) silently ends
+  // every loop once an invocation has run 65535 iterations (morph.comp): a pixel-by-pixel
+  // scan of (2q+1)^2 reads passes that from q ~ 128 and would report pixels whose beater lies
+  // late in the window. The host picks RUN so that RUN full scans stay below the limit.
+  const int x_lo = max(0, x - q), x_hi = min(pc.width - 1, x + q);
   for (int yy = max(0, y - q); yy <= min(pc.height - 1, y + q); ++yy) {
-    for (int xx = max(0, x - q); xx <= min(pc.width - 1, x + q); ++xx) {
-      const float r2 = value(xx, yy);
-      const bool after = yy > y || (yy == y && xx > x);
-      // (x, y) itself has r2 == r and is not after: skip it explicitly.
-      if (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y)) return false;
+    for (int xc = x_lo; xc <= x_hi; xc += 8) {
+      bool beaten = false;
+      for (int j = 0; j < 8; ++j) {
+        const int xx = xc + j;
+        if (xx <= x_hi) {
+          const float r2 = value(xx, yy);
+          const bool after = yy > y || (yy == y && xx > x);
+          // (x, y) itself has r2 == r and is not after: skip it explicitly.
+          beaten = beaten || (!(r2 < r || (r2 == r && after)) && (xx != x || yy != y));
+        }
+      }
+      if (beaten) return false;
     }
   }
   return true;
 }
 
-// One invocation per run of RUN pixels of a row (per-invocation overhead dominated one
-// pixel per invocation on lavapipe: 0.8 s for a 16 MP map with no pixel above threshold).
-const int RUN = 16;
-
+// One invocation per run of RUN pixels of a row.
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int runs_per_row = pc.stride / RUN;
