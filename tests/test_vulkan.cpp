@@ -385,6 +385,29 @@ TEST(VulkanBands, EveryKernelSplitsBeyondTheDescriptorRange) {
   EXPECT_EQ(messages(), 0u);
 }
 
+// The real range (no knob): a 6000x6000 f32 frame is 144 MB per image, above lavapipe's
+// 128 MiB. Too slow for CI (the reference K1 alone takes tens of seconds); run by hand with
+// --gtest_also_run_disabled_tests.
+TEST(VulkanBands, DISABLED_RealRangeF32ThirtySixMegapixel) {
+  VULKAN_OR_SKIP(ctx);
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("vulkan", seed, "f32 6000x6000"));
+  std::mt19937_64 rng(seed);
+  const HostImage img = test::spotty_image(PixelType::f32, 6000, 6000, rng);
+  HostImage b(PixelType::f32, 6000, 6000), d(PixelType::f32, 6000, 6000);
+  reference::morph(img.view(), b.view(), d.view(), 2);
+  const MorphMaps maps = ctx.morph(ctx.upload(img));
+  EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
+  EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+  SelectParams sp;
+  ConstImageView bv = b.view();
+  const auto expect = reference::select(bv, nullptr, detail::make_select_args(PixelType::f32, sp));
+  const auto got = ctx.select(maps.bright, Polarity::bright, sp);
+  ASSERT_EQ(got.size(), expect.size());
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_TRUE(got[i].x == expect[i].x && got[i].y == expect[i].y) << i;
+  EXPECT_EQ(messages(), 0u);
+}
+
 // A window that cannot fit the range even alone is refused, naming the range.
 TEST(VulkanBands, RowsTooLongForTheRangeAreUnsupported) {
   VULKAN_OR_SKIP(whole);
