@@ -10,6 +10,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <deque>
+#include <future>
 #include <numbers>
 
 #include "backends/backend.h"
@@ -814,6 +816,27 @@ TEST(VulkanPipeline, StreamEqualsRunAndMemoryIsFlat) {
     total += r.candidates.size();
   }
   EXPECT_GT(total, 0u);
+  // Two in flight, waiting on the oldest before the next submit (the benchmark's pattern):
+  // a future completes when waited on, not only when a later submit needs its slot.
+  {
+    FrameStream stream(pipe, &dmask);
+    std::deque<std::future<FrameResult>> inflight;
+    int done = 0;
+    for (int i = 0; i < n; ++i) {
+      inflight.push_back(stream.submit(frames[i]));
+      if (inflight.size() == 2) {
+        EXPECT_EQ(inflight.front().get().candidates, expect[done].candidates) << "frame " << done;
+        inflight.pop_front();
+        ++done;
+      }
+    }
+    while (!inflight.empty()) {
+      EXPECT_EQ(inflight.front().get().candidates, expect[done].candidates) << "frame " << done;
+      inflight.pop_front();
+      ++done;
+    }
+  }
+  EXPECT_EQ(ctx.memory_stats().current, held);
   EXPECT_EQ(messages(), 0u);
 }
 

@@ -46,6 +46,12 @@ std::vector<std::uint32_t> VulkanBackend::record_fit(Batch& batch, const ImageBu
   }
   write(points, xy.data(), xy.size() * sizeof(std::int32_t));
   const std::uint32_t max_x = dev_.properties().limits.maxComputeWorkGroupCount[0];
+  // Group size: 64 on GPUs; on CPU devices the smallest power of two >= K (one thread per
+  // σx index scans, the rest only load the window): lavapipe runs a group as 8-wide batches
+  // switched at each barrier, so idle batches cost.
+  std::int32_t wg = 64;
+  if (dev_.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU)
+    while (wg / 2 >= plan.sigma_count && wg > 8) wg /= 2;
   const VkDeviceSize range = dev_.max_range(), slack = dev_.offset_alignment() - 1;
   constexpr std::size_t kRecord = 4 * kFitFloats;
   for (std::size_t first = 0; first < order.size();) {
@@ -75,7 +81,7 @@ std::vector<std::uint32_t> VulkanBackend::record_fit(Batch& batch, const ImageBu
                        f.origin,
                        static_cast<std::int32_t>(base)};
     const std::uint32_t gx = std::min(n, max_x), gy = (n + gx - 1) / gx;
-    batch.dispatch_groups(fit_k_, {64, plan.r, plan.sigma_count, pixel_code(frame.type)},
+    batch.dispatch_groups(fit_k_, {wg, plan.r, plan.sigma_count, pixel_code(frame.type)},
                           {f.binding, Binding(&points, 8 * base, 8 * (end - base)), plan.templates.get(),
                            Binding(&out, kRecord * base, kRecord * (end - base))},
                           &push, gx, gy);

@@ -24,19 +24,28 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 class VulkanPipeline final : public detail::PipelineImpl {
   using clock = std::chrono::steady_clock;
 
+  // What a stream frame's future delivers, filled when the frame is completed.
+  struct FrameState {
+    bool done = false;
+    FrameResult result;
+    std::exception_ptr error;
+  };
+
   // Everything one frame in flight needs: run() uses slot 0; a FrameStream alternates two
   // (the second made on its first use), so frame N+1's upload and recording overlap frame
-  // N's K1 + K2 on the device.
+  // N's K1 + K2 on the device. Futures are deferred: waiting on one completes it (and
+  // every older frame) in the waiting thread; use a stream and its futures from one thread.
   struct Slot {
     std::unique_ptr<detail::Buffer> frame, bright, dark;
     std::unique_ptr<Allocation> lists[2], points, fits, staging;
     std::unique_ptr<Batch> batch;
-    // The frame in flight: its view (the caller keeps it alive), mask, result so far.
+    // The frame in flight: its view (the caller keeps it alive), result so far, and the
+    // state its future reads.
     bool pending = false;
     ConstImageView view;
     FrameResult out;
     clock::time_point t0, t_device;
-    std::promise<FrameResult> promise;
+    std::shared_ptr<FrameState> state;
   };
 
  public:
@@ -70,17 +79,24 @@ class VulkanPipeline final : public detail::PipelineImpl {
     // The slot's previous frame (two submissions ago) is completed first, and with it
     // every earlier one: results arrive in submission order.
     while (!order_.empty() && s.pending) settle(*order_.front());
-    s.promise = std::promise<FrameResult>();
-    std::future<FrameResult> f = s.promise.get_future();
+    auto state = std::make_shared<FrameState>();
+    s.state = state;
     try {
       start(s, frame, mask);
+      order_.push_back(&s);
+      next_ ^= 1;
     } catch (...) {
-      s.promise.set_exception(std::current_exception());
-      return f;
+      state->error = std::current_exception();
+      state->done = true;
     }
-    order_.push_back(&s);
-    next_ ^= 1;
-    return f;
+    // Completed on demand, in the thread that waits: get() completes every older frame in
+    // order, then this one (a later submit or finish() may have done so already). The
+    // pipeline completes every frame before it goes, so `this` is only used while alive.
+    return std::async(std::launch::deferred, [this, state] {
+      while (!state->done) settle(*order_.front());
+      if (state->error) std::rethrow_exception(state->error);
+      return std::move(state->result);
+    });
   }
 
   void finish() override {
@@ -181,15 +197,16 @@ class VulkanPipeline final : public detail::PipelineImpl {
     return std::move(out);
   }
 
-  // Completes the oldest stream frame into its promise.
+  // Completes the oldest stream frame into its state.
   void settle(Slot& s) {
     order_.pop_front();
     try {
-      s.promise.set_value(complete(s));
+      s.state->result = complete(s);
     } catch (...) {
       s.pending = false;
-      s.promise.set_exception(std::current_exception());
+      s.state->error = std::current_exception();
     }
+    s.state->done = true;
   }
 
   VulkanBackend& b_;
