@@ -5,9 +5,8 @@
 # the reference backend still runs.
 set -euo pipefail
 daa="$(realpath "$1")"
-work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/lib.sh"
 cd "$work"
-fail() { echo "FAIL: $*"; exit 1; }
 
 if command -v readelf >/dev/null; then
   lib="$(ldd "$daa" | awk '/libdaa/ {print $3}')"
