@@ -4,9 +4,13 @@
 // same inputs, on this machine. Not the project's benchmark harness (bench/ of the benchmark
 // issue): only the comparison issue 5 asks for, plus the memory-bandwidth floor of K1.
 //
-//   cmake --build build --target halide_autoschedule_bench && build/halide_autoschedule_bench
+//   cmake --build build --target halide_autoschedule_bench && build/halide_autoschedule_bench [rounds]
 //
-// Prints the median of 7 runs after a warm-up, per kernel and schedule, 4096 x 4096 frames.
+// Prints the median of 7 runs after a warm-up, per kernel and schedule, wall time and (in
+// brackets) the process CPU time of the same runs: on a shared machine the CPU time is the
+// steadier comparison of schedules, the wall time what a caller sees. K1 u8 at 4, 8, 12 and
+// 16 MP (4096-wide frames) with its memory floor measured beside it; the other kernels at
+// 16 MP. `rounds` (default 1) repeats the whole table, so a quiet moment shows.
 #include <HalideBuffer.h>
 
 #include <algorithm>
@@ -14,6 +18,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <random>
 #include <string>
@@ -37,52 +42,64 @@ using Halide::Runtime::Buffer;
 
 namespace {
 
+double cpu_now_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
+}
+
+std::vector<double> g_cpu;  // CPU-time medians, in the order median_ms was called for a row
+
 double median_ms(const std::function<int()>& run) {
   if (run() != 0) return -1;  // warm-up (and a failed pipeline shows as -1)
-  std::vector<double> t;
+  std::vector<double> t, c;
   for (int k = 0; k < 7; ++k) {
+    const double c0 = cpu_now_ms();
     const auto t0 = std::chrono::steady_clock::now();
     if (run() != 0) return -1;
     t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    c.push_back(cpu_now_ms() - c0);
   }
   std::sort(t.begin(), t.end());
+  std::sort(c.begin(), c.end());
+  g_cpu.push_back(c[c.size() / 2]);
   return t[t.size() / 2];
+}
+
+double load1() {
+  double l = -1;
+  if (FILE* f = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(f, "%lf", &l) != 1) l = -1;
+    std::fclose(f);
+  }
+  return l;
 }
 
 const char* kNames[] = {"hand", "Mullapudi2016", "Adams2019"};
 
 void row(const char* kernel, const std::vector<double>& ms, const char* unit, double work) {
-  std::printf("%-26s", kernel);
+  std::printf("%-30s", kernel);
+  std::size_t c = 0;
   for (double m : ms) {
     if (m >= 0)
-      std::printf(" %10.2f ms", m);
+      std::printf(" %8.2f (%6.2f)", m, g_cpu[c++]);
     else
-      std::printf(" %13s", m == -1 ? "failed" : "n/a");
+      std::printf(" %17s", m == -1 ? "failed" : "n/a");
   }
-  std::printf("   (hand: %.3g %s)\n", work / ms[0] / 1e3, unit);
+  std::printf("   hand: %.3g %s, load %.1f\n", work / ms[0] / 1e3, unit, load1());
+  g_cpu.clear();
 }
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  const int rounds = argc > 1 ? std::max(1, std::atoi(argv[1])) : 1;
   const int W = 4096, H = 4096;
   std::mt19937 rng(42);
-  std::printf("Halide hand vs autoschedule, %dx%d, median of 7 (ms)\n%-26s", W, H, "kernel");
-  for (const char* n : kNames) std::printf(" %13s", n);
+  for (int round = 0; round < rounds; ++round) {
+  std::printf("Halide hand vs autoschedule, median of 7, wall ms (CPU ms), load = 1-min load average\n%-30s", "kernel");
+  for (const char* n : kNames) std::printf(" %17s", n);
   std::printf("\n");
-
-  // Memory bandwidth floor for K1: read the frame once, write both maps once.
-  {
-    std::vector<unsigned char> a(size_t(W) * H * 3), b(a.size());
-    for (auto& x : a) x = static_cast<unsigned char>(rng());
-    const double ms = median_ms([&] {
-      std::memcpy(b.data(), a.data(), a.size());
-      return 0;
-    });
-    const double gbs = 2.0 * a.size() / ms / 1e6;  // read + write
-    std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s; K1 u8 floor (48 MB moved): %.2f ms, f32: %.2f ms\n",
-                a.size() >> 20, ms, gbs, 48e6 / gbs / 1e6, 192e6 / gbs / 1e6);
-  }
 
   Buffer<uint8_t, 2> in8(W, H), b8(W, H), d8(W, H), map(W, H), one(1, 1);
   Buffer<float, 2> inf(W, H), bf(W, H), df(W, H);
@@ -91,11 +108,28 @@ int main() {
   one(0, 0) = 255;
   const void* uc = nullptr;
 
-  row("K1 morph u8", {median_ms([&] { return daa_hl_morph_u8(uc, in8, 2, b8, d8); }),
-                      median_ms([&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, in8, 2, b8, d8); }),
-                      median_ms([&] { return daa_hl_auto_morph_u8_Adams2019(uc, in8, 2, b8, d8); })},
-      "Mpixel/s", double(W) * H);
-  row("K1 morph f32", {median_ms([&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); }),
+  // K1 u8 at 4, 8, 12, 16 MP, each next to its memory floor: read the frame once, write both
+  // maps once, timed as a memcpy of the same 3 W H bytes (read + write) in the same run.
+  for (int mp : {4, 8, 12, 16}) {
+    const int h = mp * 1024 * 1024 / W;
+    std::vector<unsigned char> a(size_t(W) * h * 3), b(a.size());
+    for (auto& x : a) x = static_cast<unsigned char>(rng());
+    const double floor_ms = median_ms([&] {
+      std::memcpy(b.data(), a.data(), a.size());
+      return 0;
+    });
+    g_cpu.clear();
+    std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 u8 %d MP floor\n", a.size() >> 20, floor_ms,
+                2.0 * double(a.size()) / floor_ms / 1e6, mp);
+    auto i8 = in8.cropped(1, 0, h), bb = b8.cropped(1, 0, h), dd = d8.cropped(1, 0, h);
+    const std::string name = "K1 morph u8 " + std::to_string(mp) + " MP";
+    std::vector<double> ms = {median_ms([&] { return daa_hl_morph_u8(uc, i8, 2, bb, dd); }),
+                              median_ms([&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, i8, 2, bb, dd); }),
+                              median_ms([&] { return daa_hl_auto_morph_u8_Adams2019(uc, i8, 2, bb, dd); })};
+    std::printf("  hand / floor = %.2f\n", ms[0] / floor_ms);
+    row(name.c_str(), ms, "Mpixel/s", double(W) * h);
+  }
+  row("K1 morph f32 16 MP", {median_ms([&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); }),
                        median_ms([&] { return daa_hl_auto_morph_f32_Mullapudi2016(uc, inf, 2, bf, df); }),
                        median_ms([&] { return daa_hl_auto_morph_f32_Adams2019(uc, inf, 2, bf, df); })},
       "Mpixel/s", double(W) * H);
@@ -131,5 +165,6 @@ int main() {
                                 median_ms([&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); }),
                                 -2.0 /* Adams2019 rejects fit: data-dependent (unbounded) window reads */},
       "M fits/s", double(n));
+  }
   return 0;
 }

@@ -65,25 +65,32 @@ class Morph : public Generator<Morph> {
       oc_v.compute_at(maps, xi);
       return;
     }
-    // CPU (x86, ARM; HVX uses the same shape with 128-byte vectors): 256 x 32 output tiles,
-    // rows of tiles in parallel; every stage (vertical erosion/dilation with its 2w-row halo,
-    // then the outer max/min, then the horizontal pair) is computed per tile and stays in
-    // L1/L2; each input pixel is read from memory about once, each output written once.
-    // Measured (2-core AVX-512 Xeon, shared with other builds, load ~9), 16 MP u8, w = 2,
-    // median of 7: this schedule 14.5 ms (f32 49-159 ms, noisy; Adams2019 26 ms); without
-    // materialising Ĩ per tile 30-36 ms; the first one (full-width strips of 32 rows, the
-    // update loops reordered tap-outermost) 100-120 ms; Adams2019 9.8 ms, Mullapudi2016
-    // 12 ms (bench/halide_autoschedule). Tiles 512 x 16 and 128 x 64: 42 vs 36 ms.
+    // CPU (x86, ARM; HVX the same shape with 128-byte vectors): strips of 32 full-width rows
+    // in parallel, the vertical chain as a sliding window down the strip. Per output row y
+    // the strip computes one new row of the vertical erosion/dilation (ed_v, which reads the
+    // input rows y..y+2w once each; earlier rows are kept), then one row of every other
+    // stage, each a row buffer in L1, and writes both map rows. So the input is read from
+    // memory once (plus a 4w-row halo per strip), each output written once, in long
+    // sequential rows the prefetchers follow; the autoscheduled tiles (512-wide columns, and
+    // the old 256 x 32 hand tiles) touch 40+ short row pieces per tile and stall on memory.
+    // Frames wider than 4096 run in 4096-wide columns, so the row buffers (on the stack: no
+    // malloc per row) stay small; w = 2 (the paper's) is specialised with its four taps
+    // unrolled, other w run the same loops with a tap loop.
+    // Measured (bench/halide_autoschedule, 16 MP u8, w = 2; README.md has the table).
     const int vec = t.natural_vector_size(input.type());
-    Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
-    maps.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
+    Var xo{"xo"}, xi{"xi"}, yo{"yo"}, yi{"yi"};
+    maps.tile(x, y, xo, yo, xi, yi, 4096, 32, TailStrategy::GuardWithIf)
         .parallel(yo)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
-    // Ĩ (the clamped input) once per tile: the 8w + 4 taps per pixel read a plain buffer.
-    in.compute_at(maps, xo).vectorize(in.args()[0], vec);
-    for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
-      f.compute_at(maps, xo).vectorize(x, vec);
+    ed_v.store_at(maps, xo).compute_at(maps, yi).vectorize(x, vec);  // sliding window in y
+    ed_v.update().vectorize(x, vec);
+    for (Func f : {oc_v, ed_h, oc_h}) {
+      f.compute_at(maps, yi).store_in(MemoryType::Stack).vectorize(x, vec);
       f.update().vectorize(x, vec);
+    }
+    for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
+      f.specialize(w == 2);
+      f.update().specialize(w == 2).unroll(r.x);
     }
   }
 

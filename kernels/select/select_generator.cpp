@@ -7,7 +7,7 @@
 // inside the image has R(p') < R(p), or R(p') == R(p) with p' after p in raster order.
 // Split the window at p: the pixels before p (rows above, and the left part of p's row) must
 // be strictly lower, the pixels after p (rows below, the right part) lower or equal. Outside
-// the image reads a value below every pixel (-1 for integer maps widened to int32, -inf for
+// the image reads a value below every pixel (-1 for integer maps widened to int16/int32, -inf for
 // f32: the host rejects non-finite input), so it never suppresses anything.
 #include <limits>
 
@@ -32,20 +32,34 @@ class Select : public Generator<Select> {
   void generate() {
     // ---------------------------------------------------------------- algorithm
     const bool fp = response.type().is_float();
-    const Type wide = fp ? Float(32) : Int(32);
-    Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : Expr(-1);
+    // 8-bit maps widen to int16 (every value and the -1 below them fit): twice the lanes.
+    const Type wide = fp ? Float(32) : response.type().bits() == 8 ? Int(16) : Int(32);
+    Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : cast(wide, -1);
     Func R("R");
     R(x, y) = cast(wide, response(x, y));
-    Rx = BoundaryConditions::constant_exterior(R, below_all, {{0, response.width()}, {0, response.height()}});
+    // The exterior as a per-row test on y around a per-pixel test on x that loop partitioning
+    // lifts out of the interior (BoundaryConditions::constant_exterior's one combined test
+    // left a clamped, gathered load in every vector).
+    Expr W = response.width(), H = response.height();
+    Rx(x, y) = select(y >= 0 && y < H,
+                      select(likely(x >= 0 && x < W), cast(wide, response(clamp(x, 0, W - 1), clamp(y, 0, H - 1))), below_all),
+                      below_all);
 
-    // Row maximum over |dx| <= q, then the half windows built from it.
-    RDom d(1, q, "d");
-    row_max(x, y) = Rx(x, y);
-    row_max(x, y) = max(row_max(x, y), max(Rx(x - d, y), Rx(x + d, y)));
-    before(x, y) = Rx(x - 1, y);  // left part of p's row, then the rows above
-    before(x, y) = max(before(x, y), max(Rx(x - d, y), row_max(x, y - d)));
-    after(x, y) = Rx(x + 1, y);
-    after(x, y) = max(after(x, y), max(Rx(x + d, y), row_max(x, y + d)));
+    // q-wide running maxima along x and y; every window of the test is two of them:
+    //   Hq(x, y) = max Rx(x .. x+q-1, y)        Vq(x, y) = max row_max(x, y .. y+q-1)
+    //   row_max  = max Rx(x-q .. x+q) = max(Hq(x), Hq(x-q), Hq(x+1))
+    //   before   = max(Rx(x-q .. x-1), row_max(y-q .. y-1)) = max(Hq(x-q), Vq(y-q))
+    //   after    = max(Rx(x+1 .. x+q), row_max(y+1 .. y+q)) = max(Hq(x+1), Vq(y+1))
+    // (max is exact in any order: 4q taps per pixel become 2q).
+    RDom k(1, q - 1, "k");
+    Hq(x, y) = Rx(x, y);
+    Hq(x, y) = max(Hq(x, y), Rx(x + k, y));
+    row_max(x, y) = Hq(x, y);
+    row_max(x, y) = max(row_max(x, y), max(Hq(x - q, y), Hq(x + 1, y)));
+    Vq(x, y) = row_max(x, y);
+    Vq(x, y) = max(Vq(x, y), row_max(x, y + k));
+    before(x, y) = max(Hq(x - q, y), Vq(x, y - q));  // left part of p's row, then the rows above
+    after(x, y) = max(Hq(x + 1, y), Vq(x, y + 1));
 
     Expr c = R(x, y);
     Expr thr = fp ? Expr(threshold_f32) : Expr(threshold_int);
@@ -72,27 +86,26 @@ class Select : public Generator<Select> {
       row_max.update().gpu_threads(x, y);
       return;
     }
-    // CPU: 256 x 32 output tiles, rows of tiles in parallel; the row maxima of a tile (plus
-    // the q-row halo) and the half windows are computed per tile in L1/L2, vectorised along
-    // x in 32-bit lanes (the same shape that made K1 3-4x faster than full-width strips).
-    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP u8 q = 7, map only: the first
-    // strip schedule 719 ms, 2-D tiles 434 ms, with Rx per tile 89-98 ms; Adams2019 65-103 ms.
+    // CPU: 256 x 64 output tiles, rows of tiles in parallel; the exterior-padded map, the
+    // two running maxima and the row maxima of a tile (plus its q-pixel halo) are computed
+    // per tile in L1/L2, vectorised along x (32 int16 lanes per AVX-512 vector for 8-bit
+    // maps). A full-width row-by-row sliding window (K1's shape) measured 3-5x slower here:
+    // Rx did not slide behind Hq and was recomputed for every row.
+    // Measured (bench/halide_autoschedule, 16 MP u8, q = 7; README.md has the table).
     const int vec = t.natural_vector_size(wide);
     Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
-    candidates.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
+    candidates.tile(x, y, xo, yo, xi, yi, 256, 64, TailStrategy::GuardWithIf)
         .parallel(yo)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
-    // The widened map with its exterior, once per tile: the 4q + 2 taps per pixel then
-    // read a plain buffer instead of each evaluating the boundary select.
     Rx.compute_at(candidates, xo).vectorize(x, vec);
-    for (Func f : {row_max, before, after}) {
+    for (Func f : {Hq, row_max, Vq}) {
       f.compute_at(candidates, xo).vectorize(x, vec);
       f.update().vectorize(x, vec);
     }
   }
 
  private:
-  Func Rx, row_max{"row_max"}, before{"before"}, after{"after"};
+  Func Rx{"Rx"}, Hq{"Hq"}, row_max{"row_max"}, Vq{"Vq"}, before{"before"}, after{"after"};
 };
 
 }  // namespace
