@@ -73,19 +73,19 @@ class Morph : public Generator<Morph> {
     // memory once (plus a 4w-row halo per strip), each output written once, in long
     // sequential rows the prefetchers follow; the autoscheduled tiles (512-wide columns, and
     // the old 256 x 32 hand tiles) touch 40+ short row pieces per tile and stall on memory.
-    // Frames wider than 4096 run in 4096-wide columns, so the row buffers (on the stack: no
-    // malloc per row) stay small; w = 2 (the paper's) is specialised with its four taps
-    // unrolled, other w run the same loops with a tap loop.
+    // The row buffers are allocated once per strip (hoist_storage: no malloc per row); w = 2
+    // (the paper's) is specialised with its four taps unrolled, other w run the same loops
+    // with a tap loop. (Splitting x into 4096-wide columns as well made it 7x slower.)
     // Measured (bench/halide_autoschedule, 16 MP u8, w = 2; README.md has the table).
     const int vec = t.natural_vector_size(input.type());
-    Var xo{"xo"}, xi{"xi"}, yo{"yo"}, yi{"yi"};
-    maps.tile(x, y, xo, yo, xi, yi, 4096, 32, TailStrategy::GuardWithIf)
+    Var yo{"yo"}, yi{"yi"};
+    maps.split(y, yo, yi, 32, TailStrategy::GuardWithIf)
         .parallel(yo)
-        .vectorize(xi, vec, TailStrategy::GuardWithIf);
-    ed_v.store_at(maps, xo).compute_at(maps, yi).vectorize(x, vec);  // sliding window in y
+        .vectorize(x, vec, TailStrategy::GuardWithIf);
+    ed_v.store_at(maps, yo).compute_at(maps, yi).vectorize(x, vec);  // sliding window in y
     ed_v.update().vectorize(x, vec);
     for (Func f : {oc_v, ed_h, oc_h}) {
-      f.compute_at(maps, yi).store_in(MemoryType::Stack).vectorize(x, vec);
+      f.compute_at(maps, yi).hoist_storage(maps, yo).vectorize(x, vec);
       f.update().vectorize(x, vec);
     }
     for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
