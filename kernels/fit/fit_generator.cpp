@@ -46,7 +46,10 @@ class Fit : public Generator<Fit> {
       if (t.is_float()) return e;
       return cast<float>(e) / (t.bits() == 8 ? 255.0f : 65535.0f);
     };
-    V(u, v, i) = f(in(points(0, i) + u, points(1, i) + v));
+    // ic = i for every real candidate; the clamp lets the schedule compute whole vectors of
+    // candidates past the last one (their columns are never stored).
+    Expr ic = clamp(i, 0, points.height() - 1);
+    V(u, v, i) = f(in(points(0, ic) + u, points(1, ic) + v));
     RDom w(-r, n, -r, n, "w");
     // The mean and the centring are exact where they can be, so a flat window centres to
     // exactly zero (float32 V - mu would leave rounding noise that the grid then "fits"), and
@@ -59,7 +62,7 @@ class Fit : public Generator<Fit> {
       centre(i) = argmax(w, abs(cast<double>(V(w.x, w.y, i)) - mud(i)));  // first max in raster order
       Vc(u, v, i) = cast<float>(cast<double>(V(u, v, i)) - mud(i));
     } else {
-      Vi(u, v, i) = cast<int>(in(points(0, i) + u, points(1, i) + v));
+      Vi(u, v, i) = cast<int>(in(points(0, ic) + u, points(1, ic) + v));
       isum(i) = sum(Vi(w.x, w.y, i));
       const Expr scale = Expr(t.bits() == 8 ? 255.0 : 65535.0);
       mud(i) = cast<double>(isum(i)) / (cast<double>(nn) * scale);
@@ -71,9 +74,16 @@ class Fit : public Generator<Fit> {
     q0(i) = sum(Vc(w.x, w.y, i) * Vc(w.x, w.y, i));
 
     // Template slices at this centre (u - u0 is in [-2r, 2r]; the clamp only tells bounds
-    // inference so).
-    gx(k, u, i) = templates(clamp(u - u0 + 2 * r, 0, 4 * r), k);
-    gy(k, v, i) = templates(clamp(v - v0 + 2 * r, 0, 4 * r), k);
+    // inference so). Tails below 1e-30 read as 0: the narrow rows of the grid end in float32
+    // denormals (exp(-98) at sigma 0.5, |u - u0| = 7), and every multiply-add touching one
+    // takes a microcode assist (measured 3x the whole fit); a term below 1e-30 |Vc| is 23
+    // orders below float32 resolution of any sum the peak (1) enters.
+    auto tpl = [&](Expr t) {
+      Expr g = templates(clamp(t + 2 * r, 0, 4 * r), k);
+      return select(g < 1e-30f, 0.0f, g);
+    };
+    gx(k, u, i) = tpl(u - u0);
+    gy(k, v, i) = tpl(v - v0);
     RDom a(-r, n, "a");
     P(k, v, i) = 0.0f;
     P(k, v, i) += gx(k, a, i) * Vc(a, v, i);
@@ -145,34 +155,56 @@ class Fit : public Generator<Fit> {
       out.set_estimates({{0, 24}, {0, 4096}});
       return;
     }
-    // CPU: candidates in parallel, one window at a time in L1. Inside a window the two
-    // matrix-vector passes (K x n x n multiply-adds each) are vectorised along the sigma
-    // index k (K = 15 fits one 16-lane AVX-512 vector) and the window sums along u.
-    // Measured (2-core AVX-512 Xeon, shared, load ~9): 20000 fits in 745 ms = 0.03 M fits/s,
-    // far below the 1 M fits/s target: the per-candidate loops are short (15) and scalar
-    // around the vectors; vectorising across candidates (16 windows per vector) is the next
-    // step.
+    // CPU: vec candidates per vector (16 on AVX-512). Candidates are grouped by vec, groups
+    // run in parallel, and every stage of a group is computed with the candidate index i
+    // innermost in its loops and in memory, so each multiply-add, each sum and each argmax
+    // works on vec windows at once with contiguous loads; only the window and template reads
+    // (data-dependent positions) are gathers. The two matrix passes put the output index
+    // inside the tap loop (consecutive multiply-adds go to different accumulators, no
+    // store-to-load chain). Per window the old schedule (vectorised along the 15 sigmas,
+    // scalar around them) ran 3x slower at the same flushed templates.
+    // Measured (bench/halide_autoschedule, 20000 fits of 15 x 15; README.md has the table).
     const Target tg = get_target();
     const int vec = tg.natural_vector_size<float>();
-    // GuardWithIf: a call with fewer than 8 candidates must not shift the task below 0.
-    out.bound(j, 0, 24).unroll(j).parallel(i, 8, TailStrategy::GuardWithIf);
-    for (Func fn : {mu, q0, s1x, s2x, s1y, s2y}) fn.compute_at(out, i);
-    mud.compute_at(out, i);
-    if (!frame.type().is_float()) isum.compute_at(out, i);
-    centre.compute_at(out, i);
-    best.compute_at(out, i);
-    fit_params.compute_at(out, i);
-    sums.compute_at(out, i);
-    V.compute_at(out, i).vectorize(u, vec, TailStrategy::GuardWithIf);
-    Vc.compute_at(out, i).vectorize(u, vec, TailStrategy::GuardWithIf);
-    gx.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
-    gy.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
-    P.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
-    P.update().vectorize(k, vec, TailStrategy::GuardWithIf);
-    Q.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
-    Q.update().vectorize(k, vec, TailStrategy::GuardWithIf);
-    det.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
-    gain.compute_at(out, i).vectorize(k, vec, TailStrategy::GuardWithIf);
+    Var io{"io"}, ii{"ii"};
+    out.bound(j, 0, 24)
+        .split(i, io, ii, vec, TailStrategy::GuardWithIf)
+        .reorder(ii, j, io)
+        .unroll(j)
+        .vectorize(ii)
+        .parallel(io);
+    auto across = [&](Func fn) {  // i innermost in memory and loops, vectorised
+      fn.compute_at(out, io);
+      std::vector<VarOrRVar> order = {i};
+      std::vector<Var> storage = {i};
+      for (const Var& d : fn.args()) {
+        if (d.name() == i.name()) continue;
+        order.push_back(d);
+        storage.push_back(d);
+      }
+      if (storage.size() > 1) fn.reorder_storage(storage).reorder(order);
+      fn.vectorize(i, vec, TailStrategy::RoundUp);  // ic keeps the extra lanes in bounds
+      for (int s = 0; s < fn.num_update_definitions(); ++s) {
+        std::vector<VarOrRVar> u_order = {i};
+        for (const auto& d : fn.update(s).get_schedule().dims()) {
+          if (d.var == i.name() || d.var == Var::outermost().name()) continue;
+          if (d.is_rvar())
+            u_order.push_back(RVar(d.var));
+          else
+            u_order.push_back(Var(d.var));
+        }
+        fn.update(s).reorder(u_order).vectorize(i, vec, TailStrategy::RoundUp);
+      }
+    };
+    std::vector<Func> stages = {mu, q0, s1x, s2x, s1y, s2y, mud, centre, best, fit_params, sums,
+                                V, Vc, gx, gy, P, Q, det, gain};
+    if (!frame.type().is_float()) {
+      stages.push_back(isum);
+      stages.push_back(Vi);
+    }
+    for (Func fn : stages) across(fn);
+    P.update().reorder(i, k, a, v);
+    Q.update().reorder(i, k, k2, a);
   }
 
  private:
