@@ -74,13 +74,14 @@ class Fit : public Generator<Fit> {
     q0(i) = sum(Vc(w.x, w.y, i) * Vc(w.x, w.y, i));
 
     // Template slices at this centre (u - u0 is in [-2r, 2r]; the clamp only tells bounds
-    // inference so). Tails below 1e-30 read as 0: the narrow rows of the grid end in float32
-    // denormals (exp(-98) at sigma 0.5, |u - u0| = 7), and every multiply-add touching one
-    // takes a microcode assist (measured 3x the whole fit); a term below 1e-30 |Vc| is 23
-    // orders below float32 resolution of any sum the peak (1) enters.
+    // inference so). Tails below 1e-15 read as 0: the narrow rows of the grid end in float32
+    // denormals (exp(-98) at sigma 0.5, |u - u0| = 7), and every multiply that makes or reads
+    // one takes a microcode assist (measured: the whole fit 3x slower unflushed). 1e-15 keeps
+    // gx gy and gx^2 normal too (11% faster than 1e-30); a term below 1e-15 |Vc| is 8 orders
+    // below the float32 rounding of any sum the peak (1) enters.
     auto tpl = [&](Expr t) {
       Expr g = templates(clamp(t + 2 * r, 0, 4 * r), k);
-      return select(g < 1e-30f, 0.0f, g);
+      return select(g < 1e-15f, 0.0f, g);
     };
     gx(k, u, i) = tpl(u - u0);
     gy(k, v, i) = tpl(v - v0);

@@ -65,8 +65,8 @@ class Morph : public Generator<Morph> {
       oc_v.compute_at(maps, xi);
       return;
     }
-    // CPU (x86, ARM; HVX the same shape with 128-byte vectors): strips of 32 full-width rows
-    // in parallel, the vertical chain as a sliding window down the strip. Per output row y
+    // CPU (x86, ARM; HVX the same shape with 128-byte vectors): strips of full-width rows in
+    // parallel, the vertical chain as a sliding window down the strip. Per output row y
     // the strip computes one new row of the vertical erosion/dilation (ed_v, which reads the
     // input rows y..y+2w once each; earlier rows are kept), then one row of every other
     // stage, each a row buffer in L1, and writes both map rows. So the input is read from
@@ -78,8 +78,11 @@ class Morph : public Generator<Morph> {
     // with a tap loop. (Splitting x into 4096-wide columns as well made it 7x slower.)
     // Measured (bench/halide_autoschedule, 16 MP u8, w = 2; README.md has the table).
     const int vec = t.natural_vector_size(input.type());
+    // Strip height: the unfolded ed_v strip ((rows + 2w) x width x 2 maps) stays in L2 at
+    // 4096-wide frames: 32 rows of u8, 16 of u16 and f32 (f32 at 32 rows: 1.7x slower).
+    const int rows = input.type().bytes() == 1 ? 32 : 16;
     Var yo{"yo"}, yi{"yi"};
-    maps.split(y, yo, yi, 32, TailStrategy::GuardWithIf)
+    maps.split(y, yo, yi, rows, TailStrategy::GuardWithIf)
         .parallel(yo)
         .vectorize(x, vec, TailStrategy::GuardWithIf);
     ed_v.store_at(maps, yo).compute_at(maps, yi).vectorize(x, vec);  // sliding window in y
