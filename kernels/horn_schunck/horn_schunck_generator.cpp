@@ -169,9 +169,13 @@ class HsIterate : public Generator<HsIterate> {
     // tile-sized scratch buffer that stays in L2, so a call reads the coefficients and u, v
     // from memory about once for `fused` sweeps. Tile 256 x 64: the scratch of 8 jacobi sweeps
     // is (256+16) x (64+16) x 8 B = 174 KB, and the halo recomputation costs about 30%.
-    // Measured (2-core AVX-512 Xeon, shared, load ~9), 16 MP jacobi x16: fused 5.8 s vs
-    // untiled 8.0 s (0.05 vs 0.03 Gpixel-it/s) - far from the 1 Gpixel-it/s target; the
-    // per-stage clamps and Tuple stores are the suspects, not yet profiled on a quiet CPU.
+    // Measured (bench/halide_autoschedule, 2-core Xeon shared, 16 MP, 8 fused jacobi sweeps):
+    // 184-207 ms = 0.65-0.73 Gpixel-it/s at load 2.5 (397-467 ms at load 4.5), Adams2019
+    // 356-450, Mullapudi2016 572-631 - below the 1 Gpixel-it/s target. Halide profiler (one
+    // thread): every stage ~13 cycles per pixel, malloc/free of the per-tile stage buffers
+    // 11 %, gathers in the clamped edge loops. Tried: stage buffers on the stack (no gain),
+    // line-buffered stages (store_at tile, compute_at row: 6x slower), tiles 256 x 32 and
+    // 512 x 64 (within noise).
     const int tw = 256, th = 64;
     flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
         .fuse(xo, yo, tile)
