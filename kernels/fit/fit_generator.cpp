@@ -111,9 +111,13 @@ class Fit : public Generator<Fit> {
     fit_params(i) = Tuple(b_rel, s_amp, kx, ky);
 
     // Residuals of the winner and their half-sign sums per region.
+    // The winner's amplitude s c and template rows once per candidate (the same products in
+    // the same order as evaluating them per pixel, so the residuals are unchanged).
     Expr kxw = fit_params(i)[2], kyw = fit_params(i)[3];
-    Expr model = fit_params(i)[0] + fit_params(i)[1] * (1.0f / (2.0f * float(M_PI) * sigmas(kxw) * sigmas(kyw))) *
-                                        gx(kxw, u, i) * gy(kyw, v, i);
+    amp(i) = fit_params(i)[1] * (1.0f / (2.0f * float(M_PI) * sigmas(kxw) * sigmas(kyw)));
+    gxw(u, i) = gx(kxw, u, i);
+    gyw(v, i) = gy(kyw, v, i);
+    Expr model = fit_params(i)[0] + amp(i) * gxw(u, i) * gyw(v, i);
     resid(u, v, i) = model - Vc(u, v, i);
     Expr d = resid(w.x, w.y, i);
     Expr pos = max(d, 0.0f), neg = max(-d, 0.0f);
@@ -202,7 +206,7 @@ class Fit : public Generator<Fit> {
       }
     };
     std::vector<Func> stages = {mu, q0, s1x, s2x, s1y, s2y, mud, centre, best, fit_params, sums,
-                                V, Vc, gx, gy, P, Q, det, gain};
+                                V, Vc, gx, gy, P, Q, det, gain, amp, gxw, gyw};
     if (!frame.type().is_float()) {
       stages.push_back(isum);
       stages.push_back(Vi);
@@ -216,7 +220,7 @@ class Fit : public Generator<Fit> {
   Func Vi{"Vi"}, isum{"isum"}, mud{"mud"};
   Func V{"V"}, mu{"mu"}, centre{"centre"}, Vc{"Vc"}, q0{"q0"}, gx{"gx"}, gy{"gy"}, P{"P"}, Q{"Q"};
   Func s1x{"s1x"}, s2x{"s2x"}, s1y{"s1y"}, s2y{"s2y"}, det{"det"}, gain{"gain"}, best{"best"};
-  Func fit_params{"fit_params"}, resid{"resid"}, sums{"sums"};
+  Func fit_params{"fit_params"}, amp{"amp"}, gxw{"gxw"}, gyw{"gyw"}, resid{"resid"}, sums{"sums"};
 };
 
 }  // namespace
