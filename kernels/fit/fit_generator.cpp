@@ -168,11 +168,11 @@ class Fit : public Generator<Fit> {
     // inside the tap loop (consecutive multiply-adds go to different accumulators, no
     // store-to-load chain). Per window the old schedule (vectorised along the 15 sigmas,
     // scalar around them) ran 3x slower at the same flushed templates.
-    // Measured (bench/halide_autoschedule, 2-core Xeon shared, 20000 fits of 15 x 15):
-    // 20-22 ms = 0.89-0.99 M fits/s at load 2.5 (40-44 ms at load 4.5), Mullapudi2016
-    // 239-244 ms with the same flushed templates; the per-window schedule 465 ms at load 7.
-    // Left: the 11 region sums (one accumulator chain per value over the n^2 pixels, 22 %)
-    // and the gathered window reads (14 %).
+    // Measured (bench/halide_autoschedule, 2-core Xeon, 20000 fits of 15 x 15): 15.8-16.4 ms
+    // = 1.22-1.26 M fits/s at load 1.6, Mullapudi2016 203-218 ms with the same flushed
+    // templates; the per-window schedule 238 ms at load 3. Before the winner's amplitude and
+    // template rows were hoisted per candidate (gxw, gyw), the residual sums gathered them
+    // per pixel: 20-22 ms at load 2.5.
     const Target tg = get_target();
     const int vec = tg.natural_vector_size<float>();
     Var io{"io"}, ii{"ii"};

@@ -170,8 +170,8 @@ class HsIterate : public Generator<HsIterate> {
     // from memory about once for `fused` sweeps. Tile 256 x 64: the scratch of 8 jacobi sweeps
     // is (256+16) x (64+16) x 8 B = 174 KB, and the halo recomputation costs about 30%.
     // Measured (bench/halide_autoschedule, 2-core Xeon shared, 16 MP, 8 fused jacobi sweeps):
-    // 184-207 ms = 0.65-0.73 Gpixel-it/s at load 2.5 (397-467 ms at load 4.5), Adams2019
-    // 356-450, Mullapudi2016 572-631 - below the 1 Gpixel-it/s target. Halide profiler (one
+    // 165-184 ms = 0.73-0.82 Gpixel-it/s at load 1.6 (397-467 ms at load 4.5), Adams2019
+    // 359-420, Mullapudi2016 515-521 - below the 1 Gpixel-it/s target. Halide profiler (one
     // thread): every stage ~13 cycles per pixel, malloc/free of the per-tile stage buffers
     // 11 %, gathers in the clamped edge loops. Tried: stage buffers on the stack (no gain),
     // line-buffered stages (store_at tile, compute_at row: 6x slower), tiles 256 x 32 and

@@ -76,10 +76,11 @@ class Morph : public Generator<Morph> {
     // The row buffers are allocated once per strip (hoist_storage: no malloc per row); w = 2
     // (the paper's) is specialised with its four taps unrolled, other w run the same loops
     // with a tap loop. (Splitting x into 4096-wide columns as well made it 7x slower.)
-    // Measured (bench/halide_autoschedule, 2-core Xeon shared at load 4.5, 16 MP u8, w = 2):
-    // 16.1-17.2 ms = 1.7-2.0x the memcpy floor, Adams2019 22.6-27.5, Mullapudi2016 26.8-34.4
-    // (6.7-7.9 vs 9.7-11.0 at load 2.5); the old 256 x 32 tiles 43.6 vs Adams2019 42.6 at
-    // load 7. f32: 65-70 ms, level with Adams2019's 54-67 (16 lanes: 4x u8's work per pixel).
+    // Measured (bench/halide_autoschedule, 2-core Xeon, 16 MP u8, w = 2): 6.8-6.9 ms = 0.9x
+    // the one-thread memcpy floor at load 1.6 (Adams2019 11.2-11.4, Mullapudi2016 12.4-12.8);
+    // 16.1-17.2 ms = 1.7-2.0x at load 4.5 (Adams2019 22.6-27.5); the old 256 x 32 tiles 14.5
+    // vs Adams2019 9.8 at load 3. f32: 29.0-29.1 ms, level with Adams2019's 24.8-28.9 (16
+    // lanes: 4x u8's work per pixel).
     const int vec = t.natural_vector_size(input.type());
     // Strip height: the unfolded ed_v strip ((rows + 2w) x width x 2 maps) stays in L2 at
     // 4096-wide frames: 32 rows of u8, 16 of u16 and f32 (f32 at 32 rows: 1.7x slower).

@@ -91,9 +91,9 @@ class Select : public Generator<Select> {
     // per tile in L1/L2, vectorised along x (32 int16 lanes per AVX-512 vector for 8-bit
     // maps). A full-width row-by-row sliding window (K1's shape) measured 3-5x slower here:
     // Rx did not slide behind Hq and was recomputed for every row.
-    // Measured (bench/halide_autoschedule, 2-core Xeon shared at load 4.5, 16 MP u8, q = 7,
-    // map only): 46.5-51.8 ms vs Adams2019 50.6-57.7 (21.6-24.5 vs 24.2-29.0 at load 2.5);
-    // the old schedule (4q taps, int32 lanes) 218 vs Adams2019 196 at load 7.
+    // Measured (bench/halide_autoschedule, 2-core Xeon, 16 MP u8, q = 7, map only): 21.8-22.8
+    // ms vs Adams2019 24.7 at load 1.6 (46.5-51.8 vs 50.6-57.7 at load 4.5); the old
+    // schedule (4q taps, int32 lanes) 89 vs Adams2019 65 at load 3.
     const int vec = t.natural_vector_size(wide);
     Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
     candidates.tile(x, y, xo, yo, xi, yi, 256, 64, TailStrategy::GuardWithIf)
