@@ -69,7 +69,23 @@ class Morph : public Generator<Morph> {
       oc_v.compute_at(maps, xi);
       return;
     }
-    // CPU (x86, ARM; HVX the same shape with 128-byte vectors): strips of full-width rows in
+    const int vec = t.natural_vector_size(input.type());
+    if (t.has_feature(Target::HVX)) {
+      // Hexagon HVX (128-byte vectors; a build check only, nothing here runs it): 256 x 32
+      // tiles, every stage per tile. The strip schedule below makes Halide 21's Hexagon LLVM
+      // backend assert ("Couldn't find the register class").
+      Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
+      maps.tile(x, y, xo, yo, xi, yi, 256, 32, TailStrategy::GuardWithIf)
+          .parallel(yo)
+          .vectorize(xi, vec, TailStrategy::GuardWithIf);
+      in.compute_at(maps, xo).vectorize(in.args()[0], vec);
+      for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
+        f.compute_at(maps, xo).vectorize(x, vec);
+        f.update().vectorize(x, vec);
+      }
+      return;
+    }
+    // CPU (x86, ARM): strips of full-width rows in
     // parallel, the vertical chain as a sliding window down the strip. Per output row y
     // the strip computes one new row of the vertical erosion/dilation (ed_v, which reads the
     // input rows y..y+2w once each; earlier rows are kept), then one row of every other
@@ -85,7 +101,6 @@ class Morph : public Generator<Morph> {
     // 16.1-17.2 ms = 1.7-2.0x at load 4.5 (Adams2019 22.6-27.5); the old 256 x 32 tiles 14.5
     // vs Adams2019 9.8 at load 3. f32: 29.0-29.1 ms, level with Adams2019's 24.8-28.9 (16
     // lanes: 4x u8's work per pixel).
-    const int vec = t.natural_vector_size(input.type());
     // Strip height: the unfolded ed_v strip ((rows + 2w) x width x 2 maps) stays in L2 at
     // 4096-wide frames: 32 rows of u8, 16 of u16 and f32 (f32 at 32 rows: 1.7x slower).
     const int rows = input.type().bytes() == 1 ? 32 : 16;
