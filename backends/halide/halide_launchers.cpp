@@ -80,6 +80,14 @@ int type_index(PixelType t) { return t == PixelType::u8 ? 0 : t == PixelType::u1
 std::string what(const Pipelines& pl, const char* pipeline) {
   return std::string(pl.backend) + " pipeline " + pipeline;
 }
+// A GPU pipeline returns with its kernels queued; a call of this library returns with its
+// work done (as the OpenCL and Vulkan backends do), so a kernel's failure is reported by the
+// call that launched it and timings measure the kernel, not the enqueue.
+void wait_for_device(const Pipelines& pl, const HlBuffer& out, const char* pipeline) {
+  if (!pl.device) return;
+  Call call;
+  check(halide_device_sync(&call, out.in()), call, what(pl, pipeline));
+}
 }  // namespace
 
 // ---------------------------------------------------------------- K1
@@ -87,6 +95,7 @@ std::string what(const Pipelines& pl, const char* pipeline) {
 void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark, const MorphParams& p) {
   Call call;
   check(pl.morph[type_index(in.type)](&call, in.in(), p.w, bright.out(), dark.out()), call, what(pl, "morph"));
+  wait_for_device(pl, dark, "morph");
 }
 
 // ---------------------------------------------------------------- K2
@@ -251,6 +260,7 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
     u.swap_storage(*su);
     v.swap_storage(*sv);
   }
+  wait_for_device(pl, v, "hs_iterate");
   if (!args.magnitude && !args.mask) return;
   // |w|^2 and the mask on the host (SPEC compares in double), from u, v there.
   u.to_host();
