@@ -61,6 +61,33 @@ typedef PIXEL T;
   }
 DEFINE_LINE_OPEN_CLOSE(line_open_close, T, MINV, MAXV)
 
+// Vertical opening and closing at rows 2W .. 2W + ROWS - 1 of a column window of
+// ROWS + 4W values: the erosions/dilations of window 2W+1 are computed once per row of the
+// window (each shared by 2W+1 outputs), then their maxima/minima. Scalars and 16-lane vectors.
+#define DEFINE_COLUMN_OPEN_CLOSE(NAME, TYPE, MIN, MAX)                 \
+  inline void NAME(const TYPE* col, TYPE* open, TYPE* close) {         \
+    TYPE ero[ROWS + 2 * W], dil[ROWS + 2 * W];                         \
+    _Pragma("unroll") for (int m = 0; m < ROWS + 2 * W; ++m) {         \
+      TYPE lo = col[m], hi = col[m];                                   \
+      _Pragma("unroll") for (int j = 1; j <= 2 * W; ++j) {             \
+        lo = MIN(lo, col[m + j]);                                      \
+        hi = MAX(hi, col[m + j]);                                      \
+      }                                                                \
+      ero[m] = lo;                                                     \
+      dil[m] = hi;                                                     \
+    }                                                                  \
+    _Pragma("unroll") for (int r = 0; r < ROWS; ++r) {                 \
+      TYPE o = ero[r], c = dil[r];                                     \
+      _Pragma("unroll") for (int i = 1; i <= 2 * W; ++i) {             \
+        o = MAX(o, ero[r + i]);                                        \
+        c = MIN(c, dil[r + i]);                                        \
+      }                                                                \
+      open[r] = o;                                                     \
+      close[r] = c;                                                    \
+    }                                                                  \
+  }
+DEFINE_COLUMN_OPEN_CLOSE(column_open_close, T, MINV, MAXV)
+
 // Horizontal opening and closing at column x of one row, reads clamped to [0, width-1].
 inline void line_h(__global const T* row, int x, int width, int interior, T* open, T* close) {
   T a[SPAN];
@@ -87,36 +114,19 @@ __kernel void morph(__global const T* in, __global T* bright, __global T* dark, 
   T col[ROWS + 4 * W];
   #pragma unroll
   for (int k = 0; k < ROWS + 4 * W; ++k) col[k] = in[(size_t)clamp(y0 - 2 * W + k, 0, height - 1) * width + x];
-  // Vertical erosion / dilation at rows y0 - W + m.
-  T ero[ROWS + 2 * W], dil[ROWS + 2 * W];
-  #pragma unroll
-  for (int m = 0; m < ROWS + 2 * W; ++m) {
-    T lo = col[m], hi = col[m];
-    #pragma unroll
-    for (int j = 1; j <= 2 * W; ++j) {
-      lo = MINV(lo, col[m + j]);
-      hi = MAXV(hi, col[m + j]);
-    }
-    ero[m] = lo;
-    dil[m] = hi;
-  }
+  T ov[ROWS], cv[ROWS];
+  column_open_close(col, ov, cv);
   #pragma unroll
   for (int r = 0; r < ROWS; ++r) {
     const int y = y0 + r;
     if (y >= height) break;
-    T ov = ero[r], cv = dil[r];
-    #pragma unroll
-    for (int i = 1; i <= 2 * W; ++i) {
-      ov = MAXV(ov, ero[r + i]);
-      cv = MINV(cv, dil[r + i]);
-    }
     T oh, ch;
     line_h(in + (size_t)y * width, x, width, interior, &oh, &ch);
     const T I = col[r + 2 * W];
     const size_t o = (size_t)y * width + x;
     // An opening never exceeds I and a closing is never below it: both differences are >= 0.
-    bright[o] = (T)(I - MAXV(oh, ov));
-    dark[o] = (T)(MINV(ch, cv) - I);
+    bright[o] = (T)(I - MAXV(oh, ov[r]));
+    dark[o] = (T)(MINV(ch, cv[r]) - I);
   }
 }
 
@@ -169,6 +179,7 @@ __kernel void morph_local(__global const T* in, __global T* bright, __global T* 
 #define MINW(a, b) select((a), (b), (b) < (a))
 #define MAXW(a, b) select((a), (b), (a) < (b))
 DEFINE_LINE_OPEN_CLOSE(line_open_close_v, VEC_T, MINW, MAXW)
+DEFINE_COLUMN_OPEN_CLOSE(column_open_close_v, VEC_T, MINW, MAXW)
 
 inline VEC_T load_lanes(__global const T* row, int x, int width, int plain) {
   if (plain) return vload16(0, row + x);
@@ -198,36 +209,20 @@ __kernel void morph_vec(__global const T* in, __global T* bright, __global T* da
   #pragma unroll
   for (int k = 0; k < ROWS + 4 * W; ++k)
     col[k] = load_lanes(in + (size_t)clamp(y0 - 2 * W + k, 0, height - 1) * width, x0, width, centre_plain);
-  VEC_T ero[ROWS + 2 * W], dil[ROWS + 2 * W];
-  #pragma unroll
-  for (int m = 0; m < ROWS + 2 * W; ++m) {
-    VEC_T lo = col[m], hi = col[m];
-    #pragma unroll
-    for (int j = 1; j <= 2 * W; ++j) {
-      lo = MINW(lo, col[m + j]);
-      hi = MAXW(hi, col[m + j]);
-    }
-    ero[m] = lo;
-    dil[m] = hi;
-  }
+  VEC_T ov[ROWS], cv[ROWS];
+  column_open_close_v(col, ov, cv);
   #pragma unroll
   for (int r = 0; r < ROWS; ++r) {
     const int y = y0 + r;
     if (y >= height) break;
-    VEC_T ov = ero[r], cv = dil[r];
-    #pragma unroll
-    for (int i = 1; i <= 2 * W; ++i) {
-      ov = MAXW(ov, ero[r + i]);
-      cv = MINW(cv, dil[r + i]);
-    }
     __global const T* row = in + (size_t)y * width;
     VEC_T a[SPAN], oh, ch;
     #pragma unroll
     for (int k = 0; k < SPAN; ++k) a[k] = load_lanes(row, x0 - 2 * W + k, width, shifted_plain);
     line_open_close_v(a, &oh, &ch);
     const VEC_T I = col[r + 2 * W];
-    store_lanes(I - MAXW(oh, ov), bright + (size_t)y * width, x0, width);
-    store_lanes(MINW(ch, cv) - I, dark + (size_t)y * width, x0, width);
+    store_lanes(I - MAXW(oh, ov[r]), bright + (size_t)y * width, x0, width);
+    store_lanes(MINW(ch, cv[r]) - I, dark + (size_t)y * width, x0, width);
   }
 }
 #endif
