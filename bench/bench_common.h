@@ -84,6 +84,38 @@ inline std::vector<std::string> ordered_backends(const std::map<std::string, Ope
   return out;
 }
 
+/// One backend's measurement. A backend whose context did not open gives an error record;
+/// otherwise r.device is filled, `body(ctx, r)` measures and fills the rest, and r is added,
+/// or an error record if body throws.
+template <class Body>
+void measure_backend(Run& run, OpenContext& oc, Record r, const std::string& what, Body&& body) {
+  run.progress(what);
+  if (!oc.ctx) {
+    run.add(error_record(std::move(r), oc.error));
+    return;
+  }
+  try {
+    r.device = device_json(oc.ctx->device());
+    body(*oc.ctx, r);
+    run.add(r);
+  } catch (const std::exception& e) {
+    run.add(error_record(std::move(r), e.what()));
+  }
+}
+
+/// One peer's measurement: `body(r)` measures and fills r (or marks it unavailable), then r is
+/// added, or an error record if body throws.
+template <class Body>
+void measure_peer(Run& run, Record r, const std::string& what, Body&& body) {
+  run.progress(what);
+  try {
+    body(r);
+    run.add(r);
+  } catch (const std::exception& e) {
+    run.add(error_record(std::move(r), e.what()));
+  }
+}
+
 inline bool wants_peer(const Options& opt, const std::string& name) {
   for (const auto& p : opt.peers)
     if (p == name) return true;

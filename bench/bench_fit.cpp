@@ -177,14 +177,9 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
       r.work_unit = "fit";
       r.floor_bytes = nfits * window_bytes;
       if (refine == 10) lm_key = compare_key(r);
-      run.progress("fit " + name + " refine=" + std::to_string(refine) + " " + to_string(type) + " " + size.label);
-      if (!oc.ctx) {
-        run.add(error_record(r, oc.error));
-        continue;
-      }
-      try {
-        Context& ctx = *oc.ctx;
-        r.device = device_json(ctx.device());
+      const std::string what =
+          "fit " + name + " refine=" + std::to_string(refine) + " " + to_string(type) + " " + size.label;
+      measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
         MemoryProbe probe(&ctx);
         const auto tp = clock::now();
         FitPlan plan = ctx.make_fit_plan(fp);
@@ -210,10 +205,7 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
         }
         r.accuracy = errors_json(planted.truth, est);
         r.accuracy["centre_found_fraction"] = fits.empty() ? 0.0 : double(centred) / double(fits.size());
-        run.add(r);
-      } catch (const std::exception& e) {
-        run.add(error_record(r, e.what()));
-      }
+      });
     }
   }
 
@@ -231,8 +223,8 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
     r.device = {{"name", "Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
                              "." + std::to_string(EIGEN_MINOR_VERSION) + " LM, single thread"},
                 {"vendor", "Eigen"}, {"driver", ""}, {"type", "cpu"}};
-    run.progress("fit peer eigen-lm " + std::string(to_string(type)) + " " + size.label);
-    try {
+    const std::string what = "fit peer eigen-lm " + std::string(to_string(type)) + " " + size.label;
+    measure_peer(run, r, what, [&](Record& r) {
       MemoryProbe probe(nullptr);
       const double mid = base.sigma_min + 0.5 * (base.sigma_count - 1) * base.sigma_step;
       std::vector<Estimate> est;
@@ -247,10 +239,7 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
       r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
       r.memory = probe.finish(est.size() * sizeof(Estimate));
       r.accuracy = errors_json(planted.truth, est);
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 }
 

@@ -173,15 +173,9 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
         r.work_unit = "Mpixel-iteration";
         r.floor_bytes = px * (2.0 * double(pixel_size(type)) + 28.0 * iters);
         if (variant == FlowVariant::jacobi) jacobi_key = compare_key(r);
-        run.progress("flow " + name + " " + to_string(variant) + " N=" + std::to_string(iters) + " " +
-                     to_string(type) + " " + size.label);
-        if (!oc.ctx) {
-          run.add(error_record(r, oc.error));
-          continue;
-        }
-        try {
-          Context& ctx = *oc.ctx;
-          r.device = device_json(ctx.device());
+        const std::string what = "flow " + name + " " + to_string(variant) + " N=" + std::to_string(iters) + " " +
+                                 to_string(type) + " " + size.label;
+        measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
           MemoryProbe probe(&ctx);
           Image i1 = ctx.create_image(type, W, H), i2 = ctx.create_image(type, W, H);
           HostImage hu(PixelType::f32, W, H), hv(PixelType::f32, W, H);
@@ -203,10 +197,7 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
             ref_u.assign(hu.row<float>(0), hu.row<float>(0) + std::size_t(W) * H);
             ref_v.assign(hv.row<float>(0), hv.row<float>(0) + std::size_t(W) * H);
           }
-          run.add(r);
-        } catch (const std::exception& e) {
-          run.add(error_record(r, e.what()));
-        }
+        });
       }
     }
     if (jacobi_key.empty()) {  // no jacobi measured: compare the peers with the first variant
@@ -225,8 +216,9 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
       r.floor_bytes = px * (2.0 * double(pixel_size(type)) + 28.0 * iters);
       r.device = {{"name", "single-threaded C++ Jacobi loop, precomputed derivatives"}, {"vendor", ""},
                   {"driver", ""}, {"type", "cpu"}};
-      run.progress("flow peer plain-loop N=" + std::to_string(iters) + " " + to_string(type) + " " + size.label);
-      try {
+      const std::string what =
+          "flow peer plain-loop N=" + std::to_string(iters) + " " + to_string(type) + " " + size.label;
+      measure_peer(run, r, what, [&](Record& r) {
         MemoryProbe probe(nullptr);
         std::vector<float> u, v;
         const Timing t = measure(opt, [&] {
@@ -239,10 +231,7 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
         r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
         r.memory = probe.finish(px * 4 * 8);
         if (!ref_u.empty()) r.accuracy = {{"vs_reference_jacobi", flow_diff(ref_u, ref_v, u, v, W, H, 0, 0)}};
-        run.add(r);
-      } catch (const std::exception& e) {
-        run.add(error_record(r, e.what()));
-      }
+      });
     }
     if (wants_peer(opt, "pyoptflow")) {
       Record r = make_record("flow", "pyoptflow", size, type, peer_params);

@@ -150,14 +150,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.work = px / 1e6;
     r.work_unit = "Mpixel";
     r.floor_bytes = floor;
-    run.progress("morph " + name + " " + to_string(type) + " " + size.label);
-    if (!oc.ctx) {
-      run.add(error_record(r, oc.error));
-      continue;
-    }
-    try {
-      Context& ctx = *oc.ctx;
-      r.device = device_json(ctx.device());
+    const std::string what = "morph " + name + " " + to_string(type) + " " + size.label;
+    measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
       MemoryProbe probe(&ctx);
       HostImage hb(type, size.width, size.height), hd(type, size.width, size.height);
       Image in = ctx.create_image(type, size.width, size.height);
@@ -182,10 +176,7 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
       } else {
         r.accuracy = match_json(!ref_b.empty(), !ref_b.empty() && same_pixels(ref_b, hb) && same_pixels(ref_d, hd));
       }
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 
   // ---- peers
@@ -198,8 +189,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.floor_bytes = floor;
     r.device = {{"name", "OpenCV " CV_VERSION " CPU (" + std::to_string(cv::getNumThreads()) + " threads)"},
                 {"vendor", "OpenCV"}, {"driver", CV_VERSION}, {"type", "cpu"}};
-    run.progress("morph peer opencv-cpu " + std::string(to_string(type)) + " " + size.label);
-    try {
+    const std::string what = "morph peer opencv-cpu " + std::string(to_string(type)) + " " + size.label;
+    measure_peer(run, r, what, [&](Record& r) {
       MemoryProbe probe(nullptr);
       const cv::Mat src = as_mat(frames.frame);
       cv::Mat b, d;
@@ -215,10 +206,7 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
       bool same = have_truth;
       if (have_truth) same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
       r.accuracy = match_json(have_truth, same);
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
   if (wants_peer(opt, "opencv-ocl")) {
     Record r = make_record("morph", "opencv-ocl", size, type, params);
@@ -226,19 +214,17 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.work = px / 1e6;
     r.work_unit = "Mpixel";
     r.floor_bytes = floor;
-    run.progress("morph peer opencv-ocl " + std::string(to_string(type)) + " " + size.label);
-    try {
+    const std::string what = "morph peer opencv-ocl " + std::string(to_string(type)) + " " + size.label;
+    measure_peer(run, r, what, [&](Record& r) {
       if (cv::ocl::haveOpenCL()) cv::ocl::setUseOpenCL(true);
       if (!cv::ocl::haveOpenCL()) {
         r.status = "unavailable";
         r.error = "cv::ocl::haveOpenCL() is false (no OpenCL platform for OpenCV)";
-        run.add(r);
       } else if (!cv::ocl::useOpenCL() || cv::ocl::Context::getDefault().ndevices() == 0) {
         // without a context cv::UMat runs the CPU code: that is no OpenCL measurement
         const char* env = std::getenv("OPENCV_OPENCL_DEVICE");
         r.status = "unavailable";
         r.error = "OpenCV made no OpenCL context (OPENCV_OPENCL_DEVICE='" + std::string(env ? env : "") + "')";
-        run.add(r);
       } else {
         const cv::ocl::Device& dev = cv::ocl::Device::getDefault();
         r.device = {{"name", dev.name()}, {"vendor", dev.vendorName()}, {"driver", dev.driverVersion()},
@@ -265,11 +251,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
         bool same = have_truth;
         if (have_truth) same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
         r.accuracy = match_json(have_truth, same);
-        run.add(r);
       }
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
   if (wants_peer(opt, "loop")) {
     Record r = make_record("morph", "plain-loop", size, type, params);
@@ -278,8 +261,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.work_unit = "Mpixel";
     r.floor_bytes = floor;
     r.device = {{"name", "single-threaded separable C++ loop"}, {"vendor", ""}, {"driver", ""}, {"type", "cpu"}};
-    run.progress("morph peer plain-loop " + std::string(to_string(type)) + " " + size.label);
-    try {
+    const std::string what = "morph peer plain-loop " + std::string(to_string(type)) + " " + size.label;
+    measure_peer(run, r, what, [&](Record& r) {
       MemoryProbe probe(nullptr);
       HostImage b(type, size.width, size.height), d(type, size.width, size.height);
       const Timing t = measure(opt, [&] {
@@ -292,10 +275,7 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
       r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
       r.memory = probe.finish(bytes_of(b) + bytes_of(d));
       r.accuracy = match_json(have_truth, have_truth && same_pixels(b, ref_b) && same_pixels(d, ref_d));
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 }
 

@@ -33,14 +33,8 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
     Record r = make_record("pipeline", name, size, type, pipeline_params(cfg));
     r.work = px / 1e6;
     r.work_unit = "Mpixel";
-    run.progress("pipeline " + name + " " + to_string(type) + " " + size.label);
-    if (!oc.ctx) {
-      run.add(error_record(r, oc.error));
-      continue;
-    }
-    try {
-      Context& ctx = *oc.ctx;
-      r.device = device_json(ctx.device());
+    const std::string what = "pipeline " + name + " " + to_string(type) + " " + size.label;
+    measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
       MemoryProbe probe(&ctx);
       const auto tp = clock::now();
       FramePipeline pipe = ctx.make_pipeline(cfg);
@@ -74,10 +68,7 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
         ref_count = last.candidates.size();
       else
         r.accuracy = {{"same_candidate_count_as_first_backend", *ref_count == last.candidates.size()}};
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 }
 
@@ -93,15 +84,9 @@ void bench_stream(Run& run, std::map<std::string, OpenContext>& ctxs, const Fram
     Record r = make_record("stream", name, size, type, params);
     r.work = double(size.width) * size.height / 1e6;
     r.work_unit = "Mpixel";
-    run.progress("stream " + name + " " + std::to_string(opt.stream_frames) + " frames " + to_string(type) + " " +
-                 size.label);
-    if (!oc.ctx) {
-      run.add(error_record(r, oc.error));
-      continue;
-    }
-    try {
-      Context& ctx = *oc.ctx;
-      r.device = device_json(ctx.device());
+    const std::string what =
+        "stream " + name + " " + std::to_string(opt.stream_frames) + " frames " + to_string(type) + " " + size.label;
+    measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
       MemoryProbe probe(&ctx);
       FramePipeline pipe = ctx.make_pipeline(cfg);
       std::vector<std::size_t> dev, rss;
@@ -149,10 +134,7 @@ void bench_stream(Run& run, std::map<std::string, OpenContext>& ctxs, const Fram
                     {"rss_growth_bytes", growth},
                     {"frame_bytes", frames.frame.size_bytes()},
                     {"rss_stable", growth < static_cast<long long>(frames.frame.size_bytes())}};
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 }
 

@@ -21,14 +21,8 @@ void bench_select(Run& run, std::map<std::string, OpenContext>& ctxs, const Fram
     r.work = px / 1e6;
     r.work_unit = "Mpixel";
     r.floor_bytes = px * double(pixel_size(type));
-    run.progress("select " + name + " " + to_string(type) + " " + size.label);
-    if (!oc.ctx) {
-      run.add(error_record(r, oc.error));
-      continue;
-    }
-    try {
-      Context& ctx = *oc.ctx;
-      r.device = device_json(ctx.device());
+    const std::string what = "select " + name + " " + to_string(type) + " " + size.label;
+    measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
       MemoryProbe probe(&ctx);
       Image map = ctx.create_image(type, size.width, size.height);
       std::vector<Candidate> got;
@@ -48,10 +42,7 @@ void bench_select(Run& run, std::map<std::string, OpenContext>& ctxs, const Fram
         ref = got;
       else if (ref)
         r.accuracy = {{"matches_reference", *ref == got}};
-      run.add(r);
-    } catch (const std::exception& e) {
-      run.add(error_record(r, e.what()));
-    }
+    });
   }
 }
 
