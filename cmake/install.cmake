@@ -10,7 +10,12 @@ install(TARGETS daa_core EXPORT daaTargets
 if(TARGET daa_tool)  # not in DAA_KERNELS_ONLY builds
   install(TARGETS daa_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
-install(DIRECTORY host/include/daa DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+if(DAA_KERNELS_ONLY)  # no image files or detectors built: do not install their declarations
+  install(DIRECTORY host/include/daa DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          PATTERN "io.h" EXCLUDE PATTERN "detect.h" EXCLUDE)
+else()
+  install(DIRECTORY host/include/daa DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endif()
 install(EXPORT daaTargets NAMESPACE daa:: FILE daaTargets.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
 set_target_properties(daa_core PROPERTIES EXPORT_NAME daa)
 
