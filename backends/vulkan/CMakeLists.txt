@@ -40,6 +40,7 @@ daa_vulkan_shader(select ${_kernels}/select/select.comp)
 daa_vulkan_shader(fit ${_kernels}/fit/fit.comp)
 daa_vulkan_shader(horn_schunck_derivatives ${_kernels}/horn_schunck/horn_schunck_derivatives.comp)
 daa_vulkan_shader(horn_schunck ${_kernels}/horn_schunck/horn_schunck.comp)
+daa_vulkan_shader(horn_schunck_jacobi ${_kernels}/horn_schunck/horn_schunck_jacobi.comp)
 daa_vulkan_shader(horn_schunck_fused ${_kernels}/horn_schunck/horn_schunck_fused.comp)
 daa_vulkan_shader(horn_schunck_finish ${_kernels}/horn_schunck/horn_schunck_finish.comp)
 
@@ -62,3 +63,13 @@ target_compile_definitions(daa_core PRIVATE DAA_WITH_VULKAN=1)
 # and runs its other backends on a machine without libvulkan.so.1.
 target_include_directories(daa_core PRIVATE ${Vulkan_INCLUDE_DIRS})
 target_link_libraries(daa_core PRIVATE ${CMAKE_DL_LIBS})
+
+# Storage-buffer access micro-benchmark, Vulkan against OpenCL (README, "Why lavapipe is
+# slower than PoCL"). Built on request only: cmake --build build --target daa_vk_access_bench
+find_package(OpenCL QUIET)
+if(TARGET Vulkan::Vulkan AND OpenCL_FOUND)
+  add_executable(daa_vk_access_bench EXCLUDE_FROM_ALL microbench/access_bench.cpp)
+  target_link_libraries(daa_vk_access_bench PRIVATE daa_warnings Vulkan::Vulkan OpenCL::OpenCL)
+  target_compile_definitions(daa_vk_access_bench PRIVATE DAA_GLSLANG="${Vulkan_GLSLANG_VALIDATOR_EXECUTABLE}"
+                                                         CL_TARGET_OPENCL_VERSION=120)
+endif()

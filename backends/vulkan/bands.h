@@ -15,6 +15,11 @@
 
 namespace daa::vulkan {
 
+/// Where a binding may start: minStorageBufferOffsetAlignment (a power of two), at least 16
+/// bytes, so that origins are whole uvec4 / vec4 (shaders that read rows as 16-byte vectors,
+/// e.g. horn_schunck_jacobi.comp, index them as (origin + y * stride + x) / 4).
+inline VkDeviceSize bind_alignment(const Device& dev) { return std::max<VkDeviceSize>(dev.offset_alignment(), 16); }
+
 /// Rows [r0, r1) of `img` (clamped to the image) as one descriptor, and the origin the
 /// shader adds to y * stride + x (elements of the image's type; <= 0).
 struct RowsBinding {
@@ -28,7 +33,7 @@ inline RowsBinding bind_rows(const Device& dev, const Allocation* a, std::size_t
   r0 = std::clamp(r0, 0, height - 1);
   r1 = std::clamp(r1, r0 + 1, height);
   const VkDeviceSize row = ps * static_cast<VkDeviceSize>(stride);
-  const VkDeviceSize align = dev.offset_alignment();
+  const VkDeviceSize align = bind_alignment(dev);
   // Offsets must be multiples of minStorageBufferOffsetAlignment: start up to align - 1 bytes
   // early (rows are multiples of 16 bytes, so u8/u16 words stay whole).
   const VkDeviceSize begin = static_cast<VkDeviceSize>(r0) * row / align * align;
@@ -45,7 +50,7 @@ inline RowsBinding bind_rows(const Device& dev, const ImageBuffer& img, int r0, 
 /// descriptor of rows of `row_bytes` (the widest row among the kernel's images).
 inline std::vector<std::pair<int, int>> plan_bands(const Device& dev, int height, std::size_t row_bytes, int above,
                                                    int below, int step, const char* kernel) {
-  const VkDeviceSize range = dev.max_range(), align = dev.offset_alignment();
+  const VkDeviceSize range = dev.max_range(), align = bind_alignment(dev);
   if (static_cast<VkDeviceSize>(height) * row_bytes <= range) return {{0, height}};
   const VkDeviceSize slack = align > 1 ? align - 1 : 0;
   const long long rows = range > slack ? static_cast<long long>((range - slack) / row_bytes) : 0;

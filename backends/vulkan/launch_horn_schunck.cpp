@@ -1,7 +1,8 @@
 // backends/vulkan/launch_horn_schunck.cpp - K4 launcher (kernels/horn_schunck/*.comp).
 // Two schedules of the same update: "fused" (default on GPUs) runs K iterations per dispatch in
 // shared-memory tiles with halo K (Jacobi) or 4K (four-colour); "plain" runs one Jacobi
-// sweep or one colour step per dispatch. DAA_VULKAN_HS_PATH=plain|fused picks one (the
+// sweep (horn_schunck_jacobi.comp, vec4 accesses) or one colour step (horn_schunck.comp) per
+// dispatch. DAA_VULKAN_HS_PATH=plain|fused picks one (the
 // tests compare them).
 #include <algorithm>
 #include <cmath>
@@ -21,6 +22,11 @@ struct StepPush {
   float alpha2, omega;
   std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
 };
+struct JacobiPush {
+  std::int32_t width, height, stride;
+  float alpha2;
+  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
+};
 struct FusedPush {
   std::int32_t width, height, stride;
   float alpha2, omega;
@@ -32,10 +38,11 @@ struct FinishPush {
   float tau;
   std::int32_t y_first, rows, f_origin, m_origin;
 };
-static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(FusedPush) == 32 && sizeof(StepPush) == 44);
+static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(FusedPush) == 32 && sizeof(StepPush) == 44 &&
+              sizeof(JacobiPush) == 36);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
-constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp
+constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp and horn_schunck_jacobi.comp
 
 // Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
@@ -144,6 +151,14 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
         const RowsBinding g0 = rows(gx.get(), y0, y1), g1 = rows(gy.get(), y0, y1), g2 = rows(gt.get(), y0, y1);
         const RowsBinding iu = rows(in_u, y0 - 1, y1 + 1), iv = rows(in_v, y0 - 1, y1 + 1);
         const RowsBinding ou = rows(out_u, y0, y1), ov = rows(out_v, y0, y1);
+        if (colour < 0) {
+          // Jacobi: horn_schunck_jacobi.comp, 16 pixels as 4 vec4 per invocation (its
+          // header says why); origins are multiples of 4 floats (bands.h aligns to 16 bytes).
+          const JacobiPush jp{W, H, stride, alpha2, y0, y1, g0.origin, iu.origin, ou.origin};
+          batch.dispatch(hs_jacobi_k_, {wg}, {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding},
+                         &jp, static_cast<std::uint32_t>(stride) / kRun * ny);
+          continue;
+        }
         const StepPush sp{W, H, stride, colour, alpha2, omega, y0, y1, g0.origin, iu.origin, ou.origin};
         batch.dispatch(hs_step_k_, {wg}, {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding},
                        &sp, n);

@@ -41,11 +41,12 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
   // Bands of rows; each reads q rows above and below of the response, its own of the mask.
   // All bands append to the one list.
   const int q = args.radius;
-  // Pixels per invocation (select.comp's RUN): 16 while 16 full window scans, at
-  // (2q+1) (ceil((2q+1)/8) + 1) + 12 loop iterations each, stay under llvmpipe's 65535 per
-  // invocation (q <= 80); else 1 (q = 256: 34k).
+  // Pixels per invocation (select.comp's RUN): 16 while a run's full window scans, at most
+  // 8 (the 3x3 ring's survivors are never neighbours) of (2q+1) (ceil((2q+1)/8) + 1) + 1
+  // loop iterations each, stay under llvmpipe's 65535 per invocation (q <= 115); else 1
+  // (q = 256: 34k).
   const long long side = 2LL * q + 1, scan = side * ((side + 7) / 8 + 1) + 12;
-  const int run = 16 * scan <= 60000 ? 16 : 1;
+  const int run = 8 * scan <= 60000 ? 16 : 1;
   const auto bands = plan_bands(dev_, response.height, row_bytes(response), q, q, 1, "select");
   for (auto [y0, y1] : bands) {
     if (y0 > 0) batch.barrier();  // bands share the list's counter

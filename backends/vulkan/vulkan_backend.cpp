@@ -7,6 +7,7 @@
 #include "spirv/horn_schunck_derivatives.h"
 #include "spirv/horn_schunck_finish.h"
 #include "spirv/horn_schunck_fused.h"
+#include "spirv/horn_schunck_jacobi.h"
 #include "spirv/fit.h"
 #include "spirv/morph.h"
 #include "spirv/select.h"
@@ -21,6 +22,7 @@ VulkanBackend::VulkanBackend(const std::string& selector)
       fit_k_(dev_, kSpirv_fit, 4, 28, "fit"),
       hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 28, "horn_schunck_derivatives"),
       hs_step_k_(dev_, kSpirv_horn_schunck, 7, 44, "horn_schunck"),
+      hs_jacobi_k_(dev_, kSpirv_horn_schunck_jacobi, 7, 36, "horn_schunck_jacobi"),
       hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 32, "horn_schunck_fused"),
       hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 36, "horn_schunck_finish") {
   dev_.check_messages();

@@ -85,7 +85,7 @@ class VulkanBackend final : public detail::Backend {
  private:
   Device dev_;  // first: destroyed last
   Kernel morph_k_, select_k_, fit_k_;
-  Kernel hs_derivatives_k_, hs_step_k_, hs_fused_k_, hs_finish_k_;
+  Kernel hs_derivatives_k_, hs_step_k_, hs_jacobi_k_, hs_fused_k_, hs_finish_k_;
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
 };
 

@@ -1,8 +1,8 @@
-// kernels/horn_schunck/horn_schunck.comp - K4 (SPEC.md, IDAAS eq. 11), one sweep step per
-// dispatch (the plain schedule; horn_schunck_fused.comp is the tiled one):
+// kernels/horn_schunck/horn_schunck.comp - K4 (SPEC.md, IDAAS eq. 11), one colour step per
+// dispatch (the plain schedule; horn_schunck_jacobi.comp is its Jacobi sweep,
+// horn_schunck_fused.comp the tiled schedule):
 //   ū = 1/6 [u(x±1,y) + u(x,y±1)] + 1/12 [u(x±1,y±1)]   (replicate border)
 //   u ← ū - Ix (Ix ū + Iy v̄ + It) / (α² + Ix² + Iy²),  v likewise with Iy.
-// colour < 0: Jacobi, every pixel from (u_in, v_in) into (u_out, v_out).
 // colour 0..3: one colour c = (x mod 2) + 2 (y mod 2) of the four-colour Gauss-Seidel order,
 // in place (u_in and u_out are the same buffer); no two pixels of one colour touch in the
 // 3x3 stencil, so the step is race-free. SOR: u ← (1-ω) u + ω u_GS (ω = 1: Gauss-Seidel).
@@ -22,7 +22,7 @@ layout(push_constant) uniform Push {
   int width;
   int height;
   int stride;
-  int colour;    // -1 Jacobi, else 0..3
+  int colour;    // 0..3
   float alpha2;  // α²
   float omega;   // 1 for Gauss-Seidel
   int y_first;   // the band of rows this dispatch updates, [y_first, y_end), y_first even
@@ -49,35 +49,21 @@ void update(int x, int y) {
   const float gx = ix[g], gy = iy[g];
   const float t = (gx * ub + gy * vb + it[g]) / (pc.alpha2 + gx * gx + gy * gy);
   const float u_gs = ub - gx * t, v_gs = vb - gy * t;
-  if (pc.colour < 0) {
-    u_out[o] = u_gs;
-    v_out[o] = v_gs;
-  } else {
-    u_out[o] = (1.0 - pc.omega) * u_in[i] + pc.omega * u_gs;
-    v_out[o] = (1.0 - pc.omega) * v_in[i] + pc.omega * v_gs;
-  }
+  u_out[o] = (1.0 - pc.omega) * u_in[i] + pc.omega * u_gs;
+  v_out[o] = (1.0 - pc.omega) * v_in[i] + pc.omega * v_gs;
 }
 
-// RUN pixels of one row per invocation (Jacobi: consecutive; a colour: every other one):
-// one pixel per invocation was dominated by per-invocation overhead on lavapipe.
+// RUN pixels of the colour in one row per invocation (every other pixel): one pixel per
+// invocation was dominated by per-invocation overhead on lavapipe.
 const int RUN = 16;
 
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-  if (pc.colour < 0) {
-    const int runs = (pc.width + RUN - 1) / RUN;
-    if (id >= uint(runs) * uint(pc.y_end - pc.y_first)) return;
-    const int row = int(id) / runs;
-    const int y = pc.y_first + row;
-    const int x0 = (int(id) - row * runs) * RUN;
-    for (int k = 0; k < RUN && x0 + k < pc.width; ++k) update(x0 + k, y);
-  } else {
-    const int cx = pc.colour & 1, cy = pc.colour >> 1;
-    const int nx = (pc.width - cx + 1) / 2, ny = (pc.y_end - pc.y_first - cy + 1) / 2;
-    const int runs = (nx + RUN - 1) / RUN;
-    if (id >= uint(runs) * uint(ny)) return;
-    const int j = int(id) / runs;
-    const int i0 = (int(id) - j * runs) * RUN;
-    for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), pc.y_first + cy + 2 * j);
-  }
+  const int cx = pc.colour & 1, cy = pc.colour >> 1;
+  const int nx = (pc.width - cx + 1) / 2, ny = (pc.y_end - pc.y_first - cy + 1) / 2;
+  const int runs = (nx + RUN - 1) / RUN;
+  if (id >= uint(runs) * uint(ny)) return;
+  const int j = int(id) / runs;
+  const int i0 = (int(id) - j * runs) * RUN;
+  for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), pc.y_first + cy + 2 * j);
 }
