@@ -13,9 +13,16 @@
 // w = 25 on); van Herk runs ~6 (RUN + 4w) per column, ~24k at w = 64.
 // Storage: images are uint words, rows padded to a multiple of 16 pixels (the host owns
 // that layout), so a run of 16 pixels covers whole words for u8 (4/word) and u16 (2/word)
-// and no 8-bit storage is needed. u8/u16 values are exact in float, so one code path
+// and no 8-bit storage is needed. They are read and written as uvec4: a run is 1 (u8),
+// 2 (u16) or 4 (f32) whole, aligned uvec4 (bindings start 16-byte aligned, bands.h). The
+// direct form loads each row of its block once as uvec4 and takes the columns from those
+// registers: llvmpipe runs every storage-buffer access as a loop over the SIMD lanes with
+// a scalar load per lane (one loop for the components of a vector access), so per-pixel
+// scalar reads cost ~10x these (backends/vulkan/README.md, "Why lavapipe is slower than
+// PoCL"). Padding columns (x >= width) are read raw and written as 0. u8/u16 values are exact in float, so one code path
 // computes every type bit-exactly (min and max are exact: every schedule gives the same bits).
 #version 450
+#extension GL_EXT_control_flow_attributes : require
 
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const int W = 2;       // half window w
@@ -25,9 +32,9 @@ layout(constant_id = 3) const int DIRECT_MAX = 8;  // largest w eroded directly 
 const int RUN = 16;
 const int ROWS = 4;  // rows per invocation: the vertical pass reuses each column's loads
 
-layout(std430, set = 0, binding = 0) readonly buffer In { uint src[]; };
-layout(std430, set = 0, binding = 1) writeonly buffer Bright { uint bright[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dark { uint dark[]; };
+layout(std430, set = 0, binding = 0) readonly buffer In { uvec4 src[]; };
+layout(std430, set = 0, binding = 1) writeonly buffer Bright { uvec4 bright[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Dark { uvec4 dark[]; };
 
 layout(push_constant) uniform Push {
   int width;
@@ -39,14 +46,27 @@ layout(push_constant) uniform Push {
   int out_origin;  // same for Bright and Dark
 } pc;
 
+const int PPW = PIXEL == 0 ? 4 : (PIXEL == 1 ? 2 : 1);  // pixels per word
+const int PPV = 4 * PPW;                                 // pixels per uvec4
+const int VR = RUN / PPV;                                // uvec4 per run
+
+uint word(uint w) { return src[w >> 2u][w & 3u]; }
+
 // Ĩ(x, y): every read clamps (the image is padded once, at the summed offset).
 float pixel(int x, int y) {
   x = clamp(x, 0, pc.width - 1);
   y = clamp(y, 0, pc.height - 1);
   const uint i = uint(y * pc.stride + x + pc.in_origin);
-  if (PIXEL == 0) return float((src[i >> 2] >> ((i & 3u) * 8u)) & 0xffu);
-  if (PIXEL == 1) return float((src[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu);
-  return uintBitsToFloat(src[i]);
+  if (PIXEL == 0) return float((word(i >> 2) >> ((i & 3u) * 8u)) & 0xffu);
+  if (PIXEL == 1) return float((word(i >> 1) >> ((i & 1u) * 16u)) & 0xffffu);
+  return uintBitsToFloat(word(i));
+}
+
+// Pixel k (0 .. PPV - 1, a constant after unrolling) of a uvec4.
+float unpack(uvec4 q, int k) {
+  if (PIXEL == 0) return float((q[k >> 2] >> (8 * (k & 3))) & 0xffu);
+  if (PIXEL == 1) return float((q[k >> 1] >> (16 * (k & 1))) & 0xffffu);
+  return uintBitsToFloat(q[k]);
 }
 
 const int K = 2 * W + 1;   // window length
@@ -59,12 +79,36 @@ float open_h[RUN], close_h[RUN], centre[RUN];
 
 // ---- direct (w <= DIRECT_MAX)
 
+const int WD = W <= DIRECT_MAX ? W : 1;  // sizes the direct form's arrays (unused above)
+const int SB = (2 * WD + PPV - 1) / PPV;  // uvec4 either side of a run for a row's 2w halo
+// Columns from the block's rows in registers for w <= REG_MAX; wider direct windows read
+// each column pixel by pixel (ROWS + 4w rows x RUN in registers made lavapipe's LLVM take
+// ~10 s per pipeline at w = 8: CI and first calls pay that).
+const int REG_MAX = 4;
+const int WR = W <= REG_MAX ? W : 1;
+// The block's rows y0 - 2w .. y0 + ROWS + 2w - 1 (clamped), RUN raw pixels each, for the
+// column pass; the 2w pixels left and right of the run (SB uvec4, the last / first 2w used)
+// of the row being filtered.
+float rows_v[ROWS + 4 * WR][RUN];
+float left_v[SB * PPV], right_v[SB * PPV];
+
+void load_rows(int x0, int y0) {
+  [[unroll]] for (int j = 0; j < ROWS + 4 * WR; ++j) {
+    const int y = clamp(y0 - 2 * W + j, 0, pc.height - 1);
+    const uint v0 = uint(y * pc.stride + x0 + pc.in_origin) / uint(PPV);
+    [[unroll]] for (int b = 0; b < VR; ++b) {
+      const uvec4 q = src[v0 + uint(b)];
+      [[unroll]] for (int k = 0; k < PPV; ++k) rows_v[j][b * PPV + k] = unpack(q, k);
+    }
+  }
+}
+
 void columns_direct(int x0, int y0) {
-  // Per column: ROWS + 4w values once, erosion/dilation over ROWS + 2w windows, then the
-  // ROWS openings/closings (a column's loads serve ROWS outputs).
+  // Per column: ROWS + 4w values (from rows_v), erosion/dilation over ROWS + 2w windows,
+  // then the ROWS openings/closings.
   for (int k = 0; k < RUN; ++k) {
     float col[ROWS + 4 * W];
-    for (int j = 0; j < ROWS + 4 * W; ++j) col[j] = pixel(x0 + k, y0 - 2 * W + j);
+    for (int j = 0; j < ROWS + 4 * W; ++j) col[j] = W <= REG_MAX ? rows_v[j][k] : pixel(x0 + k, y0 - 2 * W + j);
     float ero[ROWS + 2 * W], dil[ROWS + 2 * W];
     for (int m = 0; m < ROWS + 2 * W; ++m) {
       float lo = col[m], hi = col[m];
@@ -88,9 +132,37 @@ void columns_direct(int x0, int y0) {
 }
 
 void row_direct(int x0, int y) {
-  // Segment, then erosion/dilation (width 2w+1), then their dilation/erosion.
+  // Segment Ĩ(x0 - 2w .. x0 + RUN - 1 + 2w, y): the run and SB uvec4 either side (read
+  // again here, not taken from rows_v: its row index would be dynamic, and the loop over the
+  // block's rows stays a loop to keep the shader small), x clamped to the image (left: only
+  // at x0 = 0, where pixel 0 is the run's first; right: Ĩ(width - 1, y), read where the
+  // segment passes the image).
+  const uint v0 = uint(y * pc.stride + x0 + pc.in_origin) / uint(PPV);
+  float run_v[RUN];
+  [[unroll]] for (int b = 0; b < VR; ++b) {
+    const uvec4 q = src[v0 + uint(b)];
+    [[unroll]] for (int k = 0; k < PPV; ++k) run_v[b * PPV + k] = unpack(q, k);
+  }
+  if (x0 > 0)
+    [[unroll]] for (int b = 0; b < SB; ++b) {
+      const uvec4 q = src[v0 - uint(SB - b)];
+      [[unroll]] for (int k = 0; k < PPV; ++k) left_v[b * PPV + k] = unpack(q, k);
+    }
+  if (x0 + RUN < pc.width)
+    [[unroll]] for (int b = 0; b < SB; ++b) {
+      const uvec4 q = src[v0 + uint(VR + b)];
+      [[unroll]] for (int k = 0; k < PPV; ++k) right_v[b * PPV + k] = unpack(q, k);
+    }
+  const float last = x0 + RUN + 2 * W > pc.width ? pixel(pc.width - 1, y) : 0.0;
   float seg[RUN + 4 * W];
-  for (int j = 0; j < RUN + 4 * W; ++j) seg[j] = pixel(x0 - 2 * W + j, y);
+  for (int j = 0; j < RUN + 4 * W; ++j) {
+    const int x = x0 - 2 * W + j;
+    float raw;
+    if (j < 2 * W) raw = x0 > 0 ? left_v[SB * PPV - 2 * W + j] : run_v[0];
+    else if (j < 2 * W + RUN) raw = run_v[j - 2 * W];
+    else raw = right_v[j - 2 * W - RUN];
+    seg[j] = x >= pc.width ? last : raw;
+  }
   float ero[RUN + 2 * W], dil[RUN + 2 * W];
   for (int m = 0; m < RUN + 2 * W; ++m) {
     float lo = seg[m], hi = seg[m];
@@ -185,8 +257,12 @@ void main() {
   const int y0 = pc.y_first + (int(id) / runs_per_row) * ROWS;
   const int x0 = (int(id) % runs_per_row) * RUN;
 
-  if (W <= DIRECT_MAX) columns_direct(x0, y0);
-  else columns_vhgw(x0, y0);
+  if (W <= DIRECT_MAX) {
+    if (W <= REG_MAX) load_rows(x0, y0);
+    columns_direct(x0, y0);
+  } else {
+    columns_vhgw(x0, y0);
+  }
 
   for (int r = 0; r < ROWS; ++r) {
     const int y = y0 + r;
@@ -197,27 +273,27 @@ void main() {
     for (int k = 0; k < RUN; ++k) {
       const float I = centre[k];
       // An opening never exceeds I and a closing is never below it: both are >= 0.
-      plus[k] = I - max(open_h[k], open_v[r][k]);
-      minus[k] = min(close_h[k], close_v[r][k]) - I;
+      // Padding columns (raw values there) are written as 0.
+      const bool inside = x0 + k < pc.width;
+      plus[k] = inside ? I - max(open_h[k], open_v[r][k]) : 0.0;
+      minus[k] = inside ? min(close_h[k], close_v[r][k]) - I : 0.0;
     }
-    const uint base = uint(y * pc.stride + x0 + pc.out_origin);
-    if (PIXEL == 0) {
-      for (int q = 0; q < RUN / 4; ++q) {
-        bright[base / 4 + q] = uint(plus[4 * q]) | (uint(plus[4 * q + 1]) << 8) | (uint(plus[4 * q + 2]) << 16) |
-                               (uint(plus[4 * q + 3]) << 24);
-        dark[base / 4 + q] = uint(minus[4 * q]) | (uint(minus[4 * q + 1]) << 8) | (uint(minus[4 * q + 2]) << 16) |
-                             (uint(minus[4 * q + 3]) << 24);
-      }
-    } else if (PIXEL == 1) {
-      for (int q = 0; q < RUN / 2; ++q) {
-        bright[base / 2 + q] = uint(plus[2 * q]) | (uint(plus[2 * q + 1]) << 16);
-        dark[base / 2 + q] = uint(minus[2 * q]) | (uint(minus[2 * q + 1]) << 16);
-      }
-    } else {
-      for (int q = 0; q < RUN; ++q) {
-        bright[base + q] = floatBitsToUint(plus[q]);
-        dark[base + q] = floatBitsToUint(minus[q]);
-      }
+    const uint v0 = uint(y * pc.stride + x0 + pc.out_origin) / uint(PPV);
+    [[unroll]] for (int b = 0; b < VR; ++b) {
+      uvec4 pb = uvec4(0u), db = uvec4(0u);
+      [[unroll]] for (int c = 0; c < 4; ++c)
+        [[unroll]] for (int p = 0; p < PPW; ++p) {
+          const int k = (b * 4 + c) * PPW + p;
+          if (PIXEL == 2) {
+            pb[c] = floatBitsToUint(plus[k]);
+            db[c] = floatBitsToUint(minus[k]);
+          } else {
+            pb[c] |= uint(plus[k]) << (32 / PPW * p);
+            db[c] |= uint(minus[k]) << (32 / PPW * p);
+          }
+        }
+      bright[v0 + uint(b)] = pb;
+      dark[v0 + uint(b)] = db;
     }
   }
 }
