@@ -42,7 +42,8 @@ static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(Fuse
               sizeof(JacobiPush) == 36);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
-constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp and horn_schunck_jacobi.comp
+constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp, horn_schunck_jacobi.comp, _derivatives.comp
+constexpr std::uint32_t kJacobiRows = 4;   // ROWS in horn_schunck_jacobi.comp
 
 // Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
@@ -98,7 +99,7 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     const RowsBinding ox = rows(gx.get(), y0, y1), oy = rows(gy.get(), y0, y1), ot = rows(gt.get(), y0, y1);
     const DerivPush dp{W, H, stride, y0, y1 - y0, a1.origin, ox.origin};
     batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)}, {a1.binding, a2.binding, ox.binding, oy.binding, ot.binding},
-                   &dp, static_cast<std::uint32_t>(W) * static_cast<std::uint32_t>(y1 - y0));
+                   &dp, static_cast<std::uint32_t>(stride) / kRun * static_cast<std::uint32_t>(y1 - y0));
   }
   batch.barrier();
 
@@ -152,11 +153,12 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
         const RowsBinding iu = rows(in_u, y0 - 1, y1 + 1), iv = rows(in_v, y0 - 1, y1 + 1);
         const RowsBinding ou = rows(out_u, y0, y1), ov = rows(out_v, y0, y1);
         if (colour < 0) {
-          // Jacobi: horn_schunck_jacobi.comp, 16 pixels as 4 vec4 per invocation (its
-          // header says why); origins are multiples of 4 floats (bands.h aligns to 16 bytes).
+          // Jacobi: horn_schunck_jacobi.comp, blocks of 16 pixels (4 vec4) x kJacobiRows rows
+          // per invocation (its header says why); origins are multiples of 4 floats (bands.h
+          // aligns bindings to 16 bytes).
           const JacobiPush jp{W, H, stride, alpha2, y0, y1, g0.origin, iu.origin, ou.origin};
           batch.dispatch(hs_jacobi_k_, {wg}, {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding},
-                         &jp, static_cast<std::uint32_t>(stride) / kRun * ny);
+                         &jp, static_cast<std::uint32_t>(stride) / kRun * ((ny + kJacobiRows - 1) / kJacobiRows));
           continue;
         }
         const StepPush sp{W, H, stride, colour, alpha2, omega, y0, y1, g0.origin, iu.origin, ou.origin};
