@@ -43,6 +43,9 @@ layout(push_constant) uniform Push {
 shared float win[N];          // V - μ
 shared float best_sse[NSIG];
 shared int best_ky[NSIG];
+// Thread kx's ΣTV'/n, det/n², Sx and Sy at its best ky: thread 0 takes the winner's from
+// here (the same values it would recompute).
+shared float best_stv[NSIG], best_det[NSIG], best_sx[NSIG], best_sy[NSIG];
 shared float mu_s;
 shared int centre_s;
 
@@ -87,12 +90,15 @@ float Sx;       // Σ_v Px(v)
 
 void project(int kx, int u0, float sx) {
   const float mean_x = sx / float(SIDE);
+  // dx(u) once, not per row: every storage-buffer read is a per-lane loop on lavapipe.
+  float dx[SIDE];
+  for (int u = 0; u < SIDE; ++u) dx[u] = g(kx, u - RAD - u0) - mean_x;
   Sx = 0.0;
   for (int v = 0; v < SIDE; ++v) {
     float p = 0.0, row = 0.0;
     for (int u = 0; u < SIDE; ++u) {
       const float w = win[v * SIDE + u];
-      p += (g(kx, u - RAD - u0) - mean_x) * w;
+      p += dx[u] * w;
       row += w;
     }
     Q[v] = p + mean_x * row;
@@ -168,21 +174,29 @@ void main() {
     float v2 = 0.0;
     for (int i = 0; i < N; ++i) v2 += win[i] * win[i];
     project(kx, u0, sx);
-    float best = 0.0;
+    float best = 0.0, best_stv_k = 0.0, best_det_k = 0.0, best_sy_k = 0.0;
     int arg = -1;
     for (int ky = 0; ky < NSIG; ++ky) {
       float sy, vary;
       slice_sums(ky, v0, sy, vary);
       const float stv = stv_n(ky, v0, sy);
+      const float det = det_n2(sx, varx, sy, vary);
       // s = N ΣTV' / det; SSE = ΣV'² - s ΣTV' = ΣV'² - N (ΣTV'/n)² / (det/n²).
-      const float sse = v2 - float(N) * stv * stv / det_n2(sx, varx, sy, vary);
+      const float sse = v2 - float(N) * stv * stv / det;
       if (arg < 0 || sse < best) {
         best = sse;
         arg = ky;
+        best_stv_k = stv;
+        best_det_k = det;
+        best_sy_k = sy;
       }
     }
     best_sse[kx] = best;
     best_ky[kx] = arg;
+    best_stv[kx] = best_stv_k;
+    best_det[kx] = best_det_k;
+    best_sx[kx] = sx;
+    best_sy[kx] = best_sy_k;
   }
   barrier();
   if (lid != 0) return;
@@ -193,15 +207,16 @@ void main() {
   const int ky = best_ky[kx];
   const float sgx = sigma(kx), sgy = sigma(ky);
   const float n = 1.0 / (6.283185307179586 * sgx * sgy);
-  // The winner's b', s again (same arithmetic as the scan), then its residuals.
-  float sx, varx, sy, vary;
-  slice_sums(kx, u0, sx, varx);
-  slice_sums(ky, v0, sy, vary);
-  project(kx, u0, sx);
-  const float stv = stv_n(ky, v0, sy);
-  const float s = float(N) * stv / (n * det_n2(sx, varx, sy, vary));
+  // The winner's b', s from its scan's sums, then its residuals.
+  const float sx = best_sx[kx], sy = best_sy[kx];
+  const float s = float(N) * best_stv[kx] / (n * best_det[kx]);
   const float bc = -n * sx * sy * s / float(N);
   const float b = bc + mu_s;
+  float gxw[SIDE], gyw[SIDE];  // the winner's 1-D templates over the window, read once
+  for (int t = 0; t < SIDE; ++t) {
+    gxw[t] = g(kx, t - RAD - u0);
+    gyw[t] = g(ky, t - RAD - v0);
+  }
 
   // Regions: 0 UL, 1 UR, 2 LL, 3 LR, 4 C (C = |u|, |v| <= floor(r/2)).
   float sp[5] = float[5](0.0, 0.0, 0.0, 0.0, 0.0), sm[5] = float[5](0.0, 0.0, 0.0, 0.0, 0.0);
@@ -210,7 +225,7 @@ void main() {
   for (int v = -RAD; v <= RAD; ++v)
     for (int u = -RAD; u <= RAD; ++u) {
       // D = G* - V = (b' + s T) - V' (μ cancels).
-      const float d = bc + s * n * g(kx, u - u0) * g(ky, v - v0) - win[(v + RAD) * SIDE + u + RAD];
+      const float d = bc + s * n * gxw[u + RAD] * gyw[v + RAD] - win[(v + RAD) * SIDE + u + RAD];
       sse += d * d;
       const float dp = max(d, 0.0), dm = max(-d, 0.0);
       int reg = -1;
