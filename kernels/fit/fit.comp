@@ -9,8 +9,9 @@
 // then σy); the winner's SSE is then summed from its residuals D = G* - V, as SPEC asks.
 // ΣTV' is summed in a centred basis (see project()): well conditioned for wide σ.
 // Schedule: thread kx of the group owns σx index kx (its projection P_x in registers) and
-// scans every σy; thread 0 does the serial parts (mean, centre, winner, residual sums) so
-// every sum has a fixed order: results do not depend on the thread count.
+// scans every σy; thread 0 does the float sums (mean, ΣV'², winner, residual sums) so every
+// sum has a fixed order, and the exact passes (integer sums, argmax, scaling, centring) run
+// a window row per thread: results do not depend on the thread count.
 #version 450
 
 layout(local_size_x_id = 0) in;
@@ -48,6 +49,12 @@ shared int best_ky[NSIG];
 shared float best_stv[NSIG], best_det[NSIG], best_sx[NSIG], best_sy[NSIG];
 shared float mu_s;
 shared int centre_s;
+shared float v2_s;                   // ΣV'²
+shared float sy_s[NSIG], vary_s[NSIG];  // slice_sums(k, v0)
+// Per window row: integer sum, first argmax of |V - μ| (index, value).
+shared int row_isum[SIDE], row_arg[SIDE], row_top_i[SIDE];
+shared float row_top_f[SIDE];
+shared int isum_s;
 
 // The raw pixel: the integer value for u8/u16 (exact in float), the value for f32.
 float raw(int x, int y) {
@@ -121,26 +128,57 @@ void main() {
   const int lid = int(gl_LocalInvocationID.x);
   const ivec2 c = points[cand - pc.item_origin];
 
-  for (int i = lid; i < N; i += int(gl_WorkGroupSize.x)) win[i] = raw(c.x + i % SIDE - RAD, c.y + i / SIDE - RAD);
+  const int T = int(gl_WorkGroupSize.x);
+  for (int i = lid; i < N; i += T) win[i] = raw(c.x + i % SIDE - RAD, c.y + i / SIDE - RAD);
   barrier();
-  if (lid == 0) {
-    // Centre: argmax |V - μ|, first in raster order. For u8/u16 it is found exactly in
-    // integers (|N raw - Σ raw| <= 4225 * 65535 * 2 < 2^31): a float μ would break exact
-    // ties V_i + V_j = 2μ at random.
-    int arg = 0;
-    if (PIXEL != 2) {
-      int isum = 0;
-      for (int i = 0; i < N; ++i) isum += int(win[i]);
-      int top = -1;
-      for (int i = 0; i < N; ++i) {
+  // Mean and centre. The passes over the window run a row per thread where they are exact
+  // whatever the split (integer sums, first-argmax per row then across rows, elementwise
+  // scaling and centring); the float sums stay sequential on thread 0, so every result is
+  // the same for any group size (every shared read is a per-lane loop on lavapipe: the
+  // serial passes were half of a candidate's time).
+  // Centre: argmax |V - μ|, first in raster order. For u8/u16 it is found exactly in
+  // integers (|N raw - Σ raw| <= 4225 * 65535 * 2 < 2^31): a float μ would break exact
+  // ties V_i + V_j = 2μ at random.
+  if (PIXEL != 2) {
+    for (int v = lid; v < SIDE; v += T) {
+      int rs = 0;
+      for (int u = 0; u < SIDE; ++u) rs += int(win[v * SIDE + u]);
+      row_isum[v] = rs;
+    }
+    barrier();
+    if (lid == 0) {
+      int total = 0;
+      for (int v = 0; v < SIDE; ++v) total += row_isum[v];
+      isum_s = total;
+    }
+    barrier();
+    const int isum = isum_s;
+    const float scale = PIXEL == 0 ? 255.0 : 65535.0;
+    for (int v = lid; v < SIDE; v += T) {
+      int top = -1, arg = 0;
+      for (int u = 0; u < SIDE; ++u) {
+        const int i = v * SIDE + u;
         const int d = abs(N * int(win[i]) - isum);
         if (d > top) {
           top = d;
           arg = i;
         }
+        win[i] = win[i] / scale;
       }
-      const float scale = PIXEL == 0 ? 255.0 : 65535.0;
-      for (int i = 0; i < N; ++i) win[i] = win[i] / scale;
+      row_top_i[v] = top;
+      row_arg[v] = arg;
+    }
+    barrier();
+  }
+  if (lid == 0) {
+    if (PIXEL != 2) {
+      int top = -1, arg = 0;
+      for (int v = 0; v < SIDE; ++v)
+        if (row_top_i[v] > top) {
+          top = row_top_i[v];
+          arg = row_arg[v];
+        }
+      centre_s = arg;
     }
     float sum = 0.0;
     for (int i = 0; i < N; ++i) sum += win[i];
@@ -150,35 +188,59 @@ void main() {
     float rest = 0.0;
     for (int i = 0; i < N; ++i) rest += win[i] - mu;
     mu += rest / float(N);
-    if (PIXEL == 2) {
-      float top = -1.0;
-      for (int i = 0; i < N; ++i) {
+    mu_s = mu;
+  }
+  barrier();
+  const float mu = mu_s;
+  for (int v = lid; v < SIDE; v += T) {
+    float top = -1.0;
+    int arg = 0;
+    for (int u = 0; u < SIDE; ++u) {
+      const int i = v * SIDE + u;
+      if (PIXEL == 2) {
         const float d = abs(win[i] - mu);
         if (d > top) {
           top = d;
           arg = i;
         }
       }
+      win[i] -= mu;
     }
-    for (int i = 0; i < N; ++i) win[i] -= mu;
-    mu_s = mu;
-    centre_s = arg;
+    row_top_f[v] = top;
+    row_arg[v] = arg;
+  }
+  barrier();
+  if (lid == 0) {
+    if (PIXEL == 2) {
+      float top = -1.0;
+      int arg = 0;
+      for (int v = 0; v < SIDE; ++v)
+        if (row_top_f[v] > top) {
+          top = row_top_f[v];
+          arg = row_arg[v];
+        }
+      centre_s = arg;
+    }
+    float v2 = 0.0;
+    for (int i = 0; i < N; ++i) v2 += win[i] * win[i];
+    v2_s = v2;
   }
   barrier();
   const int u0 = centre_s % SIDE - RAD, v0 = centre_s / SIDE - RAD;
+  // The σy slice sums once per group (thread k for σ index k), not per σx thread.
+  if (lid < NSIG) slice_sums(lid, v0, sy_s[lid], vary_s[lid]);
+  barrier();
 
   if (lid < NSIG) {
     const int kx = lid;
     float sx, varx;
     slice_sums(kx, u0, sx, varx);
-    float v2 = 0.0;
-    for (int i = 0; i < N; ++i) v2 += win[i] * win[i];
+    const float v2 = v2_s;
     project(kx, u0, sx);
     float best = 0.0, best_stv_k = 0.0, best_det_k = 0.0, best_sy_k = 0.0;
     int arg = -1;
     for (int ky = 0; ky < NSIG; ++ky) {
-      float sy, vary;
-      slice_sums(ky, v0, sy, vary);
+      const float sy = sy_s[ky], vary = vary_s[ky];
       const float stv = stv_n(ky, v0, sy);
       const float det = det_n2(sx, varx, sy, vary);
       // s = N ΣTV' / det; SSE = ΣV'² - s ΣTV' = ΣV'² - N (ΣTV'/n)² / (det/n²).
