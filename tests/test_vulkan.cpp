@@ -443,7 +443,9 @@ TEST(Vulkan, SelectLargeRadiusScansTheWholeWindow) {
   r.at<float>(5, 3) = 0.5f;
   r.at<float>(258, 258) = 0.9f;
   r.at<float>(140, 130) = 0.7f;
-  for (int q : {256, 150}) {
+  // q = 256, 150: one pixel per invocation; q = 83: the widest radius with 16 pixels per
+  // invocation for f32 (launch_select.cpp), its scans reading rows as uvec4.
+  for (int q : {256, 150, 83}) {
     SelectParams sp;
     sp.threshold = 0.1;
     sp.radius = q;

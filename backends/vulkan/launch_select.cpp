@@ -42,11 +42,13 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
   // All bands append to the one list.
   const int q = args.radius;
   // Pixels per invocation (select.comp's RUN): 16 while a run's full window scans, at most
-  // 8 (the 3x3 ring's survivors are never neighbours) of (2q+1) (ceil((2q+1)/8) + 1) + 1
-  // loop iterations each, stay under llvmpipe's 65535 per invocation (q <= 115); else 1
-  // (q = 256: 34k).
-  const long long side = 2LL * q + 1, scan = side * ((side + 7) / 8 + 1) + 12;
-  const int run = 8 * scan <= 60000 ? 16 : 1;
+  // 8 (the 3x3 ring's survivors are never neighbours) of (2q+1) (ceil((2q+1)/P) + 2) loop
+  // iterations each (rows of uvec4 of P = 16, 8, 4 pixels for u8, u16, f32), stay under
+  // llvmpipe's 65535 per invocation (q <= 162, 116, 83); else 1, whose scan runs
+  // (2q+1) (ceil((2q+1)/8) + 1) + 12 (q = 256: 34k).
+  const long long side = 2LL * q + 1, per_vec = 16 / static_cast<long long>(pixel_size(response.type));
+  const long long scan16 = side * ((side + per_vec - 1) / per_vec + 2);
+  const int run = 8 * scan16 <= 60000 ? 16 : 1;
   const auto bands = plan_bands(dev_, response.height, row_bytes(response), q, q, 1, "select");
   for (auto [y0, y1] : bands) {
     if (y0 > 0) batch.barrier();  // bands share the list's counter

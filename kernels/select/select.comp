@@ -48,7 +48,8 @@ layout(push_constant) uniform Push {
 } pc;
 
 const int PPW = PIXEL == 0 ? 4 : (PIXEL == 1 ? 2 : 1);  // pixels per word
-const int VR = 16 / PPW / 4;                             // uvec4 per run of 16 pixels
+const int PPV = 4 * PPW;                                 // pixels per uvec4
+const int VR = 16 / PPV;                                 // uvec4 per run of 16 pixels
 
 uint word(uint w) { return resp[w >> 2u][w & 3u]; }
 
@@ -121,6 +122,34 @@ void emit(int x, int y, float r) {
 
 // ---- RUN == 16: a row's run x0 .. x0 + 15 (x0 a multiple of 16)
 
+// The full window scan as window_clear(), each row's span read as whole uvec4 (PPV pixels
+// each; ceil((2q+1)/PPV) + 1 of them, one loop iteration each: the host's RUN choice counts
+// them against llvmpipe's loop limit).
+bool window_clear_wide(int x, int y, float r) {
+  const int q = pc.radius;
+  const int x_lo = max(0, x - q), x_hi = min(pc.width - 1, x + q);
+  const int b_lo = x_lo / PPV, b_hi = x_hi / PPV;
+  for (int yy = max(0, y - q); yy <= min(pc.height - 1, y + q); ++yy) {
+    const int row0 = (yy * pc.stride + pc.resp_origin) / PPV;  // both multiples of PPV, the sum >= 0
+    for (int bi = b_lo; bi <= b_hi; ++bi) {
+      const uvec4 qv = resp[row0 + bi];
+      const int xb = bi * PPV;  // x of the block's first pixel
+      bool beaten = false;
+      [[unroll]] for (int k = 0; k < PPV; ++k) {
+        const int xx = xb + k;
+        float r2;
+        if (PIXEL == 0) r2 = float((qv[k >> 2] >> (8 * (k & 3))) & 0xffu);
+        else if (PIXEL == 1) r2 = float((qv[k >> 1] >> (16 * (k & 1))) & 0xffffu);
+        else r2 = uintBitsToFloat(qv[k]);
+        const bool after = yy > y || (yy == y && xx > x);
+        beaten = beaten || (xx >= x_lo && xx <= x_hi && beats(r2, r, after) && (xx != x || yy != y));
+      }
+      if (beaten) return false;
+    }
+  }
+  return true;
+}
+
 // ext[j] is pixel x0 - 1 + j of a row (j = 0 .. 17): the run and one pixel either side.
 float ext[3][18];  // rows y - 1, y, y + 1
 
@@ -183,7 +212,7 @@ void run16(int x0, int y) {
     const int k = findLSB(survivors);
     survivors &= survivors - 1u;
     const float r = value(x0 + k, y);
-    if (window_clear(x0 + k, y, r)) emit(x0 + k, y, r);
+    if (window_clear_wide(x0 + k, y, r)) emit(x0 + k, y, r);
   }
 }
 
