@@ -62,6 +62,13 @@ float pixel(int x, int y) {
   return uintBitsToFloat(word(i));
 }
 
+// Pixel p (0 .. PPW - 1) of a word.
+float unpack_word(uint w, int p) {
+  if (PIXEL == 0) return float((w >> (8 * p)) & 0xffu);
+  if (PIXEL == 1) return float((w >> (16 * p)) & 0xffffu);
+  return uintBitsToFloat(w);
+}
+
 // Pixel k (0 .. PPV - 1, a constant after unrolling) of a uvec4.
 float unpack(uvec4 q, int k) {
   if (PIXEL == 0) return float((q[k >> 2] >> (8 * (k & 3))) & 0xffu);
@@ -81,6 +88,8 @@ float open_h[RUN], close_h[RUN], centre[RUN];
 
 const int WD = W <= DIRECT_MAX ? W : 1;  // sizes the direct form's arrays (unused above)
 const int SB = (2 * WD + PPV - 1) / PPV;  // uvec4 either side of a run for a row's 2w halo
+const int SW = (2 * WD + PPW - 1) / PPW;  // the same in words (read as words when < 4)
+const int LEFT_N = SW < 4 ? SW * PPW : SB * PPV;  // left halo pixels held, ending at x0 - 1
 // Columns from the block's rows in registers for w <= REG_MAX; wider direct windows read
 // each column pixel by pixel (ROWS + 4w rows x RUN in registers made lavapipe's LLVM take
 // ~10 s per pipeline at w = 8: CI and first calls pay that).
@@ -131,34 +140,54 @@ void columns_direct(int x0, int y0) {
   }
 }
 
-void row_direct(int x0, int y) {
-  // Segment Ĩ(x0 - 2w .. x0 + RUN - 1 + 2w, y): the run and SB uvec4 either side (read
-  // again here, not taken from rows_v: its row index would be dynamic, and the loop over the
-  // block's rows stays a loop to keep the shader small), x clamped to the image (left: only
-  // at x0 = 0, where pixel 0 is the run's first; right: Ĩ(width - 1, y), read where the
+void row_direct(int x0, int r, int y) {
+  // Segment Ĩ(x0 - 2w .. x0 + RUN - 1 + 2w, y): the run (from rows_v for w <= REG_MAX, where
+  // the caller unrolls the rows so r is a constant; else read again), the halo either side
+  // (SW words, or SB uvec4 where the halo is 4 words or more), x clamped to the image (left:
+  // only at x0 = 0, where pixel 0 is the run's first; right: Ĩ(width - 1, y), read where the
   // segment passes the image).
   const uint v0 = uint(y * pc.stride + x0 + pc.in_origin) / uint(PPV);
   float run_v[RUN];
-  [[unroll]] for (int b = 0; b < VR; ++b) {
-    const uvec4 q = src[v0 + uint(b)];
-    [[unroll]] for (int k = 0; k < PPV; ++k) run_v[b * PPV + k] = unpack(q, k);
+  if (W <= REG_MAX) {
+    [[unroll]] for (int k = 0; k < RUN; ++k) run_v[k] = rows_v[2 * WR + r][k];
+  } else {
+    [[unroll]] for (int b = 0; b < VR; ++b) {
+      const uvec4 q = src[v0 + uint(b)];
+      [[unroll]] for (int k = 0; k < PPV; ++k) run_v[b * PPV + k] = unpack(q, k);
+    }
   }
-  if (x0 > 0)
-    [[unroll]] for (int b = 0; b < SB; ++b) {
-      const uvec4 q = src[v0 - uint(SB - b)];
-      [[unroll]] for (int k = 0; k < PPV; ++k) left_v[b * PPV + k] = unpack(q, k);
+  if (x0 > 0) {
+    if (SW < 4) {
+      [[unroll]] for (int s = 0; s < SW; ++s) {
+        const uint w = word(4u * v0 - uint(SW - s));
+        [[unroll]] for (int p = 0; p < PPW; ++p) left_v[s * PPW + p] = unpack_word(w, p);
+      }
+    } else {
+      [[unroll]] for (int b = 0; b < SB; ++b) {
+        const uvec4 q = src[v0 - uint(SB - b)];
+        [[unroll]] for (int k = 0; k < PPV; ++k) left_v[b * PPV + k] = unpack(q, k);
+      }
     }
-  if (x0 + RUN < pc.width)
-    [[unroll]] for (int b = 0; b < SB; ++b) {
-      const uvec4 q = src[v0 + uint(VR + b)];
-      [[unroll]] for (int k = 0; k < PPV; ++k) right_v[b * PPV + k] = unpack(q, k);
+  }
+  if (x0 + RUN < pc.width) {
+    if (SW < 4) {
+      [[unroll]] for (int s = 0; s < SW; ++s) {
+        const uint w = word(4u * (v0 + uint(VR)) + uint(s));
+        [[unroll]] for (int p = 0; p < PPW; ++p) right_v[s * PPW + p] = unpack_word(w, p);
+      }
+    } else {
+      [[unroll]] for (int b = 0; b < SB; ++b) {
+        const uvec4 q = src[v0 + uint(VR + b)];
+        [[unroll]] for (int k = 0; k < PPV; ++k) right_v[b * PPV + k] = unpack(q, k);
+      }
     }
+  }
   const float last = x0 + RUN + 2 * W > pc.width ? pixel(pc.width - 1, y) : 0.0;
   float seg[RUN + 4 * W];
   for (int j = 0; j < RUN + 4 * W; ++j) {
     const int x = x0 - 2 * W + j;
     float raw;
-    if (j < 2 * W) raw = x0 > 0 ? left_v[SB * PPV - 2 * W + j] : run_v[0];
+    if (j < 2 * W) raw = x0 > 0 ? left_v[LEFT_N - 2 * W + j] : run_v[0];
     else if (j < 2 * W + RUN) raw = run_v[j - 2 * W];
     else raw = right_v[j - 2 * W - RUN];
     seg[j] = x >= pc.width ? last : raw;
@@ -250,6 +279,38 @@ void row_vhgw(int x0, int y) {
   }
 }
 
+// Output row r (y = y0 + r) of the block: its horizontal pass, then M+ and M-.
+void output_row(int x0, int r, int y) {
+  if (W <= DIRECT_MAX) row_direct(x0, r, y);
+  else row_vhgw(x0, y);
+  float plus[RUN], minus[RUN];
+  for (int k = 0; k < RUN; ++k) {
+    const float I = centre[k];
+    // An opening never exceeds I and a closing is never below it: both are >= 0.
+    // Padding columns (raw values there) are written as 0.
+    const bool inside = x0 + k < pc.width;
+    plus[k] = inside ? I - max(open_h[k], open_v[r][k]) : 0.0;
+    minus[k] = inside ? min(close_h[k], close_v[r][k]) - I : 0.0;
+  }
+  const uint v0 = uint(y * pc.stride + x0 + pc.out_origin) / uint(PPV);
+  [[unroll]] for (int b = 0; b < VR; ++b) {
+    uvec4 pb = uvec4(0u), db = uvec4(0u);
+    [[unroll]] for (int c = 0; c < 4; ++c)
+      [[unroll]] for (int p = 0; p < PPW; ++p) {
+        const int k = (b * 4 + c) * PPW + p;
+        if (PIXEL == 2) {
+          pb[c] = floatBitsToUint(plus[k]);
+          db[c] = floatBitsToUint(minus[k]);
+        } else {
+          pb[c] |= uint(plus[k]) << (32 / PPW * p);
+          db[c] |= uint(minus[k]) << (32 / PPW * p);
+        }
+      }
+    bright[v0 + uint(b)] = pb;
+    dark[v0 + uint(b)] = db;
+  }
+}
+
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   if (id >= uint(pc.runs)) return;
@@ -264,36 +325,16 @@ void main() {
     columns_vhgw(x0, y0);
   }
 
-  for (int r = 0; r < ROWS; ++r) {
-    const int y = y0 + r;
-    if (y >= pc.height) break;
-    if (W <= DIRECT_MAX) row_direct(x0, y);
-    else row_vhgw(x0, y);
-    float plus[RUN], minus[RUN];
-    for (int k = 0; k < RUN; ++k) {
-      const float I = centre[k];
-      // An opening never exceeds I and a closing is never below it: both are >= 0.
-      // Padding columns (raw values there) are written as 0.
-      const bool inside = x0 + k < pc.width;
-      plus[k] = inside ? I - max(open_h[k], open_v[r][k]) : 0.0;
-      minus[k] = inside ? min(close_h[k], close_v[r][k]) - I : 0.0;
-    }
-    const uint v0 = uint(y * pc.stride + x0 + pc.out_origin) / uint(PPV);
-    [[unroll]] for (int b = 0; b < VR; ++b) {
-      uvec4 pb = uvec4(0u), db = uvec4(0u);
-      [[unroll]] for (int c = 0; c < 4; ++c)
-        [[unroll]] for (int p = 0; p < PPW; ++p) {
-          const int k = (b * 4 + c) * PPW + p;
-          if (PIXEL == 2) {
-            pb[c] = floatBitsToUint(plus[k]);
-            db[c] = floatBitsToUint(minus[k]);
-          } else {
-            pb[c] |= uint(plus[k]) << (32 / PPW * p);
-            db[c] |= uint(minus[k]) << (32 / PPW * p);
-          }
-        }
-      bright[v0 + uint(b)] = pb;
-      dark[v0 + uint(b)] = db;
+  // For w <= REG_MAX the rows are unrolled (r indexes rows_v, open_v, close_v with
+  // constants: registers, not lavapipe's per-lane scratch loops); wider windows keep a loop
+  // (their unrolled shader took lavapipe's LLVM ~10 s to compile).
+  if (W <= REG_MAX) {
+    [[unroll]] for (int r = 0; r < ROWS; ++r)
+      if (y0 + r < pc.height) output_row(x0, r, y0 + r);
+  } else {
+    for (int r = 0; r < ROWS; ++r) {
+      if (y0 + r >= pc.height) break;
+      output_row(x0, r, y0 + r);
     }
   }
 }
