@@ -1,5 +1,5 @@
-# ratio_table.py - Vulkan/OpenCL device-median table from `daa bench` results.json files:
-#   python3 ratio_table.py before=before after=after
+# ratio_table.py - Vulkan/OpenCL device-median ratios of several `daa bench` runs and the ms of
+# the last: python3 ratio_table.py before-1=before-1 before-2=before-2 after-1=after-1 after-2=after-2
 import json, sys
 runs = [(a.split('=')[0], json.load(open(a.split('=')[1] + '/results.json'))) for a in sys.argv[1:]]
 def key(r):
@@ -18,15 +18,15 @@ for label, d in runs:
         t.setdefault(key(r), {})[r['backend']] = r['device_ms']['median']
     tables.append((label, t))
 keys = sorted(tables[0][1].keys(), key=lambda k: (order[k[0]], k[2], k[1], k[3]))
-hdr = '| kernel | type | size |' + ''.join(' %s OpenCL | %s Vulkan | %s ratio |' % (l, l, l) for l, _ in tables)
-print(hdr)
-print('|' + '---|' * (3 + 3 * len(tables)))
-def f(x):
-    return '%.3g' % x if x < 1000 else '%.0f' % x
+f = lambda x: '%.3g' % x if x < 1000 else '%.0f' % x
+print('| kernel | type | size |' + ''.join(' ratio %s |' % l for l, _ in tables) + ' %s OpenCL ms | %s Vulkan ms |' % (tables[-1][0], tables[-1][0]))
+print('|' + '---|' * (5 + len(tables)))
 for k in keys:
     row = '| %s %s | %s | %s |' % (names[k[0]], k[2], k[1], k[3])
     for l, t in tables:
         v = t.get(k, {})
         o, w = v.get('opencl'), v.get('vulkan')
-        row += ' %s | %s | %s |' % (f(o) if o else '-', f(w) if w else '-', ('%.2f' % (w / o)) if o and w else '-')
-    print(row)
+        row += ' %s |' % (('%.2f' % (w / o)) if o and w else '-')
+    v = tables[-1][1].get(k, {})
+    row += ' %s | %s |' % (f(v['opencl']) if 'opencl' in v else '-', f(v['vulkan']) if 'vulkan' in v else '-')
+    print(row.replace('  |', ' |'))
