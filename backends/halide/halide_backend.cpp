@@ -6,6 +6,7 @@
 #include <dlfcn.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 
@@ -141,12 +142,51 @@ constexpr TargetRow kRows[] = {
     {Api::cuda, "halide-cuda", "CUDA", 15},
 };
 
+#if DAA_HALIDE_VULKAN
+// The Vulkan runtime's allocator settings (HL_VK_ALLOC_CONFIG; defined in the runtime, not in
+// HalideRuntimeVulkan.h).
+extern "C" void halide_vulkan_set_alloc_config(const char* config);
+
+// Halide 21.0.0's Vulkan allocator, with its default settings (regions rounded up to 32
+// bytes), hands out VkBuffers smaller than requested, cut down to a multiple of the device's
+// 64-byte alignment (lavapipe; seen in the debug runtime's log: 3404 -> 3392, 88 -> 64,
+// 36024004 -> 36024000 bytes; apparently the leftover of a split block is re-aligned upwards
+// and the region loses the padding). So the last pixels of every frame whose size is not a
+// multiple of 64 bytes read as 0 and their writes are dropped, and a kernel with more than
+// 64 bytes of scalar arguments (its uniform buffer) reads the later ones as 0: a stride of 0
+// is "every row reads row 0". Regions rounded to 4 KiB, a multiple of any device's alignment,
+// come out whole: 135 frame sizes from 1x1 to 4619x3464 and 88-byte uniform buffers right on
+// lavapipe, all wrong before. Fields: maximum pool MB : minimum block MB : maximum block MB :
+// maximum blocks : nearest multiple (bytes). A user's own HL_VK_ALLOC_CONFIG wins.
+constexpr const char* kVulkanAllocConfig = "0:32:0:0:4096";  // 32 MB blocks: the runtime's documented default
+
+// The runtime prints each setting it applies ("Vulkan: Configuring allocator with ...") through
+// halide_print; those five lines are dropped, everything else goes to the previous handler.
+halide_print_t g_previous_print = nullptr;
+void on_halide_print(void* user_context, const char* message) {
+  if (std::strncmp(message, "Vulkan: Configuring allocator", 29) == 0) return;
+  if (g_previous_print) g_previous_print(user_context, message);
+}
+
+void configure_vulkan_allocator() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (std::getenv("HL_VK_ALLOC_CONFIG")) return;
+    g_previous_print = halide_set_custom_print(&on_halide_print);
+    halide_vulkan_set_alloc_config(kVulkanAllocConfig);
+  });
+}
+#endif
+
 // A GPU target runs here iff its runtime finds a device: a 1x1 device allocation through
 // its interface loads the driver (libOpenCL.so, libvulkan.so, libcuda.so), creates the
 // context and allocates. Any failure comes back through the error handler as Halide's
 // message, never as an abort.
 void require_device(const TargetRow& row, const halide_device_interface_t* device) {
   install_error_handler();
+#if DAA_HALIDE_VULKAN
+  if (row.api == Api::vulkan) configure_vulkan_allocator();
+#endif
   Call call;
   Halide::Runtime::Buffer<std::uint8_t, 2> probe(1, 1);
   const int rc = probe.device_malloc(device, &call);
