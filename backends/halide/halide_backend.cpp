@@ -12,6 +12,10 @@
 
 #include "halide_launchers.h"
 
+#if DAA_HALIDE_VULKAN
+#include <HalideRuntimeVulkan.h>
+#endif
+
 namespace daa::halide {
 
 // ---------------------------------------------------------------- buffers
@@ -27,13 +31,84 @@ std::string shape(PixelType t, int w, int h) {
 }
 }  // namespace
 
+// ---------------------------------------------------------------- Vulkan allocations
+
+bool WholeAllocation::needed(const halide_device_interface_t* device) {
+#if DAA_HALIDE_VULKAN
+  return device && device == halide_vulkan_device_interface();
+#else
+  (void)device;
+  return false;
+#endif
+}
+
+int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call) {
+  release();
+  const std::size_t bytes = padded(alias->size_in_bytes());
+  const int elem = alias->type.bytes();  // 1, 2 or 4: divides 64
+  dim_ = halide_dimension_t(0, static_cast<std::int32_t>(bytes / elem), 1);
+  parent_ = halide_buffer_t{};
+  parent_.type = alias->type;
+  parent_.dimensions = 1;
+  parent_.dim = &dim_;
+  parent_.host = alias->host;
+  const int rc = halide_device_malloc(&call, &parent_, device);
+  if (rc != 0) return rc;
+  alias->device = parent_.device;
+  alias->device_interface = parent_.device_interface;
+  alias_ = alias;
+  return 0;
+}
+
+int WholeAllocation::to_device(Call& call) {
+  if (!alias_ || !alias_->host_dirty()) return 0;
+  parent_.set_host_dirty(true);
+  parent_.set_device_dirty(false);
+  const int rc = halide_copy_to_device(&call, &parent_, parent_.device_interface);
+  if (rc == 0) alias_->set_host_dirty(false);
+  return rc;
+}
+
+int WholeAllocation::to_host(Call& call) {
+  if (!alias_ || !alias_->device_dirty()) return 0;
+  parent_.set_host_dirty(false);
+  parent_.set_device_dirty(true);
+  const int rc = halide_copy_to_host(&call, &parent_);
+  if (rc == 0) alias_->set_device_dirty(false);
+  return rc;
+}
+
+void WholeAllocation::release() {
+  if (!alias_) return;
+  alias_->device = 0;
+  alias_->device_interface = nullptr;
+  alias_->set_device_dirty(false);
+  alias_ = nullptr;
+  Call call;  // nowhere to report a failure from here; the runtime frees on its own at exit
+  parent_.set_device_dirty(false);
+  halide_device_free(&call, &parent_);
+}
+
+void WholeAllocation::swap(WholeAllocation& o) {
+  std::swap(dim_, o.dim_);
+  std::swap(parent_, o.parent_);
+  parent_.dim = &dim_;
+  o.parent_.dim = &o.dim_;
+  // Each alias now points at the other allocation (its buffer swapped with the other's too).
+  if (alias_) alias_->device = parent_.device;
+  if (o.alias_) o.alias_->device = o.parent_.device;
+}
+
+// ---------------------------------------------------------------- images
+
 HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const halide_device_interface_t* d)
     : counter(c), device(d) {
   type = t;
   width = w;
   height = h;
   size = bytes();
-  // aligned_alloc wants a multiple of the alignment; one more vector of slack is harmless.
+  // aligned_alloc wants a multiple of the alignment; one more vector of slack is harmless
+  // (and on Vulkan holds WholeAllocation::padded(size) bytes).
   const std::size_t padded = (size + 127) / 64 * 64;
   data = std::aligned_alloc(64, padded);
   if (!data)
@@ -42,7 +117,8 @@ HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const ha
   buf_ = Halide::Runtime::Buffer<void, 2>(halide_type(t), data, w, h);
   if (device) {
     Call call;
-    const int rc = buf_.device_malloc(device, &call);
+    const int rc = WholeAllocation::needed(device) ? whole_.attach(buf_.raw_buffer(), device, call)
+                                                   : buf_.device_malloc(device, &call);
     if (rc != 0) {
       std::free(data);
       check(rc, call, "halide device allocation of " + std::to_string(size) + " bytes (" + shape(t, w, h) + ")");
@@ -52,7 +128,9 @@ HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const ha
 }
 
 HlBuffer::~HlBuffer() {
-  if (device) {
+  if (whole_.attached()) {
+    whole_.release();
+  } else if (device) {
     Call call;  // nowhere to report a failure from a destructor; the runtime frees on its own
     buf_.device_free(&call);
   }
@@ -61,10 +139,19 @@ HlBuffer::~HlBuffer() {
   counter.remove(size);
 }
 
+halide_buffer_t* HlBuffer::in() const {
+  if (whole_.attached() && buf_.host_dirty()) {
+    Call call;
+    check(whole_.to_device(call), call, "halide copy to the device (" + shape(type, width, height) + ")");
+  }
+  return buf_.raw_buffer();
+}
+
 void HlBuffer::to_host() const {
   if (!buf_.device_dirty()) return;
   Call call;
-  check(buf_.copy_to_host(&call), call, "halide copy to the host (" + shape(type, width, height) + ")");
+  const int rc = whole_.attached() ? whole_.to_host(call) : buf_.copy_to_host(&call);
+  check(rc, call, "halide copy to the host (" + shape(type, width, height) + ")");
 }
 
 void HlBuffer::host_written() {
@@ -76,6 +163,7 @@ void HlBuffer::host_written() {
 void HlBuffer::swap_storage(HlBuffer& o) {
   std::swap(data, o.data);
   std::swap(buf_, o.buf_);
+  whole_.swap(o.whole_);
 }
 
 const HlBuffer& hl(const detail::Buffer& b) { return static_cast<const HlBuffer&>(b); }
@@ -147,18 +235,17 @@ constexpr TargetRow kRows[] = {
 // HalideRuntimeVulkan.h).
 extern "C" void halide_vulkan_set_alloc_config(const char* config);
 
-// Halide 21.0.0's Vulkan allocator, with its default settings (regions rounded up to 32
-// bytes), hands out VkBuffers smaller than requested, cut down to a multiple of the device's
-// 64-byte alignment (lavapipe; seen in the debug runtime's log: 3404 -> 3392, 88 -> 64,
-// 36024004 -> 36024000 bytes; apparently the leftover of a split block is re-aligned upwards
-// and the region loses the padding). So the last pixels of every frame whose size is not a
-// multiple of 64 bytes read as 0 and their writes are dropped, and a kernel with more than
-// 64 bytes of scalar arguments (its uniform buffer) reads the later ones as 0: a stride of 0
-// is "every row reads row 0". Regions rounded to 4 KiB, a multiple of any device's alignment,
-// come out whole: 135 frame sizes from 1x1 to 4619x3464 and 88-byte uniform buffers right on
-// lavapipe, all wrong before. Fields: maximum pool MB : minimum block MB : maximum block MB :
-// maximum blocks : nearest multiple (bytes). A user's own HL_VK_ALLOC_CONFIG wins.
-constexpr const char* kVulkanAllocConfig = "0:32:0:0:4096";  // 32 MB blocks: the runtime's documented default
+// Halide 21.0.0's Vulkan allocator hands out VkBuffers smaller than requested (README.md,
+// "halide-vulkan": when it splits a free region, the leftover is conformed to the device's
+// 64-byte alignment and the requested part loses the difference). Its default settings round
+// every leftover up to 64 bytes, which cuts most requests (a 37x23 f32 frame: 3404 -> 3392
+// bytes; a uniform buffer of 22 scalars: 88 -> 64, so later scalars read 0). With regions
+// rounded to 4 KiB (more than any alignment) a leftover keeps its size, and only a leftover
+// below 64 bytes still cuts: WholeAllocation and kernels/halide_gpu_schedule.h make every
+// allocation a multiple of 64 bytes so there is none. Fields: maximum pool MB : minimum
+// block MB : maximum block MB : maximum blocks : nearest multiple (bytes). A user's own
+// HL_VK_ALLOC_CONFIG wins.
+constexpr const char* kVulkanAllocConfig = "0:32:0:0:4096";  // 32 MB blocks
 
 // The runtime prints each setting it applies ("Vulkan: Configuring allocator with ...") through
 // halide_print; those five lines are dropped, everything else goes to the previous handler.

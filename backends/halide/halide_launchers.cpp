@@ -4,6 +4,7 @@
 // at run time) on Halide's thread pool; a GPU library runs its stages as kernels on the
 // device of its runtime, the buffers' device allocations in and out.
 #include <algorithm>
+#include <utility>
 #include <cstring>
 
 #include "../reference/reference.h"
@@ -164,22 +165,49 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
   if (at.empty()) return fits;
   constexpr int kCols = 24;  // the generator's output column: descriptor, sse, u0, v0, cell
   const int n = static_cast<int>(at.size());
-  std::vector<std::int32_t> pts(2 * static_cast<std::size_t>(n));
-  for (int k = 0; k < n; ++k) pts[2 * k] = at[k].x, pts[2 * k + 1] = at[k].y;
-  std::vector<float> res(static_cast<std::size_t>(kCols) * n);
   const int K = static_cast<int>(plan.sigmas.size());
+  // Vulkan: every device allocation a multiple of 64 bytes (WholeAllocation), so the host
+  // arrays hold that much (the templates and sigmas copied into such arrays).
+  const bool whole = WholeAllocation::needed(frame.device);
+  auto room = [whole](std::size_t count, std::size_t elem) {
+    return whole ? WholeAllocation::padded(count * elem) / elem : count;
+  };
+  std::vector<std::int32_t> pts(room(2 * static_cast<std::size_t>(n), sizeof(std::int32_t)));
+  for (int k = 0; k < n; ++k) pts[2 * k] = at[k].x, pts[2 * k + 1] = at[k].y;
+  std::vector<float> res(room(static_cast<std::size_t>(kCols) * n, sizeof(float)));
+  std::vector<float> tpl, sig;
+  const float* tpl_data = plan.templates.data();
+  const float* sig_data = plan.sigmas.data();
+  if (whole) {
+    tpl.assign(plan.templates.begin(), plan.templates.end());
+    tpl.resize(room(plan.templates.size(), sizeof(float)));
+    sig.assign(plan.sigmas.begin(), plan.sigmas.end());
+    sig.resize(room(plan.sigmas.size(), sizeof(float)));
+    tpl_data = tpl.data();
+    sig_data = sig.data();
+  }
   // Host buffers: on a GPU target the pipeline copies the inputs to the device and leaves
   // the output there (its device allocations are freed with these wrappers).
   Halide::Runtime::Buffer<std::int32_t, 2> bp(pts.data(), 2, n);
-  Halide::Runtime::Buffer<const float, 2> bt(plan.templates.data(), t.span(), K);
-  Halide::Runtime::Buffer<const float, 1> bs(plan.sigmas.data(), K);
+  Halide::Runtime::Buffer<const float, 2> bt(tpl_data, t.span(), K);
+  Halide::Runtime::Buffer<const float, 1> bs(sig_data, K);
   Halide::Runtime::Buffer<float, 2> bo(res.data(), kCols, n);
   bp.set_host_dirty();
   bt.set_host_dirty();
   bs.set_host_dirty();
   Call call;
+  // Declared after the buffers: they give the device handles back before the buffers go.
+  WholeAllocation wp, wt, ws, wo;
+  if (whole) {
+    const std::pair<WholeAllocation*, halide_buffer_t*> each[] = {
+        {&wp, bp.raw_buffer()}, {&wt, bt.raw_buffer()}, {&ws, bs.raw_buffer()}, {&wo, bo.raw_buffer()}};
+    for (const auto& [w, b] : each) {
+      check(w->attach(b, frame.device, call), call, what(pl, "fit (device allocation)"));
+      check(w->to_device(call), call, what(pl, "fit (copy to the device)"));
+    }
+  }
   check(pl.fit[type_index(frame.type)](&call, frame.in(), bp, bt, bs, t.params.r, bo), call, what(pl, "fit"));
-  check(bo.copy_to_host(&call), call, what(pl, "fit (copy of the results)"));
+  check(whole ? wo.to_host(call) : bo.copy_to_host(&call), call, what(pl, "fit (copy of the results)"));
   for (int k = 0; k < n; ++k) {
     const float* c = &res[static_cast<std::size_t>(kCols) * k];
     Fit& f = fits[k];

@@ -170,9 +170,10 @@ class Fit : public Generator<Fit> {
       // inside a work-item. A candidate's stages cannot live in one work-group's local memory
       // without bounding r at build time (their sizes are (2r+1)^2 and K x (2r+1)).
       const int threads = int(gpu_tile_x) * int(gpu_tile_y);
+      const int align = daa_gpu::alloc_multiple(get_target());  // the candidate index: clamped (ic)
       for (Func fn : {mud, centre, Vc, P, Q, s1x, s2x, s1y, s2y, best, fit_params, sums})
-        daa_gpu::root_flat(fn, threads);
-      if (!frame.type().is_float()) daa_gpu::root_flat(isum, threads);
+        daa_gpu::root_flat(fn, threads, align);
+      if (!frame.type().is_float()) daa_gpu::root_flat(isum, threads, align);
       Var io, ii;
       out.bound(j, 0, 24).unroll(j).gpu_tile(i, io, ii, threads, TailStrategy::GuardWithIf);
       return;

@@ -157,7 +157,7 @@ class HsIterate : public Generator<HsIterate> {
       // them. (Temporal blocking as on the CPU would keep a tile's sweeps in local memory with
       // a halo that grows per stage; not done yet.)
       const int tx = gpu_tile_x, ty = gpu_tile_y;
-      for (Func& g : stages) daa_gpu::root_2d(g, tx, ty);
+      for (Func& g : stages) daa_gpu::root_2d(g, tx, ty, daa_gpu::alloc_multiple(t));
       Var xo, yo, xi, yi;
       flow.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       return;

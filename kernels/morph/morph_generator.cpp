@@ -61,8 +61,8 @@ class Morph : public Generator<Morph> {
       // neighbours of each pass. Every stage's size is the frame's (no w-dependent local
       // memory, which Vulkan would need as specialisation constants).
       const int tx = gpu_tile_x, ty = gpu_tile_y;
-      daa_gpu::root_2d(ed_v, tx, ty);
-      daa_gpu::root_2d(ed_h, tx, ty);
+      daa_gpu::root_2d(ed_v, tx, ty, daa_gpu::alloc_multiple(t));
+      daa_gpu::root_2d(ed_h, tx, ty, daa_gpu::alloc_multiple(t));
       Var xo, yo, xi, yi;
       maps.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       oc_h.compute_at(maps, xi);

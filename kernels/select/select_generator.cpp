@@ -86,7 +86,7 @@ class Select : public Generator<Select> {
       // GPU: the row maxima are a full-frame pass in device memory; the half windows and the
       // decision are one work-item per pixel (2q + 1 reads of the row maxima and of R each).
       const int tx = gpu_tile_x, ty = gpu_tile_y;
-      daa_gpu::root_2d(row_max, tx, ty);
+      daa_gpu::root_2d(row_max, tx, ty, daa_gpu::alloc_multiple(t));
       Var xo, yo, xi, yi;
       candidates.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       before.compute_at(candidates, xi);
