@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <random>
 
 #include "backends/backend.h"
 #include "backends/reference/reference.h"
@@ -102,6 +103,32 @@ TEST(Halide, GpuRowsSayWhetherTheirRuntimeFindsADevice) {
     }
   }
   std::printf("[halide] %d GPU target rows\n", gpu_rows);
+}
+
+// halide-vulkan: Halide 21.0.0's Vulkan allocator cuts a region that it re-uses for a request
+// 1-63 bytes smaller (backends/halide/README.md, "halide-vulkan"); the backend keeps every
+// allocation a multiple of 64 bytes. Frames a few bytes smaller each time, allocated and
+// freed in turn in one context, land in each other's freed regions: K1 must stay bit-exact
+// on every one (with the allocator's default settings 297 of 300 such calls were wrong).
+TEST(Halide, VulkanFramesOfShrinkingSizes) {
+  DAA_NEED_HALIDE();
+  DAA_OPEN_OR_SKIP(ctx, "halide-vulkan");
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : {PixelType::u8, PixelType::f32})
+    for (int wd = 97; wd >= 61; wd -= 3) {
+      const int ht = 5 + wd % 4, w = 1 + wd % 3;
+      SCOPED_TRACE(test::trace("halide-vulkan", seed, std::string(to_string(t)) + " " + std::to_string(wd) + "x" +
+                                                          std::to_string(ht) + " w=" + std::to_string(w)));
+      const HostImage in = test::spotty_image(t, wd, ht, rng);
+      HostImage b(t, wd, ht), d(t, wd, ht);
+      reference::morph(in.view(), b.view(), d.view(), w);
+      const Image dev = ctx.upload(in);
+      Image bright = test::poisoned(ctx, t, wd, ht), dark = test::poisoned(ctx, t, wd, ht);
+      ctx.morph(dev, bright, dark, MorphParams{w});
+      EXPECT_EQ(test::bit_difference(ctx.download(bright), b), "");
+      EXPECT_EQ(test::bit_difference(ctx.download(dark), d), "");
+    }
 }
 
 TEST(Halide, LexicographicGaussSeidelIsUnsupported) {

@@ -139,10 +139,9 @@ set(_runtimes ${_out}/daa_halide_runtime.a)
 #   opencl  cl_doubles: K3 centres the window in float64
 #   vulkan  vk_int8/vk_int16: u8/u16 frames and maps; vk_float64: K3 as above
 #   cuda    cuda_capability_50 (Maxwell; PTX, so newer GPUs and every Jetson JIT it)
-# vulkan is built on request only: Halide 21.0.0's Vulkan code generation gives wrong pixels
-# here (lavapipe) as soon as a kernel uses a scalar pipeline argument together with an input
-# buffer (K1's w, K2's q, ...; README.md: "halide-vulkan"), so it would fail the kernel suites.
-set(DAA_HALIDE_GPU_APIS opencl cuda CACHE STRING "GPU APIs of the halide-<api> backends (any of opencl vulkan cuda)")
+# vulkan: Halide 21.0.0's Vulkan allocator cuts regions below the requested size; the
+# backend works around it (every allocation a multiple of 64 bytes, README.md: "halide-vulkan").
+set(DAA_HALIDE_GPU_APIS opencl cuda vulkan CACHE STRING "GPU APIs of the halide-<api> backends (any of opencl vulkan cuda)")
 set(DAA_HALIDE_GPU_TILE 16x8 CACHE STRING "Work-group size XxY of the GPU schedules (kernels/halide_gpu_schedule.h)")
 # The host side of a GPU pipeline runs on the library's CPU: arm-64-linux in an aarch64 build
 # (a Jetson's halide-cuda), x86-64-linux otherwise.
