@@ -25,9 +25,9 @@ using namespace Halide;
 /// larger than the request (backends/halide/README.md, "halide-vulkan"); with every request
 /// a multiple of 64 bytes (the intermediates here, the images in backends/halide) every free
 /// region is one too, so that never happens. The intermediates get it by computing their
-/// innermost dimension over a multiple of 64 points (align_bounds: a few more points per row,
-/// computed and never read; every producer reads through a boundary condition or a clamp).
-/// 0 (nothing changed) on other targets.
+/// innermost dimension over a multiple of 64 points (align_extent: up to 63 more points per
+/// row, computed and never read, plus what that adds to the stages before; every producer
+/// reads through a boundary condition or a clamp). 0 (nothing changed) on other targets.
 inline int alloc_multiple(const Target& t) { return t.has_feature(Target::Vulkan) ? 64 : 0; }
 
 /// A 2-D stage (x, y are its first two pure variables) as gpu_tile blocks of tx x ty.
@@ -37,11 +37,11 @@ inline void tile_2d(Stage s, const Var& x, const Var& y, int tx, int ty) {
 }
 
 /// f and all its update definitions computed at root as 2-D gpu tiles over (x, y); its x
-/// bounds a multiple of `align` when that is > 0 (alloc_multiple).
+/// extent a multiple of `align` when that is > 0 (alloc_multiple).
 inline void root_2d(Func f, int tx, int ty, int align = 0) {
   const std::vector<Var> a = f.args();
   f.compute_root();
-  if (align > 0) f.align_bounds(a[0], align);
+  if (align > 0) f.align_extent(a[0], align);
   tile_2d(f, a[0], a[1], tx, ty);
   for (int u = 0; u < f.num_update_definitions(); ++u) tile_2d(f.update(u), a[0], a[1], tx, ty);
 }
@@ -60,11 +60,11 @@ inline void flat_1d(Stage s, const std::vector<Var>& args, int threads) {
 }
 
 /// f and all its update definitions computed at root, one work-item per point of f; the
-/// bounds of its last pure variable (K3: the candidate) a multiple of `align` when > 0.
+/// extent of its last pure variable (K3: the candidate) a multiple of `align` when > 0.
 inline void root_flat(Func f, int threads, int align = 0) {
   const std::vector<Var> a = f.args();
   f.compute_root();
-  if (align > 0) f.align_bounds(a.back(), align);
+  if (align > 0) f.align_extent(a.back(), align);
   flat_1d(f, a, threads);
   for (int u = 0; u < f.num_update_definitions(); ++u) flat_1d(f.update(u), a, threads);
 }
