@@ -6,10 +6,15 @@
 #include <dlfcn.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 
 #include "halide_launchers.h"
+
+#if DAA_HALIDE_VULKAN
+#include <HalideRuntimeVulkan.h>
+#endif
 
 namespace daa::halide {
 
@@ -26,13 +31,84 @@ std::string shape(PixelType t, int w, int h) {
 }
 }  // namespace
 
+// ---------------------------------------------------------------- Vulkan allocations
+
+bool WholeAllocation::needed(const halide_device_interface_t* device) {
+#if DAA_HALIDE_VULKAN
+  return device && device == halide_vulkan_device_interface();
+#else
+  (void)device;
+  return false;
+#endif
+}
+
+int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call) {
+  release();
+  const std::size_t bytes = padded(alias->size_in_bytes());
+  const int elem = alias->type.bytes();  // 1, 2 or 4: divides 64
+  dim_ = halide_dimension_t(0, static_cast<std::int32_t>(bytes / elem), 1);
+  parent_ = halide_buffer_t{};
+  parent_.type = alias->type;
+  parent_.dimensions = 1;
+  parent_.dim = &dim_;
+  parent_.host = alias->host;
+  const int rc = halide_device_malloc(&call, &parent_, device);
+  if (rc != 0) return rc;
+  alias->device = parent_.device;
+  alias->device_interface = parent_.device_interface;
+  alias_ = alias;
+  return 0;
+}
+
+int WholeAllocation::to_device(Call& call) {
+  if (!alias_ || !alias_->host_dirty()) return 0;
+  parent_.set_host_dirty(true);
+  parent_.set_device_dirty(false);
+  const int rc = halide_copy_to_device(&call, &parent_, parent_.device_interface);
+  if (rc == 0) alias_->set_host_dirty(false);
+  return rc;
+}
+
+int WholeAllocation::to_host(Call& call) {
+  if (!alias_ || !alias_->device_dirty()) return 0;
+  parent_.set_host_dirty(false);
+  parent_.set_device_dirty(true);
+  const int rc = halide_copy_to_host(&call, &parent_);
+  if (rc == 0) alias_->set_device_dirty(false);
+  return rc;
+}
+
+void WholeAllocation::release() {
+  if (!alias_) return;
+  alias_->device = 0;
+  alias_->device_interface = nullptr;
+  alias_->set_device_dirty(false);
+  alias_ = nullptr;
+  Call call;  // nowhere to report a failure from here; the runtime frees on its own at exit
+  parent_.set_device_dirty(false);
+  halide_device_free(&call, &parent_);
+}
+
+void WholeAllocation::swap(WholeAllocation& o) {
+  std::swap(dim_, o.dim_);
+  std::swap(parent_, o.parent_);
+  parent_.dim = &dim_;
+  o.parent_.dim = &o.dim_;
+  // Each alias now points at the other allocation (its buffer swapped with the other's too).
+  if (alias_) alias_->device = parent_.device;
+  if (o.alias_) o.alias_->device = o.parent_.device;
+}
+
+// ---------------------------------------------------------------- images
+
 HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const halide_device_interface_t* d)
     : counter(c), device(d) {
   type = t;
   width = w;
   height = h;
   size = bytes();
-  // aligned_alloc wants a multiple of the alignment; one more vector of slack is harmless.
+  // aligned_alloc wants a multiple of the alignment; one more vector of slack is harmless
+  // (and on Vulkan holds WholeAllocation::padded(size) bytes).
   const std::size_t padded = (size + 127) / 64 * 64;
   data = std::aligned_alloc(64, padded);
   if (!data)
@@ -41,7 +117,8 @@ HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const ha
   buf_ = Halide::Runtime::Buffer<void, 2>(halide_type(t), data, w, h);
   if (device) {
     Call call;
-    const int rc = buf_.device_malloc(device, &call);
+    const int rc = WholeAllocation::needed(device) ? whole_.attach(buf_.raw_buffer(), device, call)
+                                                   : buf_.device_malloc(device, &call);
     if (rc != 0) {
       std::free(data);
       check(rc, call, "halide device allocation of " + std::to_string(size) + " bytes (" + shape(t, w, h) + ")");
@@ -51,7 +128,9 @@ HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const ha
 }
 
 HlBuffer::~HlBuffer() {
-  if (device) {
+  if (whole_.attached()) {
+    whole_.release();
+  } else if (device) {
     Call call;  // nowhere to report a failure from a destructor; the runtime frees on its own
     buf_.device_free(&call);
   }
@@ -60,10 +139,19 @@ HlBuffer::~HlBuffer() {
   counter.remove(size);
 }
 
+halide_buffer_t* HlBuffer::in() const {
+  if (whole_.attached() && buf_.host_dirty()) {
+    Call call;
+    check(whole_.to_device(call), call, "halide copy to the device (" + shape(type, width, height) + ")");
+  }
+  return buf_.raw_buffer();
+}
+
 void HlBuffer::to_host() const {
   if (!buf_.device_dirty()) return;
   Call call;
-  check(buf_.copy_to_host(&call), call, "halide copy to the host (" + shape(type, width, height) + ")");
+  const int rc = whole_.attached() ? whole_.to_host(call) : buf_.copy_to_host(&call);
+  check(rc, call, "halide copy to the host (" + shape(type, width, height) + ")");
 }
 
 void HlBuffer::host_written() {
@@ -75,6 +163,7 @@ void HlBuffer::host_written() {
 void HlBuffer::swap_storage(HlBuffer& o) {
   std::swap(data, o.data);
   std::swap(buf_, o.buf_);
+  whole_.swap(o.whole_);
 }
 
 const HlBuffer& hl(const detail::Buffer& b) { return static_cast<const HlBuffer&>(b); }
@@ -141,12 +230,50 @@ constexpr TargetRow kRows[] = {
     {Api::cuda, "halide-cuda", "CUDA", 15},
 };
 
+#if DAA_HALIDE_VULKAN
+// The Vulkan runtime's allocator settings (HL_VK_ALLOC_CONFIG; defined in the runtime, not in
+// HalideRuntimeVulkan.h).
+extern "C" void halide_vulkan_set_alloc_config(const char* config);
+
+// Halide 21.0.0's Vulkan allocator hands out VkBuffers smaller than requested (README.md,
+// "halide-vulkan": when it splits a free region, the leftover is conformed to the device's
+// 64-byte alignment and the requested part loses the difference). Its default settings round
+// every leftover up to 64 bytes, which cuts most requests (a 37x23 f32 frame: 3404 -> 3392
+// bytes; a uniform buffer of 22 scalars: 88 -> 64, so later scalars read 0). With regions
+// rounded to 4 KiB (more than any alignment) a leftover keeps its size, and only a leftover
+// below 64 bytes still cuts: WholeAllocation and kernels/halide_gpu_schedule.h make every
+// allocation a multiple of 64 bytes so there is none. Fields: maximum pool MB : minimum
+// block MB : maximum block MB : maximum blocks : nearest multiple (bytes). A user's own
+// HL_VK_ALLOC_CONFIG wins.
+constexpr const char* kVulkanAllocConfig = "0:32:0:0:4096";  // 32 MB blocks
+
+// The runtime prints each setting it applies ("Vulkan: Configuring allocator with ...") through
+// halide_print; those five lines are dropped, everything else goes to the previous handler.
+halide_print_t g_previous_print = nullptr;
+void on_halide_print(void* user_context, const char* message) {
+  if (std::strncmp(message, "Vulkan: Configuring allocator", 29) == 0) return;
+  if (g_previous_print) g_previous_print(user_context, message);
+}
+
+void configure_vulkan_allocator() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (std::getenv("HL_VK_ALLOC_CONFIG")) return;
+    g_previous_print = halide_set_custom_print(&on_halide_print);
+    halide_vulkan_set_alloc_config(kVulkanAllocConfig);
+  });
+}
+#endif
+
 // A GPU target runs here iff its runtime finds a device: a 1x1 device allocation through
 // its interface loads the driver (libOpenCL.so, libvulkan.so, libcuda.so), creates the
 // context and allocates. Any failure comes back through the error handler as Halide's
 // message, never as an abort.
 void require_device(const TargetRow& row, const halide_device_interface_t* device) {
   install_error_handler();
+#if DAA_HALIDE_VULKAN
+  if (row.api == Api::vulkan) configure_vulkan_allocator();
+#endif
   Call call;
   Halide::Runtime::Buffer<std::uint8_t, 2> probe(1, 1);
   const int rc = probe.device_malloc(device, &call);
