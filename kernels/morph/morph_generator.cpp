@@ -85,35 +85,44 @@ class Morph : public Generator<Morph> {
       }
       return;
     }
-    // CPU (x86, ARM): strips of full-width rows in
-    // parallel, the vertical chain as a sliding window down the strip. Per output row y
-    // the strip computes one new row of the vertical erosion/dilation (ed_v, which reads the
-    // input rows y..y+2w once each; earlier rows are kept), then one row of every other
-    // stage, each a row buffer in L1, and writes both map rows. So the input is read from
-    // memory once (plus a 4w-row halo per strip), each output written once, in long
+    // CPU (x86, ARM): strips of full-width rows in parallel, the vertical chain as a sliding
+    // window down the strip. Per output row y the strip computes one new row of the vertical
+    // erosion/dilation (ed_v, which reads the input rows y..y+2w once each; earlier rows are
+    // kept), then one row of every other stage, and writes both map rows. So the input is read
+    // from memory once (plus a 4w-row halo per strip), each output written once, in long
     // sequential rows the prefetchers follow; the autoscheduled tiles (512-wide columns, and
     // the old 256 x 32 hand tiles) touch 40+ short row pieces per tile and stall on memory.
-    // The row buffers are allocated once per strip (hoist_storage: no malloc per row); w = 2
-    // (the paper's) is specialised with its four taps unrolled, other w run the same loops
-    // with a tap loop. (Splitting x into 4096-wide columns as well made it 7x slower.)
-    // Measured (bench/halide_autoschedule, 2-core Xeon, 16 MP u8, w = 2): 6.8-6.9 ms = 0.9x
-    // the one-thread memcpy floor at load 1.6 (Adams2019 11.2-11.4, Mullapudi2016 12.4-12.8);
-    // 16.1-17.2 ms = 1.7-2.0x at load 4.5 (Adams2019 22.6-27.5); the old 256 x 32 tiles 14.5
-    // vs Adams2019 9.8 at load 3. f32: 29.0-29.1 ms, level with Adams2019's 24.8-28.9 (16
-    // lanes: 4x u8's work per pixel).
-    // Strip height: the unfolded ed_v strip ((rows + 2w) x width x 2 maps) stays in L2 at
-    // 4096-wide frames: 32 rows of u8, 16 of u16 and f32 (f32 at 32 rows: 1.7x slower).
-    const int rows = input.type().bytes() == 1 ? 32 : 16;
-    Var yo{"yo"}, yi{"yi"};
-    maps.split(y, yo, yi, rows, TailStrategy::GuardWithIf)
-        .parallel(yo)
-        .vectorize(x, vec, TailStrategy::GuardWithIf);
+    // The whole pipeline is specialised on w = 2 (the paper's), not only each stage's taps
+    // (unrolled): with w a constant every buffer has a constant row size and ed_v's window
+    // folds into a ring of 8 rows (2w + 1 rounded up) instead of the strip's rows + 4w. Other
+    // w run the same loops with a tap loop and an unfolded ed_v. The row buffers are allocated
+    // once per strip (hoist_storage: no malloc per row).
+    // f32 rows are 16 KB at 4096 wide, so a row of oc_v, ed_h and oc_h (two maps each) does
+    // not stay in L1: they are computed per 128-pixel piece of the output row instead
+    // (512 B per map, halo 2w per piece), and the strips are 128 rows tall, so a 16 MP frame
+    // makes 32 strips and as many allocations of the 256 KB ed_v ring. (Allocations per
+    // strip matter here: freed blocks of this size go back to the kernel and come back as
+    // page faults, 39 k per frame with the old 16-row f32 strips.)
+    // Measured (bench/halide_autoschedule, 2-core Xeon shared, 16 MP, w = 2; details in
+    // bench/results/2026-12-13-xeon-2core-halide-schedules/): f32 22.8 ms vs Adams2019 26.5 at
+    // load 3.7 (the previous 16-row full-width strips 53.6); u8 16.5 ms, u16 14.5 at load 3.8
+    // (without the pipeline specialisation 26.0 and 28.1). Strip height for 1- and 2-byte
+    // pixels: 32 rows (16, 64, 128 within noise).
+    const bool f32_rows = input.type().bytes() == 4;
+    const int rows = f32_rows ? 128 : 32;
+    Var yo{"yo"}, yi{"yi"}, xo{"xo"}, xi{"xi"};
+    maps.split(y, yo, yi, rows, TailStrategy::GuardWithIf).parallel(yo);
+    if (f32_rows)
+      maps.split(x, xo, xi, 128, TailStrategy::GuardWithIf).vectorize(xi, vec, TailStrategy::GuardWithIf);
+    else
+      maps.vectorize(x, vec, TailStrategy::GuardWithIf);
     ed_v.store_at(maps, yo).compute_at(maps, yi).vectorize(x, vec);  // sliding window in y
     ed_v.update().vectorize(x, vec);
     for (Func f : {oc_v, ed_h, oc_h}) {
-      f.compute_at(maps, yi).hoist_storage(maps, yo).vectorize(x, vec);
+      f.compute_at(maps, f32_rows ? xo : yi).hoist_storage(maps, yo).vectorize(x, vec);
       f.update().vectorize(x, vec);
     }
+    maps.specialize(w == 2);
     for (Func f : {ed_v, oc_v, ed_h, oc_h}) {
       f.specialize(w == 2);
       f.update().specialize(w == 2).unroll(r.x);
