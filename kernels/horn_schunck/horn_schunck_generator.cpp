@@ -176,25 +176,29 @@ class HsIterate : public Generator<HsIterate> {
     // Temporal blocking: output tiles in parallel; every intermediate sweep of a tile (its
     // region grows by one pixel per stage towards the tile's halo) is computed into a
     // tile-sized scratch buffer that stays in L2, so a call reads the coefficients and u, v
-    // from memory about once for `fused` sweeps. Tile 256 x 64: the scratch of 8 jacobi sweeps
-    // is (256+16) x (64+16) x 8 B = 174 KB, and the halo recomputation costs about 30%.
-    // Measured (bench/halide_autoschedule, 2-core Xeon shared, 16 MP, 8 fused jacobi sweeps):
-    // 165-184 ms = 0.73-0.82 Gpixel-it/s at load 1.6 (397-467 ms at load 4.5), Adams2019
-    // 359-420, Mullapudi2016 515-521 - below the 1 Gpixel-it/s target. Halide profiler (one
-    // thread): every stage ~13 cycles per pixel, malloc/free of the per-tile stage buffers
-    // 11 %, gathers in the clamped edge loops. Tried: stage buffers on the stack (no gain),
-    // line-buffered stages (store_at tile, compute_at row: 6x slower), tiles 256 x 32 and
-    // 512 x 64 (within noise).
+    // from memory about once for `fused` sweeps. Tile 256 x 64 (512 x 64 and 512 x 32 were no
+    // faster, and their larger stage buffers page-fault more, see below).
+    // A stage's rows are whole vectors (TailStrategy::RoundUp): its region is rounded up at
+    // the right end, so it computes up to 15 pixels more per row than the tile needs. The
+    // default for these stages (ShiftInwards) moved the last vector of every row inwards, and
+    // that vector's clamped loads were not partitioned away: scalarised gathers, ~2000
+    // instructions per vector against ~40 in the row's interior, once per row of every stage
+    // of every tile. Rounding up costs more pixels (the region of stage s needs stage s-1 one
+    // pixel wider each side, rounded up again) but every vector of a tile's interior is plain.
+    // Near the image edge a region reaches outside the image: the coefficients and u, v are
+    // read clamped (see `coef`), and those extra values are never read back (the next stage
+    // reads its input through the clamp). (GuardWithIf instead made code generation of the
+    // 8-stage pipelines take > 10 min.)
+    // Measured (bench/halide_autoschedule and a per-variant harness, 2-core Xeon shared, 16 MP,
+    // 8 fused jacobi sweeps; bench/results/2026-12-13-xeon-2core-halide-schedules/): CPU time
+    // per call 232 ms vs 405 with ShiftInwards (glibc trimming off, load 6). Before: 165-184 ms
+    // = 0.73-0.82 Gpixel-it/s at load 1.6.
     const int tw = 256, th = 64;
     flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
         .fuse(xo, yo, tile)
         .parallel(tile)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
-    // A stage's region is rounded up to whole vectors, so near the image edge it reaches
-    // outside the image: the coefficients and u, v are read clamped (see `coef`), and those
-    // extra values are never read back (the next stage reads its input through the clamp).
-    // (GuardWithIf instead made code generation of the 8-stage pipelines take > 10 min.)
-    for (Func& g : stages) g.compute_at(flow, tile).vectorize(x, vec);
+    for (Func& g : stages) g.compute_at(flow, tile).vectorize(x, vec, TailStrategy::RoundUp);
   }
 
  private:
