@@ -4,13 +4,14 @@
 // same inputs, on this machine. Not the project's benchmark harness (bench/ of the benchmark
 // issue): only the comparison issue 5 asks for, plus the memory-bandwidth floor of K1.
 //
-//   cmake --build build --target halide_autoschedule_bench && build/halide_autoschedule_bench [rounds]
+//   cmake --build build --target halide_autoschedule_bench && build/halide_autoschedule_bench [rounds [reps]]
 //
-// Prints the median of 7 runs after a warm-up, per kernel and schedule, wall time and (in
+// Prints the median of `reps` (default 7) runs after a warm-up, per kernel and schedule, the
+// schedules of a row run interleaved (one run of each per repetition), wall time and (in
 // brackets) the process CPU time of the same runs: on a shared machine the CPU time is the
 // steadier comparison of schedules, the wall time what a caller sees. K1 u8 at 4, 8, 12 and
-// 16 MP (4096-wide frames) with its memory floor measured beside it; the other kernels at
-// 16 MP. `rounds` (default 1) repeats the whole table, so a quiet moment shows.
+// 16 MP (4096-wide frames) and K1 f32 at 16 MP with their memory floors measured beside them;
+// the other kernels at 16 MP. `rounds` (default 1) repeats the whole table, so a quiet moment shows.
 #include <HalideBuffer.h>
 
 #include <algorithm>
@@ -48,23 +49,42 @@ double cpu_now_ms() {
   return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
 }
 
-std::vector<double> g_cpu;  // CPU-time medians, in the order median_ms was called for a row
+std::vector<double> g_cpu;  // CPU-time medians, in the order of a row's schedules
+int g_reps = 7;
 
-double median_ms(const std::function<int()>& run) {
-  if (run() != 0) return -1;  // warm-up (and a failed pipeline shows as -1)
-  std::vector<double> t, c;
-  for (int k = 0; k < 7; ++k) {
-    const double c0 = cpu_now_ms();
-    const auto t0 = std::chrono::steady_clock::now();
-    if (run() != 0) return -1;
-    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    c.push_back(cpu_now_ms() - c0);
+// Median wall ms of each function, run interleaved (one run of each per repetition, g_reps
+// repetitions after a warm-up of each), so a load change on the shared machine hits every
+// schedule of a row alike; the CPU-time medians go to g_cpu. A failed pipeline gives -1,
+// a nullptr function -2 (n/a).
+std::vector<double> medians_ms(const std::vector<std::function<int()>>& runs) {
+  const std::size_t n = runs.size();
+  std::vector<bool> ok(n);
+  for (std::size_t k = 0; k < n; ++k) ok[k] = runs[k] && runs[k]() == 0;
+  std::vector<std::vector<double>> t(n), c(n);
+  for (int r = 0; r < g_reps; ++r)
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!ok[k]) continue;
+      const double c0 = cpu_now_ms();
+      const auto t0 = std::chrono::steady_clock::now();
+      if (runs[k]() != 0) ok[k] = false;
+      t[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      c[k].push_back(cpu_now_ms() - c0);
+    }
+  std::vector<double> ms(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!ok[k]) {
+      ms[k] = runs[k] ? -1 : -2;
+      continue;
+    }
+    std::sort(t[k].begin(), t[k].end());
+    std::sort(c[k].begin(), c[k].end());
+    ms[k] = t[k][t[k].size() / 2];
+    g_cpu.push_back(c[k][c[k].size() / 2]);
   }
-  std::sort(t.begin(), t.end());
-  std::sort(c.begin(), c.end());
-  g_cpu.push_back(c[c.size() / 2]);
-  return t[t.size() / 2];
+  return ms;
 }
+
+double median_ms(const std::function<int()>& run) { return medians_ms({run})[0]; }
 
 double load1() {
   double l = -1;
@@ -94,10 +114,12 @@ void row(const char* kernel, const std::vector<double>& ms, const char* unit, do
 
 int main(int argc, char** argv) {
   const int rounds = argc > 1 ? std::max(1, std::atoi(argv[1])) : 1;
+  if (argc > 2) g_reps = std::max(1, std::atoi(argv[2]));
   const int W = 4096, H = 4096;
   std::mt19937 rng(42);
   for (int round = 0; round < rounds; ++round) {
-  std::printf("Halide hand vs autoschedule, median of 7, wall ms (CPU ms), load = 1-min load average\n%-30s", "kernel");
+  std::printf("Halide hand vs autoschedule, median of %d (interleaved), wall ms (CPU ms), load = 1-min load average\n%-30s",
+              g_reps, "kernel");
   for (const char* n : kNames) std::printf(" %17s", n);
   std::printf("\n");
 
@@ -123,20 +145,33 @@ int main(int argc, char** argv) {
                 2.0 * double(a.size()) / floor_ms / 1e6, mp);
     auto i8 = in8.cropped(1, 0, h), bb = b8.cropped(1, 0, h), dd = d8.cropped(1, 0, h);
     const std::string name = "K1 morph u8 " + std::to_string(mp) + " MP";
-    std::vector<double> ms = {median_ms([&] { return daa_hl_morph_u8(uc, i8, 2, bb, dd); }),
-                              median_ms([&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, i8, 2, bb, dd); }),
-                              median_ms([&] { return daa_hl_auto_morph_u8_Adams2019(uc, i8, 2, bb, dd); })};
+    std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_u8(uc, i8, 2, bb, dd); },
+                                         [&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, i8, 2, bb, dd); },
+                                         [&] { return daa_hl_auto_morph_u8_Adams2019(uc, i8, 2, bb, dd); }});
     std::printf("  hand / floor = %.2f\n", ms[0] / floor_ms);
     row(name.c_str(), ms, "Mpixel/s", double(W) * h);
   }
-  row("K1 morph f32 16 MP", {median_ms([&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); }),
-                       median_ms([&] { return daa_hl_auto_morph_f32_Mullapudi2016(uc, inf, 2, bf, df); }),
-                       median_ms([&] { return daa_hl_auto_morph_f32_Adams2019(uc, inf, 2, bf, df); })},
-      "Mpixel/s", double(W) * H);
+  {
+    // K1 f32's floor: the same memcpy of 3 W H pixels, now 4 bytes each.
+    std::vector<unsigned char> a(size_t(W) * H * 3 * sizeof(float)), b(a.size());
+    for (auto& x : a) x = static_cast<unsigned char>(rng());
+    const double floor_ms = median_ms([&] {
+      std::memcpy(b.data(), a.data(), a.size());
+      return 0;
+    });
+    g_cpu.clear();
+    std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 f32 16 MP floor\n", a.size() >> 20, floor_ms,
+                2.0 * double(a.size()) / floor_ms / 1e6);
+    std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); },
+                                         [&] { return daa_hl_auto_morph_f32_Mullapudi2016(uc, inf, 2, bf, df); },
+                                         [&] { return daa_hl_auto_morph_f32_Adams2019(uc, inf, 2, bf, df); }});
+    std::printf("  hand / floor = %.2f, Adams2019 / floor = %.2f\n", ms[0] / floor_ms, ms[2] / floor_ms);
+    row("K1 morph f32 16 MP", ms, "Mpixel/s", double(W) * H);
+  }
   row("K2 select map u8 (q=7)",
-      {median_ms([&] { return daa_hl_select_u8(uc, b8, one, false, 5, 0.0f, 7, map); }),
-       -2.0 /* Mullapudi2016 fails on select (empty error) */,
-       median_ms([&] { return daa_hl_auto_select_u8_Adams2019(uc, b8, one, false, 5, 0.0f, 7, map); })},
+      medians_ms({[&] { return daa_hl_select_u8(uc, b8, one, false, 5, 0.0f, 7, map); },
+                  nullptr /* Mullapudi2016 fails on select (empty error) */,
+                  [&] { return daa_hl_auto_select_u8_Adams2019(uc, b8, one, false, 5, 0.0f, 7, map); }}),
       "Mpixel/s", double(W) * H);
 
   Buffer<float, 2> ix(W, H), iy(W, H), it(W, H), rd(W, H), u(W, H), v(W, H), u2(W, H), v2(W, H);
@@ -145,9 +180,9 @@ int main(int argc, char** argv) {
   u.fill(0.0f);
   v.fill(0.0f);
   row("K4 jacobi, 8 fused sweeps",
-      {median_ms([&] { return daa_hl_hs_jacobi_f(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); }),
-       median_ms([&] { return daa_hl_auto_hs_jacobi_8_Mullapudi2016(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); }),
-       median_ms([&] { return daa_hl_auto_hs_jacobi_8_Adams2019(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); })},
+      medians_ms({[&] { return daa_hl_hs_jacobi_f(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
+                  [&] { return daa_hl_auto_hs_jacobi_8_Mullapudi2016(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
+                  [&] { return daa_hl_auto_hs_jacobi_8_Adams2019(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); }}),
       "Gpixel-it/s", 8.0 * W * H / 1e3);
 
   // K3: 20000 windows of 15 x 15, grid 15 x 15 (the defaults).
@@ -161,9 +196,9 @@ int main(int argc, char** argv) {
     for (int t = 0; t < span; ++t) tpl(t, k) = std::exp(-float((t - 2 * r) * (t - 2 * r)) / (2 * sig(k) * sig(k)));
   }
   Buffer<float, 2> out(24, n);
-  row("K3 fit, 20000 windows", {median_ms([&] { return daa_hl_fit_u8(uc, in8, pts, tpl, sig, r, out); }),
-                                median_ms([&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); }),
-                                -2.0 /* Adams2019 rejects fit: data-dependent (unbounded) window reads */},
+  row("K3 fit, 20000 windows", medians_ms({[&] { return daa_hl_fit_u8(uc, in8, pts, tpl, sig, r, out); },
+                                           [&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); },
+                                           nullptr /* Adams2019 rejects fit: data-dependent (unbounded) window reads */}),
       "M fits/s", double(n));
   }
   return 0;
