@@ -177,7 +177,7 @@ class HsIterate : public Generator<HsIterate> {
     // region grows by one pixel per stage towards the tile's halo) is computed into a
     // tile-sized scratch buffer that stays in L2, so a call reads the coefficients and u, v
     // from memory about once for `fused` sweeps. Tile 256 x 64 (512 x 64 and 512 x 32 were no
-    // faster, and their larger stage buffers page-fault more, see below).
+    // faster).
     // A stage's rows are whole vectors (TailStrategy::RoundUp): its region is rounded up at
     // the right end, so it computes up to 15 pixels more per row than the tile needs. The
     // default for these stages (ShiftInwards) moved the last vector of every row inwards, and
@@ -189,16 +189,33 @@ class HsIterate : public Generator<HsIterate> {
     // read clamped (see `coef`), and those extra values are never read back (the next stage
     // reads its input through the clamp). (GuardWithIf instead made code generation of the
     // 8-stage pipelines take > 10 min.)
+    // Stage buffers: each stage's storage is bounded to the largest region a stage can have
+    // (the tile plus one vector per stage in x, plus one row per stage each side in y: 368 x
+    // 78 floats for 7 stages, so it has a constant size) and allocated once per chunk of 16
+    // tiles (hoist_storage), the chunks in parallel. Allocated per tile, glibc handed the
+    // freed buffers back to the kernel whenever the free top of its heap passed the trim
+    // threshold (default 128 KiB; whether it does depends on the process's earlier
+    // allocations), and every tile page-faulted ~1.3 MB again: 58 k faults and 200-300 ms of
+    // system time per 16 MP call. (A frame of fewer than 17 tiles runs on one thread.)
     // Measured (bench/halide_autoschedule and a per-variant harness, 2-core Xeon shared, 16 MP,
-    // 8 fused jacobi sweeps; bench/results/2026-12-13-xeon-2core-halide-schedules/): CPU time
-    // per call 232 ms vs 405 with ShiftInwards (glibc trimming off, load 6). Before: 165-184 ms
-    // = 0.73-0.82 Gpixel-it/s at load 1.6.
-    const int tw = 256, th = 64;
+    // 8 fused jacobi sweeps; bench/results/2026-12-13-xeon-2core-halide-schedules/): RoundUp
+    // 97-131 ms = 1.0-1.4 Gpixel-it/s at load 0.7-1.9 (ShiftInwards 165-184 ms at load 1.6);
+    // CPU time per call 232 ms vs 405 with ShiftInwards (glibc trimming off, load 6); with
+    // trimming on, per-chunk storage 141-183 ms vs 293-355 per tile (load 1.4-1.6), level
+    // with it when trimming is off.
+    const int tw = 256, th = 64, ns = int(stages.size());
+    Var chunk{"chunk"}, ti{"ti"};
     flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
         .fuse(xo, yo, tile)
-        .parallel(tile)
+        .split(tile, chunk, ti, 16, TailStrategy::GuardWithIf)
+        .parallel(chunk)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
-    for (Func& g : stages) g.compute_at(flow, tile).vectorize(x, vec, TailStrategy::RoundUp);
+    for (Func& g : stages)
+        g.compute_at(flow, ti)
+            .vectorize(x, vec, TailStrategy::RoundUp)
+            .bound_storage(x, tw + vec * ns)
+            .bound_storage(y, th + 2 * ns)
+            .hoist_storage(flow, chunk);
   }
 
  private:
