@@ -128,18 +128,14 @@ class Backend {
   /// K1: bright/dark have in's type and size.
   virtual void morph(const Buffer& in, Buffer& bright, Buffer& dark, const MorphParams& p) = 0;
   /// K2: SPEC order, at most max_count. mask is u8 of R's size or null.
-  virtual std::vector<RawCandidate> select(const Buffer& response, const Buffer* mask,
-                                           const SelectArgs& args) = 0;
+  virtual std::vector<RawCandidate> select(const Buffer& response, const Buffer* mask, const SelectArgs& args) = 0;
   /// K3 plan: backends may upload the templates here; the default keeps them on the host.
-  virtual std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const FitTemplates> t) {
-    return t;
-  }
+  virtual std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const FitTemplates> t) { return t; }
   /// K3: one fit per point, points inside the frame.
-  virtual std::vector<Fit> fit(const Buffer& frame, std::span<const Point> at,
-                               const FitTemplates& templates, const void* plan) = 0;
+  virtual std::vector<Fit> fit(const Buffer& frame, std::span<const Point> at, const FitTemplates& templates,
+                               const void* plan) = 0;
   /// K4: u, v (f32) hold the initial flow on entry and the result on return.
-  virtual void horn_schunck(const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v,
-                            const FlowArgs& args) = 0;
+  virtual void horn_schunck(const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v, const FlowArgs& args) = 0;
 
   /// A pipeline for `config`; the default composes the kernels above.
   virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);

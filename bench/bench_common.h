@@ -8,8 +8,8 @@
 namespace daa::bench {
 
 /// A record with the measurement's identity filled in.
-inline Record make_record(const std::string& kernel, const std::string& backend, const FrameSize& size,
-                          PixelType type, const json& params) {
+inline Record make_record(const std::string& kernel, const std::string& backend, const FrameSize& size, PixelType type,
+                          const json& params) {
   Record r;
   r.kernel = kernel;
   r.backend = backend;

@@ -65,9 +65,12 @@ double fI(const HostImage& im, int x, int y) {
   x = std::clamp(x, 0, im.width() - 1);
   y = std::clamp(y, 0, im.height() - 1);
   switch (im.type()) {
-    case PixelType::u8: return im.at<std::uint8_t>(x, y) / 255.0;
-    case PixelType::u16: return im.at<std::uint16_t>(x, y) / 65535.0;
-    case PixelType::f32: return im.at<float>(x, y);
+    case PixelType::u8:
+      return im.at<std::uint8_t>(x, y) / 255.0;
+    case PixelType::u16:
+      return im.at<std::uint16_t>(x, y) / 65535.0;
+    case PixelType::f32:
+      return im.at<float>(x, y);
   }
   return 0;
 }
@@ -88,8 +91,8 @@ json errors_json(const std::vector<Truth>& truth, const std::vector<Estimate>& e
     const Stats s = stats_of(std::move(v));
     return json{{"median", s.median}, {"p90", s.p90}, {"max", s.max}};
   };
-  return {{"fits", est.size()},          {"sigma_x_abs_px", q(esx)}, {"sigma_y_abs_px", q(esy)},
-          {"b_abs", q(eb)},              {"s_rel", q(es)}};
+  return {
+      {"fits", est.size()}, {"sigma_x_abs_px", q(esx)}, {"sigma_y_abs_px", q(esy)}, {"b_abs", q(eb)}, {"s_rel", q(es)}};
 }
 
 // The model of SPEC K3 around the window's centre (u0, v0): G = b + s exp(..) / (2 pi sx sy).
@@ -168,8 +171,12 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
   for (int refine : {0, 10}) {
     FitParams fp = base;
     fp.refine = refine;
-    const json params{{"r", fp.r},           {"sigma_min", fp.sigma_min}, {"sigma_step", fp.sigma_step},
-                      {"sigma_count", fp.sigma_count}, {"refine", fp.refine}, {"windows", planted.at.size()}};
+    const json params{{"r", fp.r},
+                      {"sigma_min", fp.sigma_min},
+                      {"sigma_step", fp.sigma_step},
+                      {"sigma_count", fp.sigma_count},
+                      {"refine", fp.refine},
+                      {"windows", planted.at.size()}};
     for (const auto& name : ordered_backends(ctxs)) {
       auto& oc = ctxs.at(name);
       Record r = make_record("fit", name, size, type, params);
@@ -210,7 +217,8 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
   }
 
   if (wants_peer(opt, "eigen")) {
-    const json params{{"r", base.r}, {"model", "SPEC K3 G(x,y; sx, sy, b, s)"},
+    const json params{{"r", base.r},
+                      {"model", "SPEC K3 G(x,y; sx, sy, b, s)"},
                       {"solver", "Eigen::LevenbergMarquardt, analytic Jacobian, default tolerances"},
                       {"start", "sigma = grid middle, b = window mean, s from the peak"},
                       {"windows", planted.at.size()}};
@@ -222,7 +230,9 @@ void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSi
     r.floor_bytes = nfits * window_bytes;
     r.device = {{"name", "Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
                              "." + std::to_string(EIGEN_MINOR_VERSION) + " LM, single thread"},
-                {"vendor", "Eigen"}, {"driver", ""}, {"type", "cpu"}};
+                {"vendor", "Eigen"},
+                {"driver", ""},
+                {"type", "cpu"}};
     const std::string what = "fit peer eigen-lm " + std::string(to_string(type)) + " " + size.label;
     measure_peer(run, r, what, [&](Record& r) {
       MemoryProbe probe(nullptr);

@@ -27,9 +27,15 @@ std::vector<float> to_f(const HostImage& im) {
     for (int x = 0; x < im.width(); ++x) {
       const std::size_t i = std::size_t(y) * im.width() + x;
       switch (im.type()) {
-        case PixelType::u8: f[i] = static_cast<float>(im.at<std::uint8_t>(x, y) / scale); break;
-        case PixelType::u16: f[i] = static_cast<float>(im.at<std::uint16_t>(x, y) / scale); break;
-        case PixelType::f32: f[i] = im.at<float>(x, y); break;
+        case PixelType::u8:
+          f[i] = static_cast<float>(im.at<std::uint8_t>(x, y) / scale);
+          break;
+        case PixelType::u16:
+          f[i] = static_cast<float>(im.at<std::uint16_t>(x, y) / scale);
+          break;
+        case PixelType::f32:
+          f[i] = im.at<float>(x, y);
+          break;
       }
     }
   return f;
@@ -104,8 +110,8 @@ json flow_diff(const std::vector<float>& au, const std::vector<float>& av, const
 }
 
 void write_npy(const std::string& path, const std::vector<float>& f, int W, int H) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(H) + ", " +
-                       std::to_string(W) + "), }";
+  std::string header =
+      "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(H) + ", " + std::to_string(W) + "), }";
   while ((10 + header.size() + 1) % 64) header += ' ';
   header += '\n';
   std::ofstream out(path, std::ios::binary);
@@ -201,8 +207,9 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
       }
     }
     if (jacobi_key.empty()) {  // no jacobi measured: compare the peers with the first variant
-      Record probe_rec = make_record("flow", "", size, type, json{{"alpha", base.alpha}, {"iterations", iters},
-                                                                  {"variant", to_string(opt.variants.front())}});
+      Record probe_rec =
+          make_record("flow", "", size, type,
+                      json{{"alpha", base.alpha}, {"iterations", iters}, {"variant", to_string(opt.variants.front())}});
       jacobi_key = compare_key(probe_rec);
     }
 
@@ -214,8 +221,10 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
       r.work = px * iters / 1e6;
       r.work_unit = "Mpixel-iteration";
       r.floor_bytes = px * (2.0 * double(pixel_size(type)) + 28.0 * iters);
-      r.device = {{"name", "single-threaded C++ Jacobi loop, precomputed derivatives"}, {"vendor", ""},
-                  {"driver", ""}, {"type", "cpu"}};
+      r.device = {{"name", "single-threaded C++ Jacobi loop, precomputed derivatives"},
+                  {"vendor", ""},
+                  {"driver", ""},
+                  {"type", "cpu"}};
       const std::string what =
           "flow peer plain-loop N=" + std::to_string(iters) + " " + to_string(type) + " " + size.label;
       measure_peer(run, r, what, [&](Record& r) {
@@ -272,20 +281,25 @@ void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameS
         r.device = {{"name", "pyoptflow " + info.value("pyoptflow", std::string()) + " (numpy " +
                                  info.value("numpy", std::string()) + ", scipy " + info.value("scipy", std::string()) +
                                  ", python " + info.value("python", std::string()) + ")"},
-                    {"vendor", "pip"}, {"driver", info.value("dtype", std::string())}, {"type", "cpu"}};
+                    {"vendor", "pip"},
+                    {"driver", info.value("dtype", std::string())},
+                    {"type", "cpu"}};
         r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
-        r.memory = json{{"host_harness_bytes", px * 4 * 4}, {"rss_before_bytes", nullptr}, {"rss_after_bytes", nullptr},
-                        {"hwm_bytes", nullptr}, {"device_before_bytes", nullptr}, {"device_current_bytes", nullptr},
-                        {"device_peak_bytes", nullptr}, {"note", "the subprocess's own memory is not counted"}};
+        r.memory = json{{"host_harness_bytes", px * 4 * 4}, {"rss_before_bytes", nullptr},
+                        {"rss_after_bytes", nullptr},       {"hwm_bytes", nullptr},
+                        {"device_before_bytes", nullptr},   {"device_current_bytes", nullptr},
+                        {"device_peak_bytes", nullptr},     {"note", "the subprocess's own memory is not counted"}};
         if (!ref_u.empty()) {
-          const auto pu = read_npy(dir + "/u.npy", std::size_t(W) * H), pv = read_npy(dir + "/v.npy", std::size_t(W) * H);
+          const auto pu = read_npy(dir + "/u.npy", std::size_t(W) * H),
+                     pv = read_npy(dir + "/v.npy", std::size_t(W) * H);
           // Jacobi spreads a border's influence one pixel per iteration: compare beyond it.
           const int margin = iters + 2;
           r.accuracy = {{"vs_reference_jacobi_aligned", flow_diff(ref_u, ref_v, pu, pv, W, H, margin, 0)},
                         {"vs_reference_jacobi_shifted_1px", flow_diff(ref_u, ref_v, pu, pv, W, H, margin, 1)},
-                        {"note", "pyoptflow's derivative stencils are SPEC's, negated and centred one pixel "
-                                 "up-left (scipy convolve2d 'same' with a 2x2 kernel), with zero padding; "
-                                 "'shifted_1px' compares its (x+1, y+1) with our (x, y)"}};
+                        {"note",
+                         "pyoptflow's derivative stencils are SPEC's, negated and centred one pixel "
+                         "up-left (scipy convolve2d 'same' with a 2x2 kernel), with zero padding; "
+                         "'shifted_1px' compares its (x+1, y+1) with our (x, y)"}};
         }
         run.add(r);
       } catch (const std::exception& e) {

@@ -14,9 +14,12 @@ namespace {
 
 int cv_type(PixelType t) {
   switch (t) {
-    case PixelType::u8: return CV_8U;
-    case PixelType::u16: return CV_16U;
-    case PixelType::f32: return CV_32F;
+    case PixelType::u8:
+      return CV_8U;
+    case PixelType::u16:
+      return CV_16U;
+    case PixelType::f32:
+      return CV_32F;
   }
   return CV_8U;
 }
@@ -122,9 +125,12 @@ void choose_opencv_ocl_device() {
 
 void plain_tophat(const HostImage& in, HostImage& b, HostImage& d, int w) {
   switch (in.type()) {
-    case PixelType::u8: return plain_morph<std::uint8_t>(in, b, d, w);
-    case PixelType::u16: return plain_morph<std::uint16_t>(in, b, d, w);
-    case PixelType::f32: return plain_morph<float>(in, b, d, w);
+    case PixelType::u8:
+      return plain_morph<std::uint8_t>(in, b, d, w);
+    case PixelType::u16:
+      return plain_morph<std::uint16_t>(in, b, d, w);
+    case PixelType::f32:
+      return plain_morph<float>(in, b, d, w);
   }
 }
 
@@ -188,7 +194,9 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
     r.work_unit = "Mpixel";
     r.floor_bytes = floor;
     r.device = {{"name", "OpenCV " CV_VERSION " CPU (" + std::to_string(cv::getNumThreads()) + " threads)"},
-                {"vendor", "OpenCV"}, {"driver", CV_VERSION}, {"type", "cpu"}};
+                {"vendor", "OpenCV"},
+                {"driver", CV_VERSION},
+                {"type", "cpu"}};
     const std::string what = "morph peer opencv-cpu " + std::string(to_string(type)) + " " + size.label;
     measure_peer(run, r, what, [&](Record& r) {
       MemoryProbe probe(nullptr);
@@ -204,7 +212,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
       r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
       r.memory = probe.finish(b.total() * b.elemSize() * 2);
       bool same = have_truth;
-      if (have_truth) same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
+      if (have_truth)
+        same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
       r.accuracy = match_json(have_truth, same);
     });
   }
@@ -227,7 +236,9 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
         r.error = "OpenCV made no OpenCL context (OPENCV_OPENCL_DEVICE='" + std::string(env ? env : "") + "')";
       } else {
         const cv::ocl::Device& dev = cv::ocl::Device::getDefault();
-        r.device = {{"name", dev.name()}, {"vendor", dev.vendorName()}, {"driver", dev.driverVersion()},
+        r.device = {{"name", dev.name()},
+                    {"vendor", dev.vendorName()},
+                    {"driver", dev.driverVersion()},
                     {"type", dev.isNVidia() || dev.type() == cv::ocl::Device::TYPE_GPU ? "gpu" : "cpu"}};
         MemoryProbe probe(nullptr);
         const cv::Mat src = as_mat(frames.frame);
@@ -249,7 +260,8 @@ void bench_morph(Run& run, std::map<std::string, OpenContext>& ctxs, const Frame
         r.first_run = {{"context_open_ms", nullptr}, {"plan_ms", nullptr}, {"first_call_ms", t.first_call_ms}};
         r.memory = probe.finish(b.total() * b.elemSize() * 2);
         bool same = have_truth;
-        if (have_truth) same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
+        if (have_truth)
+          same = cv::norm(b, as_mat(ref_b), cv::NORM_INF) == 0 && cv::norm(d, as_mat(ref_d), cv::NORM_INF) == 0;
         r.accuracy = match_json(have_truth, same);
       }
     });

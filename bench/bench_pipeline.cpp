@@ -15,9 +15,14 @@ PipelineConfig config_for(const FrameSize& size, PixelType type) {
 }
 
 json pipeline_params(const PipelineConfig& c) {
-  return {{"w", c.morph.w},          {"threshold", c.select.threshold}, {"radius", c.select.radius},
-          {"max_count", c.select.max_count}, {"r", c.fit.r},  {"refine", c.fit.refine},
-          {"bright", c.bright},      {"dark", c.dark}};
+  return {{"w", c.morph.w},
+          {"threshold", c.select.threshold},
+          {"radius", c.select.radius},
+          {"max_count", c.select.max_count},
+          {"r", c.fit.r},
+          {"refine", c.fit.refine},
+          {"bright", c.bright},
+          {"dark", c.dark}};
 }
 }  // namespace
 
@@ -61,8 +66,10 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
       r.extra = {{"candidates", last.candidates.size()},
                  {"frames_per_s", t.round_trip.median > 0 ? 1000.0 / t.round_trip.median : 0.0},
                  {"stage_median_ms",
-                  {{"upload", stats_of(upload).median}, {"morph", stats_of(morph).median},
-                   {"select", stats_of(select).median}, {"fit", stats_of(fit).median}}},
+                  {{"upload", stats_of(upload).median},
+                   {"morph", stats_of(morph).median},
+                   {"select", stats_of(select).median},
+                   {"fit", stats_of(fit).median}}},
                  {"frame_source", frames.source}};
       if (!ref_count)
         ref_count = last.candidates.size();

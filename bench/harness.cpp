@@ -52,8 +52,7 @@ FrameSize parse_size(const std::string& text) {
                 "--sizes entry '" + text + "' is not a size (allowed: megapixels in (0, 1000], 'aircraft', or WxH)");
   }
   if (s.width < 1 || s.height < 1 || s.width > 65536 || s.height > 65536)
-    throw Error(ErrorCategory::invalid_argument,
-                "--sizes entry '" + text + "' has width or height outside [1, 65536]");
+    throw Error(ErrorCategory::invalid_argument, "--sizes entry '" + text + "' has width or height outside [1, 65536]");
   return s;
 }
 
@@ -84,8 +83,8 @@ Stats stats_of(std::vector<double> v) {
 }
 
 json to_json(const Stats& s) {
-  return {{"n", s.n},       {"median", s.median}, {"min", s.min}, {"max", s.max},
-          {"p10", s.p10},   {"p90", s.p90},       {"mad", s.mad}, {"mean", s.mean}};
+  return {{"n", s.n},     {"median", s.median}, {"min", s.min}, {"max", s.max},
+          {"p10", s.p10}, {"p90", s.p90},       {"mad", s.mad}, {"mean", s.mean}};
 }
 
 Timing measure(const Options& opt, const std::function<Sample()>& once) {
@@ -174,13 +173,36 @@ json device_json(const DeviceInfo& d) {
 }
 
 const std::vector<std::string>& record_fields() {
-  static const std::vector<std::string> f{
-      "kernel",      "backend",       "peer",         "device",        "type",          "size",
-      "width",       "height",        "megapixels",   "params",        "status",        "error",
-      "repetitions", "warmup",        "device_ms",    "round_trip_ms", "first_run",     "work",
-      "work_unit",   "throughput",    "throughput_unit", "round_trip_throughput", "floor_bytes",
-      "floor_gbps",  "floor_fraction", "ratio_to_best", "memory",       "accuracy",      "machine",
-      "compare_key"};
+  static const std::vector<std::string> f{"kernel",
+                                          "backend",
+                                          "peer",
+                                          "device",
+                                          "type",
+                                          "size",
+                                          "width",
+                                          "height",
+                                          "megapixels",
+                                          "params",
+                                          "status",
+                                          "error",
+                                          "repetitions",
+                                          "warmup",
+                                          "device_ms",
+                                          "round_trip_ms",
+                                          "first_run",
+                                          "work",
+                                          "work_unit",
+                                          "throughput",
+                                          "throughput_unit",
+                                          "round_trip_throughput",
+                                          "floor_bytes",
+                                          "floor_gbps",
+                                          "floor_fraction",
+                                          "ratio_to_best",
+                                          "memory",
+                                          "accuracy",
+                                          "machine",
+                                          "compare_key"};
   return f;
 }
 
@@ -208,9 +230,8 @@ json to_json(const Record& r, double bandwidth_gbps, const json& machine) {
   const bool timed = r.timing && r.timing->device.median > 0;
   j["throughput"] = timed ? json(r.work / (r.timing->device.median / 1000.0)) : json(nullptr);
   j["throughput_unit"] = r.work_unit + "/s";
-  j["round_trip_throughput"] = timed && r.timing->round_trip.median > 0
-                                   ? json(r.work / (r.timing->round_trip.median / 1000.0))
-                                   : json(nullptr);
+  j["round_trip_throughput"] =
+      timed && r.timing->round_trip.median > 0 ? json(r.work / (r.timing->round_trip.median / 1000.0)) : json(nullptr);
   j["floor_bytes"] = r.floor_bytes;
   // The floor: moving floor_bytes at the measured bandwidth. floor_gbps is what the kernel
   // achieved counted in floor bytes; floor_fraction = that / the machine's bandwidth.
@@ -264,9 +285,12 @@ void fallback_sky(std::vector<float>& a, std::vector<float>& b, int w, int h, st
   std::mt19937_64 rng(seed);
   std::normal_distribution<float> noise(0.0f, 0.004f);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  struct Blob { double x, y, s, amp; };
+  struct Blob {
+    double x, y, s, amp;
+  };
   std::vector<Blob> blobs;
-  for (int i = 0; i < 40; ++i) blobs.push_back({U(rng) * w, U(rng) * h, 0.8 + 2.5 * U(rng), (U(rng) < 0.5 ? -1 : 1) * (0.05 + 0.2 * U(rng))});
+  for (int i = 0; i < 40; ++i)
+    blobs.push_back({U(rng) * w, U(rng) * h, 0.8 + 2.5 * U(rng), (U(rng) < 0.5 ? -1 : 1) * (0.05 + 0.2 * U(rng))});
   const double dx = 0.6, dy = 0.3;  // camera motion between the two frames, px
   a.resize(std::size_t(w) * h);
   b.resize(a.size());
@@ -284,7 +308,8 @@ void fallback_sky(std::vector<float>& a, std::vector<float>& b, int w, int h, st
       for (int y = std::max(0, int(bl.y + oy) - r); y <= std::min(h - 1, int(bl.y + oy) + r); ++y)
         for (int x = std::max(0, int(bl.x + ox) - r); x <= std::min(w - 1, int(bl.x + ox) + r); ++x) {
           const double ex = x - bl.x - ox, ey = y - bl.y - oy;
-          out[std::size_t(y) * w + x] += static_cast<float>(bl.amp * std::exp(-(ex * ex + ey * ey) / (2 * bl.s * bl.s)));
+          out[std::size_t(y) * w + x] +=
+              static_cast<float>(bl.amp * std::exp(-(ex * ex + ey * ey) / (2 * bl.s * bl.s)));
         }
     }
   }
@@ -297,9 +322,15 @@ HostImage quantise(const std::vector<float>& f, PixelType type, int w, int h) {
     for (int x = 0; x < w; ++x) {
       const double v = std::clamp(double(f[std::size_t(y) * w + x]), 0.0, 1.0);
       switch (type) {
-        case PixelType::u8: im.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * scale)); break;
-        case PixelType::u16: im.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * scale)); break;
-        case PixelType::f32: im.at<float>(x, y) = static_cast<float>(v); break;
+        case PixelType::u8:
+          im.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * scale));
+          break;
+        case PixelType::u16:
+          im.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * scale));
+          break;
+        case PixelType::f32:
+          im.at<float>(x, y) = static_cast<float>(v);
+          break;
       }
     }
   return im;

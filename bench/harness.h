@@ -34,18 +34,18 @@ struct Options {
   std::vector<std::string> backends;  ///< empty: every available backend
   std::vector<FrameSize> sizes;       ///< default 4, 8, 12, 16 MP and aircraft
   std::vector<PixelType> types{PixelType::u8, PixelType::u16, PixelType::f32};
-  std::vector<int> iterations{10, 50, 200};  ///< K4
+  std::vector<int> iterations{10, 50, 200};                                           ///< K4
   std::vector<FlowVariant> variants{FlowVariant::jacobi, FlowVariant::gauss_seidel};  ///< K4
   std::vector<std::string> peers{"opencv", "opencv-ocl", "loop", "eigen", "pyoptflow"};
-  int repetitions = 0;     ///< > 0: exactly this many timed runs; 0: until the budget
-  double budget_s = 1.0;   ///< time budget per measurement (repetitions == 0)
-  int min_repetitions = 3; ///< with a budget: at least this many
-  int warmup = 1;          ///< untimed runs after the first (timed apart) call
-  int fits = 1000;         ///< K3 windows per frame
-  int stream_frames = 50;  ///< pipeline frames of the memory-growth check (0: skip)
-  std::string out_dir;     ///< results.json, summary.md, throughput.png
-  std::string python;      ///< interpreter for the pyoptflow peer
-  bool append = false;     ///< merge into an existing results.json in out_dir
+  int repetitions = 0;      ///< > 0: exactly this many timed runs; 0: until the budget
+  double budget_s = 1.0;    ///< time budget per measurement (repetitions == 0)
+  int min_repetitions = 3;  ///< with a budget: at least this many
+  int warmup = 1;           ///< untimed runs after the first (timed apart) call
+  int fits = 1000;          ///< K3 windows per frame
+  int stream_frames = 50;   ///< pipeline frames of the memory-growth check (0: skip)
+  std::string out_dir;      ///< results.json, summary.md, throughput.png
+  std::string python;       ///< interpreter for the pyoptflow peer
+  bool append = false;      ///< merge into an existing results.json in out_dir
 };
 
 /// Median and spread of a set of times (milliseconds).
@@ -91,21 +91,21 @@ json device_json(const DeviceInfo& d);
 /// One record: every record has every field (null where it does not apply), so consumers
 /// and the CI smoke test can rely on the shape. See bench/README.md for the meaning.
 struct Record {
-  std::string kernel;         ///< morph, select, fit, flow, pipeline, stream, backend
-  std::string backend;        ///< a registry name, or the peer's name ("opencv-cpu", ...)
+  std::string kernel;   ///< morph, select, fit, flow, pipeline, stream, backend
+  std::string backend;  ///< a registry name, or the peer's name ("opencv-cpu", ...)
   bool peer = false;
-  json device = nullptr;      ///< the backend's device; a peer's own description
-  std::string type;           ///< u8/u16/f32, "" where none
+  json device = nullptr;  ///< the backend's device; a peer's own description
+  std::string type;       ///< u8/u16/f32, "" where none
   std::string size_label;
   int width = 0, height = 0;
   json params = json::object();
   std::string status = "ok";  ///< ok, error, unavailable
   std::string error;
   std::optional<Timing> timing;
-  json first_run = nullptr;   ///< {context_open_ms, plan_ms, first_call_ms}
-  double work = 0;            ///< units of work per call (Mpixel, Mpixel-iterations, fits)
-  std::string work_unit;      ///< "Mpixel", "Mpixel-iteration", "fit", "frame"
-  double floor_bytes = 0;     ///< bytes the kernel must move at the least (SPEC)
+  json first_run = nullptr;  ///< {context_open_ms, plan_ms, first_call_ms}
+  double work = 0;           ///< units of work per call (Mpixel, Mpixel-iterations, fits)
+  std::string work_unit;     ///< "Mpixel", "Mpixel-iteration", "fit", "frame"
+  double floor_bytes = 0;    ///< bytes the kernel must move at the least (SPEC)
   json memory = json::object();
   json accuracy = nullptr;
   json extra = nullptr;
@@ -166,9 +166,9 @@ json first_run_json(OpenContext& oc, std::optional<double> plan_ms, double first
 /// Synthetic frames, made once per size and type. Use daa::synthesize when the library has
 /// it; otherwise a quick random sky (smooth gradient, clouds, noise, planted blobs).
 struct Frames {
-  HostImage frame;       ///< a sky with candidates (K1, K2, pipeline)
-  HostImage next;        ///< the next frame, the camera moved (K4)
-  std::string source;    ///< "synthesize" or "fallback: <why>"
+  HostImage frame;     ///< a sky with candidates (K1, K2, pipeline)
+  HostImage next;      ///< the next frame, the camera moved (K4)
+  std::string source;  ///< "synthesize" or "fallback: <why>"
 };
 Frames make_frames(PixelType type, int width, int height, std::uint64_t seed);
 

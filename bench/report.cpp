@@ -99,7 +99,8 @@ std::string summary_md(const json& doc) {
     md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : rows) {
       std::string notes;
-      if (r["status"] != "ok") notes = r["status"].get<std::string>() + ": " + r["error"].get<std::string>().substr(0, 80);
+      if (r["status"] != "ok")
+        notes = r["status"].get<std::string>() + ": " + r["error"].get<std::string>().substr(0, 80);
       if (r["accuracy"].is_object()) {
         const auto& a = r["accuracy"];
         if (a.contains("matches_reference")) notes += a["matches_reference"].get<bool>() ? "bit-exact" : "DIFFERS";
@@ -121,12 +122,16 @@ std::string summary_md(const json& doc) {
         dev = fmt(dm["median"].get<double>()) + " [" + fmt(dm["p10"].get<double>()) + ", " +
               fmt(dm["p90"].get<double>()) + "]";
       md << "| " << (r["type"].is_string() ? r["type"].get<std::string>() : "") << " | " << r["size"].get<std::string>()
-         << " | " << short_params(r) << " | " << r["backend"].get<std::string>() << (r["peer"].get<bool>() ? " (peer)" : "")
-         << " | " << dev << " | " << (r["round_trip_ms"].is_object() ? num_or_dash(r["round_trip_ms"]["median"]) : "-")
-         << " | " << (r["throughput"].is_number() ? num_or_dash(r["throughput"]) + " " + r["throughput_unit"].get<std::string>() : "-")
-         << " | " << num_or_dash(r["floor_fraction"], 3, 100.0) << " | " << num_or_dash(r["ratio_to_best"])
-         << " | " << (r["first_run"].is_object() ? num_or_dash(r["first_run"]["first_call_ms"]) : "-") << " | "
-         << (r["memory"].is_object() && r["memory"].contains("device_peak_bytes") ? num_or_dash(r["memory"]["device_peak_bytes"], 4, 1e-6) : "-")
+         << " | " << short_params(r) << " | " << r["backend"].get<std::string>()
+         << (r["peer"].get<bool>() ? " (peer)" : "") << " | " << dev << " | "
+         << (r["round_trip_ms"].is_object() ? num_or_dash(r["round_trip_ms"]["median"]) : "-") << " | "
+         << (r["throughput"].is_number() ? num_or_dash(r["throughput"]) + " " + r["throughput_unit"].get<std::string>()
+                                         : "-")
+         << " | " << num_or_dash(r["floor_fraction"], 3, 100.0) << " | " << num_or_dash(r["ratio_to_best"]) << " | "
+         << (r["first_run"].is_object() ? num_or_dash(r["first_run"]["first_call_ms"]) : "-") << " | "
+         << (r["memory"].is_object() && r["memory"].contains("device_peak_bytes")
+                 ? num_or_dash(r["memory"]["device_peak_bytes"], 4, 1e-6)
+                 : "-")
          << " | " << notes << " |\n";
     }
     md << "\n";
@@ -136,10 +141,10 @@ std::string summary_md(const json& doc) {
 
 // ---- the plot
 const cv::Scalar kPalette[] = {{200, 60, 30}, {40, 140, 40}, {30, 30, 200}, {160, 40, 160},
-                               {0, 140, 200}, {120, 120, 0}, {90, 90, 90}, {200, 0, 100}};
+                               {0, 140, 200}, {120, 120, 0}, {90, 90, 90},  {200, 0, 100}};
 
-void draw_panel(cv::Mat& img, cv::Rect area, const std::string& title, const std::vector<json>& recs,
-                double bw_gbps, const std::map<std::string, int>& colour) {
+void draw_panel(cv::Mat& img, cv::Rect area, const std::string& title, const std::vector<json>& recs, double bw_gbps,
+                const std::map<std::string, int>& colour) {
   cv::rectangle(img, area, {0, 0, 0}, 1);
   cv::putText(img, title, {area.x + 8, area.y + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
   std::map<std::string, std::vector<std::pair<double, double>>> series;
@@ -159,7 +164,8 @@ void draw_panel(cv::Mat& img, cv::Rect area, const std::string& title, const std
     return;
   }
   std::sort(floor.begin(), floor.end());
-  floor.erase(std::unique(floor.begin(), floor.end(), [](auto& a, auto& b) { return a.first == b.first; }), floor.end());
+  floor.erase(std::unique(floor.begin(), floor.end(), [](auto& a, auto& b) { return a.first == b.first; }),
+              floor.end());
   double xmax = 0, ymin = 1e300, ymax = 0;
   for (auto& [n, pts] : series) {
     std::sort(pts.begin(), pts.end());
@@ -233,14 +239,20 @@ void write_plot(const json& doc, const std::string& path) {
   }
   cv::Mat img(980, 1500, CV_8UC3, cv::Scalar(255, 255, 255));
   const std::vector<std::pair<std::string, std::string>> panels{
-      {"morph", "K1 morph " + type}, {"select", "K2 select " + type}, {"fit", "K3 fit " + type + " (refine 0; Eigen vs refine 10)"},
-      {"flow", "K4 flow " + type + " jacobi N=" + (min_iters == (1 << 30) ? std::string("-") : std::to_string(min_iters))}, {"pipeline", "pipeline K1->K2->K3 " + type}};
+      {"morph", "K1 morph " + type},
+      {"select", "K2 select " + type},
+      {"fit", "K3 fit " + type + " (refine 0; Eigen vs refine 10)"},
+      {"flow",
+       "K4 flow " + type + " jacobi N=" + (min_iters == (1 << 30) ? std::string("-") : std::to_string(min_iters))},
+      {"pipeline", "pipeline K1->K2->K3 " + type}};
   const double bw = doc["bandwidth"].is_object() ? doc["bandwidth"].value("floor_gbps", 0.0) : 0.0;
   for (std::size_t i = 0; i < panels.size(); ++i) {
     std::vector<json> sel;
     for (const auto& r : recs) {
       if (r["kernel"] != panels[i].first || r["type"] != type) continue;
-      if (panels[i].first == "flow" && (r["params"].value("iterations", 0) != min_iters || r["params"].value("variant", "") != "jacobi")) continue;
+      if (panels[i].first == "flow" &&
+          (r["params"].value("iterations", 0) != min_iters || r["params"].value("variant", "") != "jacobi"))
+        continue;
       if (panels[i].first == "fit" && !r["peer"].get<bool>() && r["params"].value("refine", 0) != 0) continue;
       sel.push_back(r);
     }
@@ -303,7 +315,8 @@ void write_outputs(Run& run) {
     const json old = json::parse(in);
     json merged = json::array();
     for (const auto& r : old.at("records"))
-      if (!fresh.count(r["compare_key"].get<std::string>() + "#" + r["backend"].get<std::string>())) merged.push_back(r);
+      if (!fresh.count(r["compare_key"].get<std::string>() + "#" + r["backend"].get<std::string>()))
+        merged.push_back(r);
     for (auto& r : records) merged.push_back(r);
     records = std::move(merged);
     if (doc["bandwidth"].is_null()) doc["bandwidth"] = old["bandwidth"];

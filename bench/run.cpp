@@ -19,8 +19,8 @@ std::vector<std::string> backends_to_run(const Options& opt, Run& run) {
   }
   // Backends the build knows but this machine cannot run are reported, not silently dropped.
   for (const auto& b : all) {
-    const bool asked = opt.backends.empty() ||
-                       std::find(opt.backends.begin(), opt.backends.end(), b.name) != opt.backends.end();
+    const bool asked =
+        opt.backends.empty() || std::find(opt.backends.begin(), opt.backends.end(), b.name) != opt.backends.end();
     if (!b.available && asked) {
       Record r;
       r.kernel = "backend";
@@ -60,7 +60,9 @@ int run_all(const Options& options) {
   const Options& opt = run.options();
   bench_bandwidth(run);
   const auto names = backends_to_run(opt, run);
-  auto wants = [&](const std::string& k) { return std::find(opt.kernels.begin(), opt.kernels.end(), k) != opt.kernels.end(); };
+  auto wants = [&](const std::string& k) {
+    return std::find(opt.kernels.begin(), opt.kernels.end(), k) != opt.kernels.end();
+  };
   // A fresh context per kernel and backend: its open and its first call are first-run costs.
   std::map<std::string, std::map<std::string, OpenContext>> ctxs;
   for (const std::string k : {"morph", "select", "fit", "flow", "pipeline"})

@@ -67,9 +67,15 @@ HostImage random_image(PixelType type, int width, int height, std::mt19937_64& r
       if (levels > 0) v = std::floor(v * levels) / std::max(1, levels - 1);
       v = std::min(v, 1.0);
       switch (type) {
-        case PixelType::u8: img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * 255)); break;
-        case PixelType::u16: img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535)); break;
-        case PixelType::f32: img.at<float>(x, y) = static_cast<float>(levels > 0 ? v : v * 2.0 - 0.5); break;
+        case PixelType::u8:
+          img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * 255));
+          break;
+        case PixelType::u16:
+          img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535));
+          break;
+        case PixelType::f32:
+          img.at<float>(x, y) = static_cast<float>(levels > 0 ? v : v * 2.0 - 0.5);
+          break;
       }
     }
   return img;
@@ -85,16 +91,23 @@ HostImage spotty_image(PixelType type, int width, int height, std::mt19937_64& r
     const double cx = ux(rng), cy = uy(rng), s = us(rng), a = (k % 2 ? -1 : 1) * ua(rng);
     for (int y = std::max(0, int(cy - 4 * s)); y < std::min(height, int(cy + 4 * s) + 1); ++y)
       for (int x = std::max(0, int(cx - 4 * s)); x < std::min(width, int(cx + 4 * s) + 1); ++x)
-        f[static_cast<std::size_t>(y) * width + x] += a * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * s * s));
+        f[static_cast<std::size_t>(y) * width + x] +=
+            a * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * s * s));
   }
   HostImage img(type, width, height);
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       const double v = std::clamp(f[static_cast<std::size_t>(y) * width + x], 0.0, 1.0);
       switch (type) {
-        case PixelType::u8: img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * 255)); break;
-        case PixelType::u16: img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535)); break;
-        case PixelType::f32: img.at<float>(x, y) = static_cast<float>(v); break;
+        case PixelType::u8:
+          img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * 255));
+          break;
+        case PixelType::u16:
+          img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535));
+          break;
+        case PixelType::f32:
+          img.at<float>(x, y) = static_cast<float>(v);
+          break;
       }
     }
   return img;
@@ -128,9 +141,15 @@ std::string bit_difference(const HostImage& a, const HostImage& b) {
           std::ostringstream s;
           s << "first difference at (" << x << ", " << y << "): ";
           switch (a.type()) {
-            case PixelType::u8: s << int(*pa) << " vs " << int(*pb); break;
-            case PixelType::u16: s << *reinterpret_cast<const std::uint16_t*>(pa) << " vs " << *reinterpret_cast<const std::uint16_t*>(pb); break;
-            case PixelType::f32: s << *reinterpret_cast<const float*>(pa) << " vs " << *reinterpret_cast<const float*>(pb); break;
+            case PixelType::u8:
+              s << int(*pa) << " vs " << int(*pb);
+              break;
+            case PixelType::u16:
+              s << *reinterpret_cast<const std::uint16_t*>(pa) << " vs " << *reinterpret_cast<const std::uint16_t*>(pb);
+              break;
+            case PixelType::f32:
+              s << *reinterpret_cast<const float*>(pa) << " vs " << *reinterpret_cast<const float*>(pb);
+              break;
           }
           first = s.str();
         }

@@ -28,10 +28,10 @@ std::vector<std::string> required_backends();
 /// Opens `backend` into `out`, or leaves it empty after GTEST_SKIP (ADD_FAILURE when the
 /// backend is required).
 void open_or_skip(const std::string& backend, std::optional<Context>& out);
-#define DAA_OPEN_OR_SKIP(ctx, name)                 \
-  std::optional<::daa::Context> ctx##_opt;          \
-  ::daa::test::open_or_skip(name, ctx##_opt);       \
-  if (!ctx##_opt) return;                           \
+#define DAA_OPEN_OR_SKIP(ctx, name)           \
+  std::optional<::daa::Context> ctx##_opt;    \
+  ::daa::test::open_or_skip(name, ctx##_opt); \
+  if (!ctx##_opt) return;                     \
   ::daa::Context& ctx = *ctx##_opt
 
 /// A fresh seed per test (DAA_TEST_SEED fixes it to replay a failure).

@@ -151,7 +151,8 @@ TEST(Params, OutOfRangeArgumentsAreNamed) {
   flow = {};
   flow.variant = FlowVariant::sor;
   flow.omega = 2.0;
-  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument, "omega = 2 is outside (0, 2)");
+  expect_error([&] { ctx.horn_schunck(img, img, flow); }, ErrorCategory::invalid_argument,
+               "omega = 2 is outside (0, 2)");
   const Image other = ctx.upload(wrong);
   expect_error([&] { ctx.horn_schunck(img, other, {}); }, ErrorCategory::invalid_argument, "i2 is u8 15x16");
   expect_error([] { parse_flow_variant("red_black"); }, ErrorCategory::invalid_argument, "red_black");

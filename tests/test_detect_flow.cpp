@@ -12,48 +12,73 @@ namespace {
 
 struct MovingScene {
   std::vector<daa::HostImage> frames;
-  std::vector<std::vector<std::array<double,2>>> targets; // per frame
+  std::vector<std::vector<std::array<double, 2>>> targets;  // per frame
 };
-MovingScene moving_scene(int w, int h, int n, double dx, double dy, double rot, int ntargets, double contrast, std::uint64_t seed) {
+MovingScene moving_scene(int w, int h, int n, double dx, double dy, double rot, int ntargets, double contrast,
+                         std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   const int W = w + 400, H = h + 400;
   cv::Mat noise(H, W, CV_32F), fine(H, W, CV_32F);
-  cv::RNG cr(seed); cr.fill(noise, cv::RNG::UNIFORM, 0, 1); cr.fill(fine, cv::RNG::UNIFORM, 0, 1);
-  cv::GaussianBlur(noise, noise, cv::Size(0,0), 12); cv::GaussianBlur(fine, fine, cv::Size(0,0), 2);
-  cv::normalize(noise, noise, 0, 1, cv::NORM_MINMAX); cv::normalize(fine, fine, 0, 1, cv::NORM_MINMAX);
+  cv::RNG cr(seed);
+  cr.fill(noise, cv::RNG::UNIFORM, 0, 1);
+  cr.fill(fine, cv::RNG::UNIFORM, 0, 1);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 12);
+  cv::GaussianBlur(fine, fine, cv::Size(0, 0), 2);
+  cv::normalize(noise, noise, 0, 1, cv::NORM_MINMAX);
+  cv::normalize(fine, fine, 0, 1, cv::NORM_MINMAX);
   cv::Mat world(H, W, CV_32F);
   const double horizon = 200 + 0.72 * h;  // world row
-  for (int y = 0; y < H; ++y) for (int x = 0; x < W; ++x) {
-    const float cl = noise.at<float>(y,x), fi = fine.at<float>(y,x);
-    world.at<float>(y,x) = y < horizon ? float(0.55 + 0.25*y/H + 0.25*std::max(0.0f, cl-0.5f) + 0.03*fi) : float(0.25 + 0.25*fi + 0.1*cl);
-  }
-  std::uniform_real_distribution<double> u(0,1);
-  std::vector<std::array<double,4>> tg;
-  for (int i = 0; i < ntargets; ++i) { double sp = 1.5 + 1.5*u(rng), hd = 2*M_PI*u(rng);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const float cl = noise.at<float>(y, x), fi = fine.at<float>(y, x);
+      world.at<float>(y, x) = y < horizon ? float(0.55 + 0.25 * y / H + 0.25 * std::max(0.0f, cl - 0.5f) + 0.03 * fi)
+                                          : float(0.25 + 0.25 * fi + 0.1 * cl);
+    }
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<std::array<double, 4>> tg;
+  for (int i = 0; i < ntargets; ++i) {
+    double sp = 1.5 + 1.5 * u(rng), hd = 2 * M_PI * u(rng);
     // Kept 30 px apart in every frame (closer, their blobs merge: a different test).
     const auto apart = [&](const std::array<double, 4>& c) {
-      for (const auto& o : tg) for (int k = 0; k < n; ++k)
-        if (std::hypot(c[0] + c[2] * k - o[0] - o[2] * k, c[1] + c[3] * k - o[1] - o[3] * k) < 30) return false;
-      return true; };
+      for (const auto& o : tg)
+        for (int k = 0; k < n; ++k)
+          if (std::hypot(c[0] + c[2] * k - o[0] - o[2] * k, c[1] + c[3] * k - o[1] - o[3] * k) < 30) return false;
+      return true;
+    };
     // Image velocity = the background's (about -d) plus 1.5-3 px/frame of its own.
-    const std::array<double, 4> c{0.25*w + 0.5*w*u(rng), 0.15*h + 0.35*h*u(rng), -dx + sp*std::cos(hd), -dy + sp*std::sin(hd)};
-    if (apart(c)) tg.push_back(c); else --i; }
+    const std::array<double, 4> c{0.25 * w + 0.5 * w * u(rng), 0.15 * h + 0.35 * h * u(rng), -dx + sp * std::cos(hd),
+                                  -dy + sp * std::sin(hd)};
+    if (apart(c))
+      tg.push_back(c);
+    else
+      --i;
+  }
   MovingScene s;
   std::normal_distribution<double> nz(0, 0.004);
   for (int k = 0; k < n; ++k) {
     // camera: image point p = R(k rot) (world - c - k d) + c ... use inverse map: world = R^-1 (p - c) + c + k d + 200
-    const double a = k * rot, cx = w/2.0, cy = h/2.0;
-    cv::Mat M = (cv::Mat_<double>(2,3) << std::cos(a), std::sin(a), 0, -std::sin(a), std::cos(a), 0);
-    M.at<double>(0,2) = cx + 200 + k*dx - (std::cos(a)*cx + std::sin(a)*cy);
-    M.at<double>(1,2) = cy + 200 + k*dy - (-std::sin(a)*cx + std::cos(a)*cy);
-    cv::Mat img; cv::warpAffine(world, img, M, cv::Size(w,h), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP);
-    std::vector<std::array<double,2>> pos;
-    for (auto& t : tg) { const double tx = t[0]+t[2]*k, ty = t[1]+t[3]*k; pos.push_back({tx,ty});
-      for (int y = int(ty)-6; y <= int(ty)+6; ++y) for (int x = int(tx)-6; x <= int(tx)+6; ++x) if (x>=0&&y>=0&&x<w&&y<h)
-        img.at<float>(y,x) -= float(contrast*std::exp(-((x-tx)*(x-tx)+(y-ty)*(y-ty))/(2*1.5*1.5))); }
+    const double a = k * rot, cx = w / 2.0, cy = h / 2.0;
+    cv::Mat M = (cv::Mat_<double>(2, 3) << std::cos(a), std::sin(a), 0, -std::sin(a), std::cos(a), 0);
+    M.at<double>(0, 2) = cx + 200 + k * dx - (std::cos(a) * cx + std::sin(a) * cy);
+    M.at<double>(1, 2) = cy + 200 + k * dy - (-std::sin(a) * cx + std::cos(a) * cy);
+    cv::Mat img;
+    cv::warpAffine(world, img, M, cv::Size(w, h), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP);
+    std::vector<std::array<double, 2>> pos;
+    for (auto& t : tg) {
+      const double tx = t[0] + t[2] * k, ty = t[1] + t[3] * k;
+      pos.push_back({tx, ty});
+      for (int y = int(ty) - 6; y <= int(ty) + 6; ++y)
+        for (int x = int(tx) - 6; x <= int(tx) + 6; ++x)
+          if (x >= 0 && y >= 0 && x < w && y < h)
+            img.at<float>(y, x) -=
+                float(contrast * std::exp(-((x - tx) * (x - tx) + (y - ty) * (y - ty)) / (2 * 1.5 * 1.5)));
+    }
     daa::HostImage hi(daa::PixelType::u8, w, h);
-    for (int y = 0; y < h; ++y) for (int x = 0; x < w; ++x) hi.at<std::uint8_t>(x,y) = cv::saturate_cast<std::uint8_t>((img.at<float>(y,x)+nz(rng))*255);
-    s.frames.push_back(std::move(hi)); s.targets.push_back(pos);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        hi.at<std::uint8_t>(x, y) = cv::saturate_cast<std::uint8_t>((img.at<float>(y, x) + nz(rng)) * 255);
+    s.frames.push_back(std::move(hi));
+    s.targets.push_back(pos);
   }
   return s;
 }
@@ -61,8 +86,8 @@ MovingScene moving_scene(int w, int h, int n, double dx, double dy, double rot, 
 // The camera of frame k maps image p to world M_k p; frame k -> k+1 is M_{k+1}^-1 M_k.
 cv::Matx33d camera(int k, int w, int h, double dx, double dy, double rot) {
   const double a = k * rot, cx = w / 2.0, cy = h / 2.0;
-  return cv::Matx33d(std::cos(a), std::sin(a), cx + 200 + k * dx - (std::cos(a) * cx + std::sin(a) * cy),
-                     -std::sin(a), std::cos(a), cy + 200 + k * dy - (-std::sin(a) * cx + std::cos(a) * cy), 0, 0, 1);
+  return cv::Matx33d(std::cos(a), std::sin(a), cx + 200 + k * dx - (std::cos(a) * cx + std::sin(a) * cy), -std::sin(a),
+                     std::cos(a), cy + 200 + k * dy - (-std::sin(a) * cx + std::cos(a) * cy), 0, 0, 1);
 }
 
 TEST(DetectFlow, MovingCameraBackgroundRemovedTargetsKept) {
@@ -108,8 +133,9 @@ TEST(DetectFlow, MovingCameraBackgroundRemovedTargetsKept) {
     }
     // The temporal filter needs 3 sightings: from frame 4 on every target is declared.
     if (k >= 4) {
-      for (std::size_t t = 0; t < found.size(); ++t) EXPECT_TRUE(found[t]) << "target " << t << " frame " << k << " at " << s.targets[k][t][0] << ","
-                                          << s.targets[k][t][1];
+      for (std::size_t t = 0; t < found.size(); ++t)
+        EXPECT_TRUE(found[t]) << "target " << t << " frame " << k << " at " << s.targets[k][t][0] << ","
+                              << s.targets[k][t][1];
     }
   }
   EXPECT_EQ(stage3_fp, 0);

@@ -12,7 +12,9 @@ namespace {
 HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, 0.004 * 255);
-  struct Cloud { double x, y, a, b; };
+  struct Cloud {
+    double x, y, a, b;
+  };
   std::vector<Cloud> clouds;
   for (int i = 0; i < 6; ++i) clouds.push_back({u(rng) * w, u(rng) * h0 * 0.9, 20 + 60 * u(rng), 5 + 15 * u(rng)});
   // Ground texture: random fields, piecewise constant in 24 x 8 cells.

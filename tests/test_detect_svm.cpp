@@ -99,8 +99,10 @@ TEST(DetectSvm, TrainsSeparatesAndRoundTrips) {
   for (int i = 0; i < 200; ++i) fresh.push_back(draw(rng, i % 2 == 0));
   for (int i = 0; i < 200; ++i) {
     const double l = m.llr(fresh[i]);
-    if (i % 2 == 0) tp += l > 0;
-    else tn += l <= 0;
+    if (i % 2 == 0)
+      tp += l > 0;
+    else
+      tn += l <= 0;
   }
   EXPECT_GE(tp, 85);
   EXPECT_GE(tn, 85);

@@ -90,9 +90,9 @@ TEST(DetectTracker, RemovesDeadPixelsAndStationaryDust) {
   Tracker tracker(p, {Point{10, 10}});
   int dust_declared = 0, dead_kept = 0, mover_declared = 0;
   for (int k = 0; k < 60; ++k) {
-    const auto out = tracker.update({{10.0, 11.0, {}, 1.0},           // at a listed dead pixel
+    const auto out = tracker.update({{10.0, 11.0, {}, 1.0},              // at a listed dead pixel
                                      {200.0, 200.0 + (k % 2), {}, 1.0},  // dust: never moves
-                                     {300.0 + k, 100.0, {}, 1.0}});     // a real target
+                                     {300.0 + k, 100.0, {}, 1.0}});      // a real target
     dead_kept += out[0].track_id >= 0;
     dust_declared += out[1].declared;
     if (k >= 20) mover_declared += out[2].declared;

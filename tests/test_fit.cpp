@@ -33,9 +33,15 @@ double tmpl(double x, double y, double sx, double sy) {
 void store(HostImage& img, int x, int y, double f) {
   f = std::clamp(f, 0.0, 1.0);
   switch (img.type()) {
-    case PixelType::u8: img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(f * 255)); break;
-    case PixelType::u16: img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(f * 65535)); break;
-    case PixelType::f32: img.at<float>(x, y) = static_cast<float>(f); break;
+    case PixelType::u8:
+      img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(f * 255));
+      break;
+    case PixelType::u16:
+      img.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(f * 65535));
+      break;
+    case PixelType::f32:
+      img.at<float>(x, y) = static_cast<float>(f);
+      break;
   }
 }
 
@@ -43,9 +49,12 @@ double load(const HostImage& img, int x, int y) {
   x = std::clamp(x, 0, img.width() - 1);
   y = std::clamp(y, 0, img.height() - 1);
   switch (img.type()) {
-    case PixelType::u8: return img.at<std::uint8_t>(x, y) / 255.0;
-    case PixelType::u16: return img.at<std::uint16_t>(x, y) / 65535.0;
-    case PixelType::f32: return img.at<float>(x, y);
+    case PixelType::u8:
+      return img.at<std::uint8_t>(x, y) / 255.0;
+    case PixelType::u16:
+      return img.at<std::uint16_t>(x, y) / 65535.0;
+    case PixelType::f32:
+      return img.at<float>(x, y);
   }
   return 0;
 }
@@ -56,7 +65,8 @@ HostImage render(PixelType type, int w, int h, double b, double s, double sx, do
   HostImage img(type, w, h);
   std::normal_distribution<double> n(0.0, 1.0);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) store(img, x, y, b + s * tmpl(x - xc, y - yc, sx, sy) + (noise > 0 ? noise * n(*rng) : 0.0));
+    for (int x = 0; x < w; ++x)
+      store(img, x, y, b + s * tmpl(x - xc, y - yc, sx, sy) + (noise > 0 ? noise * n(*rng) : 0.0));
   return img;
 }
 
@@ -163,8 +173,7 @@ std::array<double, kDescriptorSize> descriptor_of(const Window& w, int u0, int v
   for (int v = -w.r; v <= w.r; ++v)
     for (int u = -w.r; u <= w.r; ++u) {
       const double d = m.b + m.s * tmpl(u - u0, v - v0, m.sx, m.sy) - w.at(u, v);
-      const bool in[5] = {u < 0 && v < 0, u > 0 && v < 0, u < 0 && v > 0, u > 0 && v > 0,
-                          std::abs(u) <= h && std::abs(v) <= h};
+      const bool in[5] = {u < 0 && v<0, u> 0 && v<0, u<0 && v> 0, u> 0 && v > 0, std::abs(u) <= h && std::abs(v) <= h};
       for (int k = 0; k < 5; ++k)
         if (in[k]) (d > 0 ? sp[k] : sn[k]) += std::abs(d);
     }
@@ -172,9 +181,10 @@ std::array<double, kDescriptorSize> descriptor_of(const Window& w, int u0, int v
   auto lg = [&](double s) { return std::log(std::max(s, kEps) / bd); };
   const double spmin = *std::min_element(sp, sp + 5), spmax = *std::max_element(sp, sp + 5);
   const double snmin = *std::min_element(sn, sn + 5), snmax = *std::max_element(sn, sn + 5);
-  return {m.b,      m.s,      m.sx,     m.sy,     (bd + std::abs(m.s) / (2 * kPi * m.sx * m.sy)) / bd,
-          lg(spmin), lg(spmax), lg(snmin), lg(snmax), lg(sp[0]), lg(sp[1]), lg(sp[2]), lg(sp[3]), lg(sp[4]),
-          lg(sn[0]), lg(sn[1]), lg(sn[2]), lg(sn[3]), lg(sn[4])};
+  return {m.b,       m.s,       m.sx,      m.sy,      (bd + std::abs(m.s) / (2 * kPi * m.sx * m.sy)) / bd,
+          lg(spmin), lg(spmax), lg(snmin), lg(snmax), lg(sp[0]),
+          lg(sp[1]), lg(sp[2]), lg(sp[3]), lg(sp[4]), lg(sn[0]),
+          lg(sn[1]), lg(sn[2]), lg(sn[3]), lg(sn[4])};
 }
 
 Model model_of(const Fit& f) { return {f.descriptor[0], f.descriptor[1], f.descriptor[2], f.descriptor[3]}; }
@@ -291,8 +301,9 @@ TEST(FitReference, OffGridAndNoisyNearTruth) {
     const double sx = us(rng), sy = us(rng), b = 0.3, s = 0.3 * 2 * kPi * sx * sy;
     const HostImage img = render(PixelType::f32, 31, 31, b, s, sx, sy, 16, 14, 0.002, &rng);
     const Fit f = ref_fit(img, {15, 15}, refined);
-    SCOPED_TRACE(test::trace("reference", seed, "on-pixel truth sx " + std::to_string(sx) + " sy " +
-                                                    std::to_string(sy) + "; " + describe(f)));
+    SCOPED_TRACE(
+        test::trace("reference", seed,
+                    "on-pixel truth sx " + std::to_string(sx) + " sy " + std::to_string(sy) + "; " + describe(f)));
     // Only the noise (0.002 rms against a 0.3 peak) is left: worst over 3000 draws 2.2%
     // relative on sigma and s, 1.0e-3 on b. Bounds 5% and 0.003 (the truth is no grid cell,
     // so this also shows the refinement leaves the grid: the grid alone is off by <= 0.125 px).
@@ -354,8 +365,8 @@ TEST(FitReference, RefinementMatchesEigenLevenbergMarquardt) {
     const double esse = sse_of(w, g.u0, g.v0, e);
     SCOPED_TRACE(test::trace("reference", seed,
                              "eigen sx " + std::to_string(x[0]) + " sy " + std::to_string(x[1]) + " b " +
-                                 std::to_string(x[2]) + " s " + std::to_string(x[3]) + " sse " +
-                                 std::to_string(esse) + "; ours " + describe(f)));
+                                 std::to_string(x[2]) + " s " + std::to_string(x[3]) + " sse " + std::to_string(esse) +
+                                 "; ours " + describe(f)));
     // Both converge to the same minimum (Gauss-Newton is quadratic near it, 20 steps are
     // plenty from the grid cell): SSE to 1e-9 relative, and since the SSE is quadratic at
     // the minimum a 1e-9 SSE gap allows parameter gaps of ~sqrt(1e-9); 1e-5 relative holds.
@@ -453,7 +464,8 @@ TEST(FitReference, RefinementNeverIncreasesSse) {
   const HostImage spots = test::spotty_image(PixelType::f32, 97, 83, rng);
   std::uniform_int_distribution<int> ux(0, 39), uy(0, 29), sx(0, 96), sy(0, 82);
   std::vector<std::pair<const HostImage*, Point>> cases = {{&noise, {0, 0}}, {&spots, {96, 82}}};
-  for (int i = 0; i < 6; ++i) cases.push_back({&noise, {ux(rng), uy(rng)}}), cases.push_back({&spots, {sx(rng), sy(rng)}});
+  for (int i = 0; i < 6; ++i)
+    cases.push_back({&noise, {ux(rng), uy(rng)}}), cases.push_back({&spots, {sx(rng), sy(rng)}});
   for (auto [img, at] : cases) {
     double last = INFINITY;
     for (int m : {0, 1, 2, 3, 5, 8, 13}) {
@@ -624,15 +636,14 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   for (int v = -p.r; v <= p.r; ++v)
     for (int u = -p.r; u <= p.r; ++u) {
       const double d = e[0] + e[1] * tmpl(u - ref.u0, v - ref.v0, e[2], e[3]) - dummy.at(u, v);
-      const bool in[5] = {u < 0 && v < 0, u > 0 && v < 0, u < 0 && v > 0, u > 0 && v > 0,
-                          std::abs(u) <= h && std::abs(v) <= h};
+      const bool in[5] = {u < 0 && v<0, u> 0 && v<0, u<0 && v> 0, u> 0 && v > 0, std::abs(u) <= h && std::abs(v) <= h};
       for (int k = 0; k < 5; ++k)
         if (in[k]) (d > 0 ? sp[k] : sn[k]) += std::abs(d);
     }
   const double smin_p = *std::min_element(sp, sp + 5), smax_p = *std::max_element(sp, sp + 5);
   const double smin_n = *std::min_element(sn, sn + 5), smax_n = *std::max_element(sn, sn + 5);
-  const double sums[14] = {smin_p, smax_p, smin_n, smax_n, sp[0], sp[1], sp[2], sp[3], sp[4],
-                           sn[0], sn[1], sn[2], sn[3], sn[4]};
+  const double sums[14] = {smin_p, smax_p, smin_n, smax_n, sp[0], sp[1], sp[2],
+                           sp[3],  sp[4],  sn[0],  sn[1],  sn[2], sn[3], sn[4]};
   for (int k = 0; k < 14; ++k) {
     const double tol = region * 2e-4 * scale / std::max(sums[k], kEps) + 1e-4 * scale / bd + 1e-9;
     EXPECT_NEAR(g[5 + k], e[5 + k], tol) << "descriptor[" << 5 + k << "]";
@@ -649,8 +660,8 @@ CompareCase& compare_case() {
   static CompareCase c = [] {
     const double sx = 1.5, sy = 2.0;
     std::mt19937_64 rng(3);  // fixed: this checks the checker, not the kernel
-    CompareCase k{render(PixelType::f32, 21, 21, 0.3, 0.3 * 2 * kPi * sx * sy, sx, sy, 11, 9, 0.01, &rng), {},
-                  params(5)};
+    CompareCase k{
+        render(PixelType::f32, 21, 21, 0.3, 0.3 * 2 * kPi * sx * sy, sx, sy, 11, 9, 0.01, &rng), {}, params(5)};
     k.ref = ref_fit(k.img, {10, 10}, k.p);
     return k;
   }();
@@ -673,12 +684,12 @@ int failures_of(void (*change)(Fit&)) {
 }
 
 TEST(FitCompare, CatchesWrongFits) {
-  EXPECT_EQ(failures_of([](Fit&) {}), 0);  // the reference against itself passes
+  EXPECT_EQ(failures_of([](Fit&) {}), 0);                                         // the reference against itself passes
   EXPECT_GE(failures_of([](Fit& f) { f.descriptor[0] += 1e-3, f.sse = 0; }), 1);  // worse, misreported
   EXPECT_GE(failures_of([](Fit& f) { f.sse *= 0.999; }), 1);                      // misreported
-  EXPECT_GE(failures_of([](Fit& f) { f.sigma_x_index += 1; }), 1);                 // another cell
-  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[9] += 0.5; }), 1);               // s+_UL off
-  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[1] *= 1.001; }), 1);             // s off by 1e-3
+  EXPECT_GE(failures_of([](Fit& f) { f.sigma_x_index += 1; }), 1);                // another cell
+  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[9] += 0.5; }), 1);              // s+_UL off
+  EXPECT_GE(failures_of([](Fit& f) { f.descriptor[1] *= 1.001; }), 1);            // s off by 1e-3
 }
 
 class FitBackend : public ::testing::TestWithParam<std::string> {};
@@ -701,9 +712,9 @@ TEST_P(FitBackend, MatchesReferenceOnOddSizes) {
     for (auto [wd, ht] : test::odd_sizes()) {
       const FitParams p = params(std::array{1, 2, 7, 4}[i % 4], i % 3 == 2 ? 10 : 0);
       ++i;
-      SCOPED_TRACE(test::trace(GetParam(), seed, std::string(to_string(t)) + " " + std::to_string(wd) + "x" +
-                                                     std::to_string(ht) + " r=" + std::to_string(p.r) +
-                                                     " refine=" + std::to_string(p.refine)));
+      SCOPED_TRACE(test::trace(GetParam(), seed,
+                               std::string(to_string(t)) + " " + std::to_string(wd) + "x" + std::to_string(ht) +
+                                   " r=" + std::to_string(p.r) + " refine=" + std::to_string(p.refine)));
       const HostImage in = test::spotty_image(t, wd, ht, rng);
       // 1..11 points a call: batches smaller and larger than any backend's task or vector size.
       const std::vector<Point> pts = points_in(wd, ht, 1 + (i * 5) % 11, rng);
@@ -738,8 +749,7 @@ TEST_P(FitBackend, SixteenMegapixelFrame) {
   for (std::size_t k = 0; k < cands.size(); ++k) compare(got[k], ref_fit(in, {cands[k].x, cands[k].y}, p), in, p);
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, FitBackend, ::testing::ValuesIn(test::all_backends()),
-                         test::backend_test_name);
+INSTANTIATE_TEST_SUITE_P(Backends, FitBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 
 // ---------------------------------------------------------------- (f) API errors
 
@@ -800,13 +810,15 @@ TEST(DISABLED_FitThroughput, ReferenceR7) {
     double sink = 0;
     for (const Point& q : pts) sink += reference::fit(in.view(), q, *t).sse;
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("reference K3 r=7 m=%d: %.0f fits/s (%.3f s for %zu, sink %g)\n", m, pts.size() / s, s, pts.size(), sink);
+    std::printf("reference K3 r=7 m=%d: %.0f fits/s (%.3f s for %zu, sink %g)\n", m, pts.size() / s, s, pts.size(),
+                sink);
   }
 }
 
 }  // namespace
 }  // namespace daa
-namespace daa { namespace {
+namespace daa {
+namespace {
 // Not a check: the measurement behind the figures in OffGridAndNoisyNearTruth
 // (`--gtest_also_run_disabled_tests --gtest_filter='*FitMeasure*'`).
 TEST(DISABLED_FitMeasure, OffGridWorstErrors) {
@@ -815,9 +827,11 @@ TEST(DISABLED_FitMeasure, OffGridWorstErrors) {
   for (int trial = 0; trial < 5000; ++trial) {
     const auto [img, t] = off_grid(rng, 0.003);
     const Fit g = ref_fit(img, {15, 15}, params(7)), f = ref_fit(img, {15, 15}, params(7, 20));
-    e[0] = std::max(e[0], std::abs(g.descriptor[2] - t.sx)); e[0] = std::max(e[0], std::abs(g.descriptor[3] - t.sy));
+    e[0] = std::max(e[0], std::abs(g.descriptor[2] - t.sx));
+    e[0] = std::max(e[0], std::abs(g.descriptor[3] - t.sy));
     e[1] = std::max(e[1], std::abs(g.descriptor[0] - t.b));
-    e[2] = std::max(e[2], std::abs(f.descriptor[2] - t.sx)); e[2] = std::max(e[2], std::abs(f.descriptor[3] - t.sy));
+    e[2] = std::max(e[2], std::abs(f.descriptor[2] - t.sx));
+    e[2] = std::max(e[2], std::abs(f.descriptor[3] - t.sy));
     e[3] = std::max(e[3], std::abs(f.descriptor[0] - t.b));
     e[4] = std::max(e[4], std::abs(f.descriptor[1] - t.s) / t.s);
     e[5] = std::max(e[5], std::abs(g.descriptor[1] - t.s) / t.s);
@@ -827,10 +841,12 @@ TEST(DISABLED_FitMeasure, OffGridWorstErrors) {
     const double sx = us(rng), sy = us(rng), b = 0.3, s = 0.3 * 2 * kPi * sx * sy;
     const HostImage img = render(PixelType::f32, 31, 31, b, s, sx, sy, 16, 14, 0.002, &rng);
     const Fit f = ref_fit(img, {15, 15}, params(7, 20));
-    e[6] = std::max({e[6], std::abs(f.descriptor[2] - sx) / sx, std::abs(f.descriptor[3] - sy) / sy, std::abs(f.descriptor[1] - s) / s});
+    e[6] = std::max({e[6], std::abs(f.descriptor[2] - sx) / sx, std::abs(f.descriptor[3] - sy) / sy,
+                     std::abs(f.descriptor[1] - s) / s});
     e[7] = std::max(e[7], std::abs(f.descriptor[0] - b));
   }
   for (double x : e) std::printf("%g ", x);
   std::printf("\n");
 }
-}}
+}  // namespace
+}  // namespace daa

@@ -19,7 +19,6 @@
 #if DAA_HALIDE_TEST_HOOKS
 #include "backends/halide/halide_backend.h"
 
-
 namespace daa {
 namespace {
 
@@ -118,8 +117,9 @@ TEST(Halide, VulkanFramesOfShrinkingSizes) {
   for (PixelType t : {PixelType::u8, PixelType::f32})
     for (int wd = 97; wd >= 61; wd -= 3) {
       const int ht = 5 + wd % 4, w = 1 + wd % 3;
-      SCOPED_TRACE(test::trace("halide-vulkan", seed, std::string(to_string(t)) + " " + std::to_string(wd) + "x" +
-                                                          std::to_string(ht) + " w=" + std::to_string(w)));
+      SCOPED_TRACE(test::trace(
+          "halide-vulkan", seed,
+          std::string(to_string(t)) + " " + std::to_string(wd) + "x" + std::to_string(ht) + " w=" + std::to_string(w)));
       const HostImage in = test::spotty_image(t, wd, ht, rng);
       HostImage b(t, wd, ht), d(t, wd, ht);
       reference::morph(in.view(), b.view(), d.view(), w);
@@ -183,9 +183,9 @@ TEST(Halide, FusedTilesEqualUntiledDefinition) {
     for (PixelType t : {PixelType::u8, PixelType::f32})
       for (auto [w, h] : sizes)
         for (int iters : {1, 8, 19}) {
-          SCOPED_TRACE(test::trace("halide", seed, std::string(to_string(var)) + " " + to_string(t) + " " +
-                                                       std::to_string(w) + "x" + std::to_string(h) +
-                                                       " N=" + std::to_string(iters)));
+          SCOPED_TRACE(test::trace("halide", seed,
+                                   std::string(to_string(var)) + " " + to_string(t) + " " + std::to_string(w) + "x" +
+                                       std::to_string(h) + " N=" + std::to_string(iters)));
           const HostImage a = test::spotty_image(t, w, h, rng), b = test::spotty_image(t, w, h, rng);
           FlowParams p;
           p.variant = var;
@@ -212,9 +212,10 @@ TEST(Halide, FlowAgainstReference) {
   Context hl = Context::open("halide");
   for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
     for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 1}, {1, 9}, {37, 29}, {300, 70}}) {
-      SCOPED_TRACE(test::trace("halide", seed, std::string(to_string(var)) + " " + std::to_string(w) + "x" +
-                                                   std::to_string(h)));
-      const HostImage a = test::spotty_image(PixelType::u16, w, h, rng), b = test::spotty_image(PixelType::u16, w, h, rng);
+      SCOPED_TRACE(
+          test::trace("halide", seed, std::string(to_string(var)) + " " + std::to_string(w) + "x" + std::to_string(h)));
+      const HostImage a = test::spotty_image(PixelType::u16, w, h, rng),
+                      b = test::spotty_image(PixelType::u16, w, h, rng);
       FlowParams p;
       p.variant = var;
       p.iterations = 20;
@@ -246,7 +247,10 @@ TEST(Halide, FitRecoversPlantedGridModels) {
   const FitParams fp;  // r = 7, sigma 0.5 + 0.25 k, k < 15
   const int W = 211, H = 97;
   HostImage frame(PixelType::f32, W, H);
-  struct Planted { int x, y, u0, v0, kx, ky; double b, s; };
+  struct Planted {
+    int x, y, u0, v0, kx, ky;
+    double b, s;
+  };
   std::vector<Planted> planted;
   std::uniform_int_distribution<int> cell(0, fp.sigma_count - 1), off(-2, 2);
   std::uniform_real_distribution<double> bg(0.1, 0.5), amp(0.5, 3.0);

@@ -56,9 +56,12 @@ double f_of(const HostImage& img, int x, int y) {
   x = std::clamp(x, 0, img.width() - 1);
   y = std::clamp(y, 0, img.height() - 1);
   switch (img.type()) {
-    case PixelType::u8: return img.at<std::uint8_t>(x, y) / 255.0;
-    case PixelType::u16: return img.at<std::uint16_t>(x, y) / 65535.0;
-    case PixelType::f32: return img.at<float>(x, y);
+    case PixelType::u8:
+      return img.at<std::uint8_t>(x, y) / 255.0;
+    case PixelType::u16:
+      return img.at<std::uint16_t>(x, y) / 65535.0;
+    case PixelType::f32:
+      return img.at<float>(x, y);
   }
   return 0.0;
 }
@@ -160,7 +163,8 @@ Flow plain_horn_schunck(const HostImage& i1, const HostImage& i2, const FlowPara
     if (p.variant == FlowVariant::jacobi) {
       std::vector<T> nu(u.size()), nv(v.size());
       for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) step(u, v, x, y, nu[static_cast<std::size_t>(y) * w + x], nv[static_cast<std::size_t>(y) * w + x]);
+        for (int x = 0; x < w; ++x)
+          step(u, v, x, y, nu[static_cast<std::size_t>(y) * w + x], nv[static_cast<std::size_t>(y) * w + x]);
       u.swap(nu);
       v.swap(nv);
       continue;
@@ -277,7 +281,8 @@ TEST(FlowReference, MatchesIndependentFloat64Reading) {
   std::mt19937_64 rng(seed);
   for (PixelType t : test::kAllTypes)
     for (auto [w, h] : {std::pair{1, 1}, std::pair{1, 9}, std::pair{7, 1}, std::pair{19, 11}})
-      for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
+      for (FlowVariant var :
+           {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
         const HostImage i1 = test::spotty_image(t, w, h, rng), i2 = test::spotty_image(t, w, h, rng);
         SCOPED_TRACE(test::trace("reference", seed, name_of(i1, to_string(var))));
         const FlowParams p = params(var, 25, 0.05, 1.6);
@@ -295,7 +300,8 @@ TEST(FlowReference, VariantsConvergeToTheSameFixedPoint) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("reference", seed, "u16 23x17"));
   std::mt19937_64 rng(seed);
-  const HostImage i1 = test::spotty_image(PixelType::u16, 23, 17, rng), i2 = test::spotty_image(PixelType::u16, 23, 17, rng);
+  const HostImage i1 = test::spotty_image(PixelType::u16, 23, 17, rng),
+                  i2 = test::spotty_image(PixelType::u16, 23, 17, rng);
   const double alpha = 0.05;
   const Flow gs = reference_flow(i1, i2, params(FlowVariant::gauss_seidel, 3000, alpha));
   const Flow gs2 = reference_flow(i1, i2, params(FlowVariant::gauss_seidel, 6000, alpha));
@@ -323,7 +329,8 @@ TEST(FlowReference, EnergyFallsEveryGaussSeidelSweep) {
   std::uniform_real_distribution<double> phase(0.0, 10.0), noise(-0.01, 0.01);
   const double px = phase(rng), py = phase(rng);
   const HostImage i1 = f32_image(37, 29, [&](int x, int y) { return pattern(x + px, y + py) + noise(rng); });
-  const HostImage i2 = f32_image(37, 29, [&](int x, int y) { return pattern(x + px - 0.6, y + py + 0.4) + noise(rng); });
+  const HostImage i2 =
+      f32_image(37, 29, [&](int x, int y) { return pattern(x + px - 0.6, y + py + 0.4) + noise(rng); });
   const Grad g = gradients(i1, i2);
   for (FlowVariant var : {FlowVariant::gauss_seidel, FlowVariant::gauss_seidel_lex, FlowVariant::sor}) {
     for (double alpha : {0.02, 0.1}) {
@@ -376,7 +383,8 @@ TEST(FlowReference, RubberWhaleEndPointError) {
   EXPECT_EQ(counted, static_cast<long long>(i1.width()) * i1.height() - 3622);
   const FlowParams defaults;
   std::printf("[ rubber   ] zero flow EPE %.4f px over %lld known pixels\n", zero, counted);
-  for (FlowVariant var : {FlowVariant::gauss_seidel, FlowVariant::jacobi, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
+  for (FlowVariant var :
+       {FlowVariant::gauss_seidel, FlowVariant::jacobi, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
     FlowParams p = defaults;
     p.variant = var;
     const double epe = end_point_error(reference_flow(i1, i2, p), truth);
@@ -397,9 +405,11 @@ TEST(FlowReference, InitialFlowIsHonoured) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("reference", seed, "u8 31x22"));
   std::mt19937_64 rng(seed);
-  const HostImage i1 = test::spotty_image(PixelType::u8, 31, 22, rng), i2 = test::spotty_image(PixelType::u8, 31, 22, rng);
+  const HostImage i1 = test::spotty_image(PixelType::u8, 31, 22, rng),
+                  i2 = test::spotty_image(PixelType::u8, 31, 22, rng);
   const Flow init = random_flow(31, 22, rng);
-  for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
+  for (FlowVariant var :
+       {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor, FlowVariant::gauss_seidel_lex}) {
     SCOPED_TRACE(to_string(var));
     const Flow same = reference_flow(i1, i2, params(var, 0), &init);
     EXPECT_EQ(test::bit_difference(same.u, init.u), "");
@@ -499,7 +509,9 @@ FlowDiff compare_pinned(const Flow& got, const Flow& want, const HostImage& i1, 
   return d;
 }
 
-bool within_tolerance(const FlowDiff& d) { return d.non_finite == 0 && d.rel_l2 <= kRelL2Tol && d.max_abs <= kMaxAbsTol; }
+bool within_tolerance(const FlowDiff& d) {
+  return d.non_finite == 0 && d.rel_l2 <= kRelL2Tol && d.max_abs <= kMaxAbsTol;
+}
 
 TEST(FlowTolerance, Float32ReadingPassesAndWrongSchemeFails) {
   const std::uint64_t seed = test::fresh_seed();
@@ -521,7 +533,8 @@ TEST(FlowTolerance, Float32ReadingPassesAndWrongSchemeFails) {
       EXPECT_FALSE(within_tolerance(compare_pinned(reference_flow(i1, i2, stiffer), ref, i1, i2, p.alpha)))
           << "alpha 1% off passes";
       const FlowParams five = params(var, 5), six = params(var, 6);
-      EXPECT_FALSE(within_tolerance(compare_pinned(reference_flow(i1, i2, five), reference_flow(i1, i2, six), i1, i2, p.alpha)))
+      EXPECT_FALSE(
+          within_tolerance(compare_pinned(reference_flow(i1, i2, five), reference_flow(i1, i2, six), i1, i2, p.alpha)))
           << "one sweep fewer passes";
     }
 }
@@ -543,7 +556,8 @@ BackendRun run_backend(Context& ctx, const HostImage& i1, const HostImage& i2, c
   args.params.want_magnitude = args.params.want_mask = true;
   args.magnitude = &detail::buffer_of(mag);
   args.mask = &detail::buffer_of(mask);
-  ctx.backend().horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u), detail::buffer_of(v), args);
+  ctx.backend().horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u), detail::buffer_of(v),
+                             args);
   return {{ctx.download(u), ctx.download(v)}, ctx.download(mag), ctx.download(mask)};
 }
 
@@ -597,7 +611,8 @@ TEST_P(FlowBackend, LexicographicGaussSeidelIsReferenceOnly) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace(GetParam(), seed, "u8 17x13"));
   std::mt19937_64 rng(seed);
-  const HostImage i1 = test::random_image(PixelType::u8, 17, 13, rng), i2 = test::random_image(PixelType::u8, 17, 13, rng);
+  const HostImage i1 = test::random_image(PixelType::u8, 17, 13, rng),
+                  i2 = test::random_image(PixelType::u8, 17, 13, rng);
   const FlowParams p = params(FlowVariant::gauss_seidel_lex, 9);
   if (GetParam() == "reference") {
     const FlowResult r = ctx.horn_schunck(ctx.upload(i1), ctx.upload(i2), p);
@@ -620,7 +635,8 @@ TEST_P(FlowBackend, ContextInitialFlowMagnitudeAndMask) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace(GetParam(), seed, "u16 45x29"));
   std::mt19937_64 rng(seed);
-  const HostImage i1 = test::spotty_image(PixelType::u16, 45, 29, rng), i2 = test::spotty_image(PixelType::u16, 45, 29, rng);
+  const HostImage i1 = test::spotty_image(PixelType::u16, 45, 29, rng),
+                  i2 = test::spotty_image(PixelType::u16, 45, 29, rng);
   const Flow init = random_flow(45, 29, rng);
   const Image d1 = ctx.upload(i1), d2 = ctx.upload(i2), iu = ctx.upload(init.u), iv = ctx.upload(init.v);
   FlowParams p = params(FlowVariant::gauss_seidel, 0);
@@ -660,21 +676,23 @@ TEST_P(FlowBackend, SixteenMegapixelFrame) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace(GetParam(), seed, "u8 4096x4096 gauss_seidel N=3"));
   std::mt19937_64 rng(seed);
-  const HostImage i1 = test::spotty_image(PixelType::u8, 4096, 4096, rng), i2 = test::spotty_image(PixelType::u8, 4096, 4096, rng);
+  const HostImage i1 = test::spotty_image(PixelType::u8, 4096, 4096, rng),
+                  i2 = test::spotty_image(PixelType::u8, 4096, 4096, rng);
   const FlowParams p = params(FlowVariant::gauss_seidel, 3);
   const FlowResult r = ctx.horn_schunck(ctx.upload(i1), ctx.upload(i2), p);
   const FlowDiff d = compare_pinned({ctx.download(r.u), ctx.download(r.v)}, reference_flow(i1, i2, p), i1, i2, p.alpha);
   EXPECT_TRUE(within_tolerance(d)) << d.str();
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_backends()),
-                         test::backend_test_name);
+INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 
 // ------------------------------------------------------------------ .flo files
 #if !DAA_KERNELS_ONLY
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("daa_flo_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" + name)).string();
+  return (std::filesystem::temp_directory_path() /
+          ("daa_flo_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" + name))
+      .string();
 }
 
 void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {
@@ -761,7 +779,11 @@ TEST(FlowFile, BadFilesAreClearErrors) {
   expect_io_error([&] { read_flo(path); }, path, "trailing");
   std::filesystem::remove(path);
   // A failed write leaves nothing behind.
-  expect_io_error([&] { write_flo("/nonexistent/dir/out.flo", FlowField{f.u, f.v}); }, "/nonexistent/dir/out.flo", "cannot");
+  expect_io_error(
+      [&] {
+        write_flo("/nonexistent/dir/out.flo", FlowField{f.u, f.v});
+      },
+      "/nonexistent/dir/out.flo", "cannot");
   EXPECT_THROW(write_flo(path, FlowField{f.u, HostImage(PixelType::f32, 4, 4)}), Error);
   EXPECT_FALSE(std::filesystem::exists(path));
 }
@@ -770,7 +792,8 @@ TEST(FlowFile, ColourPicture) {
   // A flow field sweeping every direction: the picture has the flow's size, a white centre
   // (zero flow), and distinct colours for opposite directions.
   const int n = 41;
-  const Flow f{f32_image(n, n, [](int x, int) { return x - 20.0; }), f32_image(n, n, [](int, int y) { return y - 20.0; })};
+  const Flow f{f32_image(n, n, [](int x, int) { return x - 20.0; }),
+               f32_image(n, n, [](int, int y) { return y - 20.0; })};
   const std::string path = temp_path("vis.png");
   write_flow_png(path, FlowField{f.u, f.v});
   const HostImage grey = read_image(path);

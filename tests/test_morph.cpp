@@ -39,7 +39,8 @@ void opencv_morph(const HostImage& in, int w, cv::Mat& bright, cv::Mat& dark) {
 
 HostImage from_mat(const cv::Mat& m, PixelType t) {
   HostImage out(t, m.cols, m.rows);
-  for (int y = 0; y < m.rows; ++y) std::memcpy(out.row<unsigned char>(0) + y * m.cols * pixel_size(t), m.ptr(y), m.cols * pixel_size(t));
+  for (int y = 0; y < m.rows; ++y)
+    std::memcpy(out.row<unsigned char>(0) + y * m.cols * pixel_size(t), m.ptr(y), m.cols * pixel_size(t));
   return out;
 }
 #endif
@@ -57,8 +58,9 @@ TEST(MorphReference, MatchesOpenCVLineKernels) {
   for (PixelType t : test::kAllTypes)
     for (auto [wd, ht] : test::odd_sizes())
       for (int w : {1, 2, 3, 7}) {
-        SCOPED_TRACE(test::trace("reference", seed, std::string(to_string(t)) + " " + std::to_string(wd) + "x" +
-                                                        std::to_string(ht) + " w=" + std::to_string(w)));
+        SCOPED_TRACE(test::trace("reference", seed,
+                                 std::string(to_string(t)) + " " + std::to_string(wd) + "x" + std::to_string(ht) +
+                                     " w=" + std::to_string(w)));
         const HostImage in = (wd * ht) % 2 ? test::random_image(t, wd, ht, rng, 6) : test::random_image(t, wd, ht, rng);
         cv::Mat cb, cd;
         opencv_morph(in, w, cb, cd);
@@ -121,8 +123,9 @@ TEST_P(MorphBackend, BitExactAgainstReference) {
   for (PixelType t : test::kAllTypes)
     for (auto [wd, ht] : test::odd_sizes())
       for (int w : {1, 2, 5}) {
-        SCOPED_TRACE(test::trace(GetParam(), seed, std::string(to_string(t)) + " " + std::to_string(wd) + "x" +
-                                                       std::to_string(ht) + " w=" + std::to_string(w)));
+        SCOPED_TRACE(test::trace(GetParam(), seed,
+                                 std::string(to_string(t)) + " " + std::to_string(wd) + "x" + std::to_string(ht) +
+                                     " w=" + std::to_string(w)));
         const HostImage in = test::spotty_image(t, wd, ht, rng);
         const Image dev = ctx.upload(in);
         Image bright = test::poisoned(ctx, t, wd, ht), dark = test::poisoned(ctx, t, wd, ht);
@@ -158,8 +161,7 @@ TEST_P(MorphBackend, SixteenMegapixelFrame) {
   EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), reference_map(in, 2, false)), "");
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, MorphBackend, ::testing::ValuesIn(test::all_backends()),
-                         test::backend_test_name);
+INSTANTIATE_TEST_SUITE_P(Backends, MorphBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 
 }  // namespace
 }  // namespace daa

@@ -89,8 +89,8 @@ TEST(OpenCL, DeviceSelectorParsing) {
 TEST(OpenCL, ProgramCacheHitOnSecondContext) {
   DAA_OPEN_OR_SKIP(ctx0, "opencl");
   (void)ctx0;  // opened only to skip where OpenCL cannot run
-  const std::string dir = (std::filesystem::temp_directory_path() /
-                           ("daa-cl-cache-" + std::to_string(test::fresh_seed()))).string();
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("daa-cl-cache-" + std::to_string(test::fresh_seed()))).string();
   ScopedEnv env("DAA_CACHE_DIR", dir.c_str());
   std::mt19937_64 rng(1);
   const HostImage in = test::random_image(PixelType::u16, 19, 7, rng);
@@ -178,10 +178,12 @@ TEST(OpenCL, MorphForcedPathsBitExact) {
   std::mt19937_64 rng(seed);
   for (const char* path : {"local", "register"}) {
     ScopedEnv env("DAA_OPENCL_K1_PATH", path);
-    for (auto [t, mw] : std::vector<std::pair<PixelType, int>>{{PixelType::u8, 2}, {PixelType::u16, 1}, {PixelType::f32, 5}})
+    for (auto [t, mw] :
+         std::vector<std::pair<PixelType, int>>{{PixelType::u8, 2}, {PixelType::u16, 1}, {PixelType::f32, 5}})
       for (auto [w, h] : test::odd_sizes()) {
-        SCOPED_TRACE(test::trace("opencl", seed, std::string(path) + " " + to_string(t) + " " + std::to_string(w) + "x" +
-                                                     std::to_string(h) + " w=" + std::to_string(mw)));
+        SCOPED_TRACE(test::trace("opencl", seed,
+                                 std::string(path) + " " + to_string(t) + " " + std::to_string(w) + "x" +
+                                     std::to_string(h) + " w=" + std::to_string(mw)));
         const HostImage in = test::random_image(t, w, h, rng, rng() % 2 ? 3 : 0);  // ties too
         Image bright = test::poisoned(ctx, t, w, h), dark = test::poisoned(ctx, t, w, h);
         ctx.morph(ctx.upload(in), bright, dark, MorphParams{mw});
@@ -273,8 +275,9 @@ TEST(OpenCL, HornSchunckFusedEqualsPlainAndSpec) {
   for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
     for (auto [w, h] : std::vector<std::pair<int, int>>{{1, 1}, {1, 37}, {53, 1}, {5, 3}, {67, 45}, {131, 70}})
       for (PixelType t : {PixelType::u8, PixelType::f32}) {
-        SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(variant)) + " " + to_string(t) + " " +
-                                                     std::to_string(w) + "x" + std::to_string(h)));
+        SCOPED_TRACE(test::trace(
+            "opencl", seed,
+            std::string(to_string(variant)) + " " + to_string(t) + " " + std::to_string(w) + "x" + std::to_string(h)));
         const HostImage a = test::spotty_image(t, w, h, rng), b = test::spotty_image(t, w, h, rng);
         FlowParams p;
         p.variant = variant;
@@ -295,8 +298,8 @@ TEST(OpenCL, HornSchunckFusedEqualsPlainAndSpec) {
         double umax = 0, err = 0;
         for (int i = 0; i < w * h; ++i) {
           umax = std::max({umax, std::abs(s.u[i]), std::abs(s.v[i])});
-          err = std::max({err, std::abs(pu.at<float>(i % w, i / w) - s.u[i]),
-                          std::abs(pv.at<float>(i % w, i / w) - s.v[i])});
+          err = std::max(
+              {err, std::abs(pu.at<float>(i % w, i / w) - s.u[i]), std::abs(pv.at<float>(i % w, i / w) - s.v[i])});
         }
         EXPECT_LE(err, (variant == FlowVariant::sor ? 4e-4 : 1e-4) * (1 + umax)) << "max|u| " << umax;
       }
@@ -356,7 +359,8 @@ TEST(OpenCL, PipelineOnDeviceMatchesKernelsWithinBudget) {
     // the FitBackend suite): the pipeline must hand it the right frame and points.
     ASSERT_EQ(r.fits.size(), r.candidates.size());
     if (!r.candidates.empty()) {
-      const auto fits = ctx.fit(ctx.upload(frame), std::span<const Candidate>(r.candidates), ctx.make_fit_plan(cfg.fit));
+      const auto fits =
+          ctx.fit(ctx.upload(frame), std::span<const Candidate>(r.candidates), ctx.make_fit_plan(cfg.fit));
       for (std::size_t i = 0; i < fits.size(); ++i) {
         EXPECT_EQ(r.fits[i].x, fits[i].x);
         EXPECT_EQ(r.fits[i].y, fits[i].y);
@@ -545,9 +549,9 @@ TEST(OpenCL, MorphAndSelectTiledByAllocationLimit) {
         const std::size_t bytes = std::max<std::size_t>(16 * static_cast<std::size_t>(w) + 64,
                                                         static_cast<std::size_t>(rows) * w * pixel_size(t));
         const std::string limit = std::to_string(bytes);
-        SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
-                                                     std::to_string(h) + " w=" + std::to_string(mw) +
-                                                     " limit=" + limit));
+        SCOPED_TRACE(test::trace("opencl", seed,
+                                 std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) +
+                                     " w=" + std::to_string(mw) + " limit=" + limit));
         ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
         Context ctx = Context::open("opencl");
         const HostImage in = test::spotty_image(t, w, h, rng);
@@ -636,11 +640,13 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
       // 24 f32 rows per allocation: Jacobi rounds of 5 sweeps (halo 6), four-colour of 1
       // (halo 6), 12 core rows; the u8 frames are banded only when 1 column wide.
       const std::string limit = std::to_string(24 * 4 * w);
-      SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(variant)) + " u8 " + std::to_string(w) + "x" +
-                                                   std::to_string(h) + " limit=" + limit));
+      SCOPED_TRACE(test::trace(
+          "opencl", seed,
+          std::string(to_string(variant)) + " u8 " + std::to_string(w) + "x" + std::to_string(h) + " limit=" + limit));
       ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
       Context tiled = Context::open("opencl");
-      const HostImage a = test::spotty_image(PixelType::u8, w, h, rng), b = test::spotty_image(PixelType::u8, w, h, rng);
+      const HostImage a = test::spotty_image(PixelType::u8, w, h, rng),
+                      b = test::spotty_image(PixelType::u8, w, h, rng);
       HostImage iu = test::random_image(PixelType::f32, w, h, rng), iv = test::random_image(PixelType::f32, w, h, rng);
       FlowParams p;
       p.variant = variant;
@@ -675,7 +681,8 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
         double umax = 0, err = 0;
         for (int i = 0; i < w * h; ++i) {
           umax = std::max({umax, std::abs(s.u[i]), std::abs(s.v[i])});
-          err = std::max({err, std::abs(u.at<float>(i % w, i / w) - s.u[i]), std::abs(v.at<float>(i % w, i / w) - s.v[i])});
+          err = std::max(
+              {err, std::abs(u.at<float>(i % w, i / w) - s.u[i]), std::abs(v.at<float>(i % w, i / w) - s.v[i])});
         }
         EXPECT_LE(err, (variant == FlowVariant::sor ? 4e-4 : 1e-4) * (1 + umax)) << "max|u| " << umax;
       }
@@ -746,7 +753,8 @@ TEST(OpenCL, SixteenMegapixelFlowFusedVsPlain) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("opencl", seed, "u8 4096x4096 jacobi"));
   std::mt19937_64 rng(seed);
-  const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng), b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
+  const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng),
+                  b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
   const Image da = ctx.upload(a), db = ctx.upload(b);
   for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel}) {
     FlowParams p;

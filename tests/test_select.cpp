@@ -14,9 +14,12 @@ namespace {
 std::vector<Candidate> brute_force(const HostImage& R, const HostImage* mask, double T, int q, int n, Polarity pol) {
   auto f = [&](int x, int y) {
     switch (R.type()) {
-      case PixelType::u8: return R.at<std::uint8_t>(x, y) / 255.0;
-      case PixelType::u16: return R.at<std::uint16_t>(x, y) / 65535.0;
-      default: return double(R.at<float>(x, y));
+      case PixelType::u8:
+        return R.at<std::uint8_t>(x, y) / 255.0;
+      case PixelType::u16:
+        return R.at<std::uint16_t>(x, y) / 65535.0;
+      default:
+        return double(R.at<float>(x, y));
     }
   };
   std::vector<Candidate> out;
@@ -32,12 +35,14 @@ std::vector<Candidate> brute_force(const HostImage& R, const HostImage* mask, do
         }
       if (bx == x && by == y) out.push_back({x, y, f(x, y), pol});
     }
-  std::stable_sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
   if (out.size() > static_cast<std::size_t>(n)) out.resize(n);
   return out;
 }
 
-std::vector<Candidate> reference_select(const HostImage& R, const HostImage* mask, const SelectParams& p, Polarity pol) {
+std::vector<Candidate> reference_select(const HostImage& R, const HostImage* mask, const SelectParams& p,
+                                        Polarity pol) {
   ConstImageView m;
   if (mask) m = mask->view();
   const auto raw = reference::select(R.view(), mask ? &m : nullptr, detail::make_select_args(R.type(), p));
@@ -61,8 +66,9 @@ TEST(SelectReference, MatchesBruteForceWithTiesAndMask) {
     for (auto [w, h] : test::odd_sizes())
       for (int q : {1, 2, 5})
         for (bool use_mask : {false, true}) {
-          SCOPED_TRACE(test::trace("reference", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
-                                                          std::to_string(h) + " q=" + std::to_string(q)));
+          SCOPED_TRACE(test::trace("reference", seed,
+                                   std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) +
+                                       " q=" + std::to_string(q)));
           const HostImage R = test::random_image(t, w, h, rng, 5);  // 5 levels: many ties
           const HostImage mask = random_mask(w, h, rng);
           SelectParams p;
@@ -121,8 +127,9 @@ TEST_P(SelectBackend, IdenticalListsToReference) {
   for (PixelType t : test::kAllTypes)
     for (auto [w, h] : test::odd_sizes())
       for (int q : {1, 3, 7}) {
-        SCOPED_TRACE(test::trace(GetParam(), seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
-                                                       std::to_string(h) + " q=" + std::to_string(q)));
+        SCOPED_TRACE(test::trace(
+            GetParam(), seed,
+            std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) + " q=" + std::to_string(q)));
         const HostImage R = test::random_image(t, w, h, rng, 7);
         const HostImage mask = random_mask(w, h, rng);
         SelectParams p;
@@ -148,8 +155,7 @@ TEST_P(SelectBackend, SixteenMegapixelMorphMap) {
   EXPECT_EQ(ctx.select(ctx.upload(R), Polarity::bright, p), reference_select(R, nullptr, p, Polarity::bright));
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, SelectBackend, ::testing::ValuesIn(test::all_backends()),
-                         test::backend_test_name);
+INSTANTIATE_TEST_SUITE_P(Backends, SelectBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 
 }  // namespace
 }  // namespace daa

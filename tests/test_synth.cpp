@@ -18,9 +18,12 @@ namespace {
 
 double px(const HostImage& im, int x, int y) {
   switch (im.type()) {
-    case PixelType::u8: return im.at<std::uint8_t>(x, y) / 255.0;
-    case PixelType::u16: return im.at<std::uint16_t>(x, y) / 65535.0;
-    default: return im.at<float>(x, y);
+    case PixelType::u8:
+      return im.at<std::uint8_t>(x, y) / 255.0;
+    case PixelType::u16:
+      return im.at<std::uint16_t>(x, y) / 65535.0;
+    default:
+      return im.at<float>(x, y);
   }
 }
 
@@ -57,7 +60,8 @@ TEST(Synth, SameSeedSameBytesOtherSeedOtherBytes) {
     const SynthScene c = synthesize(busy_config(seed + 1, t, 257, 131));
     ASSERT_EQ(a.frames.size(), 3u);
     for (std::size_t k = 0; k < a.frames.size(); ++k) {
-      EXPECT_TRUE(same_bytes(a.frames[k], b.frames[k])) << "frame " << k << ": " << test::bit_difference(a.frames[k], b.frames[k]);
+      EXPECT_TRUE(same_bytes(a.frames[k], b.frames[k]))
+          << "frame " << k << ": " << test::bit_difference(a.frames[k], b.frames[k]);
       EXPECT_FALSE(same_bytes(a.frames[k], c.frames[k])) << "frame " << k << " did not change with the seed";
       // render_frame() is the same function synthesize() uses: no hidden state between frames.
       EXPECT_TRUE(same_bytes(a.frames[k], a.render_frame(static_cast<int>(k))));
@@ -146,9 +150,8 @@ TEST(Synth, RandomTargetsAreWhereTheTruthSays) {
     // 0.73 px at worst, the pixel next to the nearest one).
     const auto [ex, ey] = extremum(s.frames[tr.frame], tr.x, tr.y, 4, tr.polarity);
     const double d = std::hypot(ex - tr.x, ey - tr.y);
-    EXPECT_LE(d, 1.0)
-        << (tr.shape == SynthTarget::Shape::blob ? "blob" : "wing") << " at (" << tr.x << ", " << tr.y
-        << "), extremum at (" << ex << ", " << ey << ")";
+    EXPECT_LE(d, 1.0) << (tr.shape == SynthTarget::Shape::blob ? "blob" : "wing") << " at (" << tr.x << ", " << tr.y
+                      << "), extremum at (" << ex << ", " << ey << ")";
   }
 }
 
@@ -194,8 +197,8 @@ TEST(Synth, MeasuredSbrOfIsolatedTargetsIsTheRequestedOne) {
   // Measured as SPEC eq. 3 reads it: (b + |peak - b|) / b, with b the mean of a ring 8 to
   // 11 px around the target. u16, no clouds, no noise. Error budget: the sky's vertical
   // gradient is an exponential whose curvature biases the ring mean by about 1e-4 of b at
-  // this height (f'' ~ 3e-6 per px^2 times r^2/4 ~ 25 px^2), u16 rounding 1e-5: |measured - requested| <= 2e-3 leaves room for that and no
-  // room for a wrong amplitude (the smallest SBR asked for, 1.1, would be off by >= 0.01).
+  // this height (f'' ~ 3e-6 per px^2 times r^2/4 ~ 25 px^2), u16 rounding 1e-5: |measured - requested| <= 2e-3 leaves
+  // room for that and no room for a wrong amplitude (the smallest SBR asked for, 1.1, would be off by >= 0.01).
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(where(seed, "u16 480x360, explicit targets on pixel centres"));
   SynthConfig c;
@@ -329,7 +332,8 @@ TEST(Synth, IntegerCameraShiftMovesTheBackgroundExactly) {
           s.background_flow(x, y, u, v);
           ASSERT_EQ(u, 3.0);
           ASSERT_EQ(v, -2.0);
-          ASSERT_EQ(px(s.frames[k + 1], x + 3, y - 2), px(s.frames[k], x, y)) << "frame " << k << " (" << x << ", " << y << ")";
+          ASSERT_EQ(px(s.frames[k + 1], x + 3, y - 2), px(s.frames[k], x, y))
+              << "frame " << k << " (" << x << ", " << y << ")";
         }
     // And the horizon moved with it.
     EXPECT_NEAR(s.horizon_row(100, 1), s.horizon_row(100 - 3) - 2, 1e-9);
@@ -384,8 +388,8 @@ TEST(Synth, BackgroundFlowExplainsSubPixelShiftAndRotation) {
         ++n;
       }
     err /= n, err_zero /= n, err_off /= n;
-    std::printf("frame %d -> %d, mean |error| on the sky: true flow %.2e, no flow %.2e, flow + 0.5 px %.2e\n", k,
-                k + 1, err, err_zero, err_off);
+    std::printf("frame %d -> %d, mean |error| on the sky: true flow %.2e, no flow %.2e, flow + 0.5 px %.2e\n", k, k + 1,
+                err, err_zero, err_off);
     EXPECT_LT(err, 0.25 * err_zero);
     EXPECT_LT(err, 0.25 * err_off);
     EXPECT_LT(err, 2e-4);  // measured about 3e-5
@@ -552,7 +556,8 @@ TEST(Synth, SixteenMegapixelFrame) {
     const int x0 = static_cast<int>(tr.x) - 6, y0 = static_cast<int>(tr.y) - 6;
     HostImage diff(PixelType::f32, 13, 13);
     for (int y = 0; y < 13; ++y)
-      for (int x = 0; x < 13; ++x) diff.at<float>(x, y) = static_cast<float>(px(f, x0 + x, y0 + y) - px(bare, x0 + x, y0 + y));
+      for (int x = 0; x < 13; ++x)
+        diff.at<float>(x, y) = static_cast<float>(px(f, x0 + x, y0 + y) - px(bare, x0 + x, y0 + y));
     const auto [ex, ey] = extremum(diff, tr.x - x0, tr.y - y0, 4, tr.polarity);
     EXPECT_LE(std::hypot(ex + x0 - tr.x, ey + y0 - tr.y), 1.5) << "target " << tr.id;
     // Peak >= half of (sbr - 1) b: sub-pixel placement loses at most exp(-0.25 / sigma^2)

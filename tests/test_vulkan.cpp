@@ -31,7 +31,9 @@ const bool kValidationOn = [] {
 // The backend's C hooks (backends/vulkan/vulkan_backend.h), absent when it is not built.
 using CountFn = std::size_t (*)();
 using AllocFn = int (*)(void*, std::size_t);
-CountFn message_count_fn() { return reinterpret_cast<CountFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_validation_message_count")); }
+CountFn message_count_fn() {
+  return reinterpret_cast<CountFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_validation_message_count"));
+}
 AllocFn test_allocate_fn() { return reinterpret_cast<AllocFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_test_allocate")); }
 
 std::size_t messages() {
@@ -45,8 +47,8 @@ bool vulkan_built() {
   return false;
 }
 
-#define VULKAN_OR_SKIP(ctx)                                                 \
-  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";  \
+#define VULKAN_OR_SKIP(ctx)                                               \
+  if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built"; \
   DAA_OPEN_OR_SKIP(ctx, "vulkan")
 
 // Any validation message in the whole run fails it, also one emitted while a context is
@@ -92,8 +94,10 @@ TEST(Vulkan, NoDriverIsUnsupportedAndSaysWhy) {
     open_error = e.what();
     EXPECT_EQ(e.category(), ErrorCategory::unsupported);
   }
-  if (old) setenv("VK_ICD_FILENAMES", saved.c_str(), 1);
-  else unsetenv("VK_ICD_FILENAMES");
+  if (old)
+    setenv("VK_ICD_FILENAMES", saved.c_str(), 1);
+  else
+    unsetenv("VK_ICD_FILENAMES");
   EXPECT_FALSE(info.available);
   EXPECT_NE(info.reason.find("/nonexistent/daa_test_icd.json"), std::string::npos) << info.reason;
   EXPECT_NE(open_error.find("/nonexistent/daa_test_icd.json"), std::string::npos) << open_error;
@@ -195,7 +199,8 @@ TEST(Vulkan, NoLeakUnderObjectTracker) {
   {
     DAA_OPEN_OR_SKIP(ctx, "vulkan");
     std::mt19937_64 rng(test::fresh_seed());
-    const HostImage a = test::spotty_image(PixelType::u16, 70, 33, rng), b = test::spotty_image(PixelType::u16, 70, 33, rng);
+    const HostImage a = test::spotty_image(PixelType::u16, 70, 33, rng),
+                    b = test::spotty_image(PixelType::u16, 70, 33, rng);
     const Image da = ctx.upload(a), db = ctx.upload(b);
     const MorphMaps maps = ctx.morph(da);
     ctx.select(maps.bright, Polarity::bright);
@@ -262,13 +267,14 @@ TEST(Vulkan, MorphEveryWindowBitExact) {
                         {33, 1, 67, nullptr}, {47, 97, 1, nullptr}, {64, 61, 43, nullptr}, {24, 29, 37, "0"}};
   for (PixelType t : test::kAllTypes)
     for (const Case& c : cases) {
-      SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " " + std::to_string(c.width) + "x" +
-                                                   std::to_string(c.height) + " w=" + std::to_string(c.w) +
-                                                   (c.direct_max ? " direct_max=0" : "")));
+      SCOPED_TRACE(test::trace("vulkan", seed,
+                               std::string(to_string(t)) + " " + std::to_string(c.width) + "x" +
+                                   std::to_string(c.height) + " w=" + std::to_string(c.w) +
+                                   (c.direct_max ? " direct_max=0" : "")));
       // Spots on a background, and noise (distinct values: an off-by-one window shows).
       const bool spotty = (&c - cases) % 2 == 0;
-      const HostImage in = spotty ? test::spotty_image(t, c.width, c.height, rng)
-                                  : test::random_image(t, c.width, c.height, rng);
+      const HostImage in =
+          spotty ? test::spotty_image(t, c.width, c.height, rng) : test::random_image(t, c.width, c.height, rng);
       HostImage b(t, c.width, c.height), d(t, c.width, c.height);
       reference::morph(in.view(), b.view(), d.view(), c.w);
       if (c.direct_max) setenv("DAA_VULKAN_MORPH_DIRECT_MAX", c.direct_max, 1);
@@ -380,7 +386,8 @@ TEST(VulkanBands, EveryKernelSplitsBeyondTheDescriptorRange) {
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
           mag = std::max({mag, std::abs(ru[y * w + x]), std::abs(rv[y * w + x])});
-          err = std::max({err, std::abs(ub.at<float>(x, y) - ru[y * w + x]), std::abs(vb.at<float>(x, y) - rv[y * w + x])});
+          err = std::max(
+              {err, std::abs(ub.at<float>(x, y) - ru[y * w + x]), std::abs(vb.at<float>(x, y) - rv[y * w + x])});
         }
       EXPECT_LE(err, flow_tolerance(p.iterations, mag)) << "max |u|,|v| = " << mag;
     }
@@ -476,7 +483,6 @@ TEST(Vulkan, GaussSeidelLexIsReferenceOnly) {
   }
 }
 
-
 // ---------------------------------------------------------------- K3
 
 // SPEC K3 (grid search, m = 0) read literally in float64, with the gap between the best and
@@ -492,7 +498,8 @@ Fit64 fit_f64(const HostImage& img, Point c, const FitParams& p) {
   std::vector<double> V(N);
   double mu = 0;
   for (int v = -r; v <= r; ++v)
-    for (int u = -r; u <= r; ++u) mu += V[(v + r) * side + u + r] = reference::intensity_clamped(img.view(), c.x + u, c.y + v);
+    for (int u = -r; u <= r; ++u)
+      mu += V[(v + r) * side + u + r] = reference::intensity_clamped(img.view(), c.x + u, c.y + v);
   mu /= N;
   // Centre, first in raster order; for integer pixels compared exactly as |N I - Σ I| (a
   // rounded μ, float or double, breaks exact ties V_i + V_j = 2μ at random).
@@ -556,10 +563,25 @@ Fit64 fit_f64(const HostImage& img, Point c, const FitParams& p) {
     }
   const double bref = std::max(std::abs(best.b), 1e-6), sx = sig(best.kx), sy = sig(best.ky);
   auto L = [&](double v) { return std::log(std::max(v, 1e-6) / bref); };
-  best.d = {best.b, best.s, sx, sy, (bref + std::abs(best.s) / (2 * std::numbers::pi * sx * sy)) / bref,
-            L(*std::min_element(sp, sp + 5)), L(*std::max_element(sp, sp + 5)), L(*std::min_element(sm, sm + 5)),
-            L(*std::max_element(sm, sm + 5)), L(sp[0]), L(sp[1]), L(sp[2]), L(sp[3]), L(sp[4]),
-            L(sm[0]), L(sm[1]), L(sm[2]), L(sm[3]), L(sm[4])};
+  best.d = {best.b,
+            best.s,
+            sx,
+            sy,
+            (bref + std::abs(best.s) / (2 * std::numbers::pi * sx * sy)) / bref,
+            L(*std::min_element(sp, sp + 5)),
+            L(*std::max_element(sp, sp + 5)),
+            L(*std::min_element(sm, sm + 5)),
+            L(*std::max_element(sm, sm + 5)),
+            L(sp[0]),
+            L(sp[1]),
+            L(sp[2]),
+            L(sp[3]),
+            L(sp[4]),
+            L(sm[0]),
+            L(sm[1]),
+            L(sm[2]),
+            L(sm[3]),
+            L(sm[4])};
   return best;
 }
 
@@ -591,8 +613,9 @@ TEST(VulkanFit, GridSearchMatchesFloat64) {
       // ΣTV' in a centred basis so b and s keep the "4 rounding sources" bound there too
       // (the plain sum missed it: s off by 3.3e-5 relative, seed 597967003982927347).
       for (int r : {1, 3, 7}) {
-        SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(t)) + " " + std::to_string(w) + "x" +
-                                                     std::to_string(h) + " r=" + std::to_string(r)));
+        SCOPED_TRACE(test::trace(
+            "vulkan", seed,
+            std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) + " r=" + std::to_string(r)));
         const HostImage img = test::spotty_image(t, w, h, rng);
         FitParams p;
         p.r = r;
@@ -617,7 +640,8 @@ TEST(VulkanFit, GridSearchMatchesFloat64) {
           if (f.u0 != ref.u0 || f.v0 != ref.v0) {
             const double m = window_mean(img, at[i], r);
             const double top = std::abs(window_value(img, at[i], ref.u0, ref.v0) - m);
-            ASSERT_GT(std::abs(window_value(img, at[i], f.u0, f.v0) - m), top - 1e-6) << "centre differs beyond rounding";
+            ASSERT_GT(std::abs(window_value(img, at[i], f.u0, f.v0) - m), top - 1e-6)
+                << "centre differs beyond rounding";
             continue;
           }
           // Selection rounding at 8 ulp of sum Vc^2 (see tests/test_fit.cpp, compare()).
@@ -627,7 +651,9 @@ TEST(VulkanFit, GridSearchMatchesFloat64) {
             for (int v = -r; v <= r; ++v)
               for (int u = -r; u <= r; ++u) energy += std::pow(window_value(img, at[i], u, v) - m, 2);
           }
-          EXPECT_LE(f.sse, ref.sse * (1 + 1e-4) + N * N * 0x1p-48 + tol * tol + 8 * 0x1p-24 * energy) << "b " << f.descriptor[0] << " " << ref.b << " s " << f.descriptor[1] << " " << ref.s << " k " << f.sigma_x_index << "," << f.sigma_y_index << " vs " << ref.kx << "," << ref.ky;
+          EXPECT_LE(f.sse, ref.sse * (1 + 1e-4) + N * N * 0x1p-48 + tol * tol + 8 * 0x1p-24 * energy)
+              << "b " << f.descriptor[0] << " " << ref.b << " s " << f.descriptor[1] << " " << ref.s << " k "
+              << f.sigma_x_index << "," << f.sigma_y_index << " vs " << ref.kx << "," << ref.ky;
           EXPECT_EQ(f.u0, ref.u0);
           EXPECT_EQ(f.v0, ref.v0);
           if (ref.gap <= 1e-4 * ref.sse + tol * tol + 8 * 0x1p-24 * energy) continue;
@@ -688,7 +714,6 @@ TEST(VulkanFit, PlanOutlivesContext) {
   }
   EXPECT_EQ(messages(), before);
 }
-
 
 // ---------------------------------------------------------------- frame pipeline
 
@@ -756,9 +781,9 @@ TEST(VulkanPipeline, SixteenMegapixelBudget) {
   expect.insert(expect.end(), dark.begin(), dark.end());
   EXPECT_EQ(r.candidates, expect);
   EXPECT_EQ(r.fits.size(), r.candidates.size());
-  std::printf("[ vulkan  ] pipeline u8 16 MP: %zu candidates, total %.0f ms (upload %.0f, K1+K2 %.0f, order %.0f, K3 %.0f)\n",
-              r.candidates.size(), r.times.total_ms, r.times.upload_ms, r.times.morph_ms, r.times.select_ms,
-              r.times.fit_ms);
+  std::printf(
+      "[ vulkan  ] pipeline u8 16 MP: %zu candidates, total %.0f ms (upload %.0f, K1+K2 %.0f, order %.0f, K3 %.0f)\n",
+      r.candidates.size(), r.times.total_ms, r.times.upload_ms, r.times.morph_ms, r.times.select_ms, r.times.fit_ms);
   EXPECT_EQ(messages(), 0u);
 }
 
@@ -883,9 +908,7 @@ TEST(VulkanPipeline, OutlivesContextHandle) {
 void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std::vector<double>& u,
               std::vector<double>& v) {
   const int W = i1.width(), H = i1.height();
-  auto E = [&](const HostImage& im, int x, int y) {
-    return reference::intensity_clamped(im.view(), x, y);
-  };
+  auto E = [&](const HostImage& im, int x, int y) { return reference::intensity_clamped(im.view(), x, y); };
   std::vector<double> Ix(W * H), Iy(W * H), It(W * H);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -905,7 +928,8 @@ void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std
     return (at(f, x - 1, y) + at(f, x + 1, y) + at(f, x, y - 1) + at(f, x, y + 1)) / 6.0 +
            (at(f, x - 1, y - 1) + at(f, x + 1, y - 1) + at(f, x - 1, y + 1) + at(f, x + 1, y + 1)) / 12.0;
   };
-  auto update = [&](const std::vector<double>& su, const std::vector<double>& sv, int x, int y, double& nu, double& nv) {
+  auto update = [&](const std::vector<double>& su, const std::vector<double>& sv, int x, int y, double& nu,
+                    double& nv) {
     const double ub = mean(su, x, y), vb = mean(sv, x, y), gx = Ix[y * W + x], gy = Iy[y * W + x];
     const double t = (gx * ub + gy * vb + It[y * W + x]) / (a2 + gx * gx + gy * gy);
     nu = ub - gx * t;
@@ -932,8 +956,8 @@ void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std
   }
 }
 
-HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParams& p, const char* path, HostImage* v_out,
-                   double* ms = nullptr) {
+HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParams& p, const char* path,
+                   HostImage* v_out, double* ms = nullptr) {
   setenv("DAA_VULKAN_HS_PATH", path, 1);
   const auto t0 = std::chrono::steady_clock::now();
   const FlowResult r = ctx.horn_schunck(a, b, p);
@@ -959,7 +983,9 @@ double max_abs_diff(const HostImage& a, const HostImage& b) {
 // sweep per unit magnitude. Fused and plain run the same operations in the same order, so
 // they differ only where the compiler contracts a multiply-add differently: the same bound
 // covers them.
-double flow_tolerance(int iterations, double magnitude) { return iterations * 64.0 * 0x1p-24 * std::max(1.0, magnitude); }
+double flow_tolerance(int iterations, double magnitude) {
+  return iterations * 64.0 * 0x1p-24 * std::max(1.0, magnitude);
+}
 
 TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
   VULKAN_OR_SKIP(ctx);
@@ -971,16 +997,19 @@ TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
     for (auto [w, h] : sizes)
       for (PixelType t : {PixelType::u8, PixelType::f32}) {
         if (w * h > 5000 && t == PixelType::f32) continue;  // lean: the large sizes once per variant
-        SCOPED_TRACE(test::trace("vulkan", seed, std::string(to_string(var)) + " " + to_string(t) + " " +
-                                                     std::to_string(w) + "x" + std::to_string(h)));
+        SCOPED_TRACE(test::trace(
+            "vulkan", seed,
+            std::string(to_string(var)) + " " + to_string(t) + " " + std::to_string(w) + "x" + std::to_string(h)));
         const HostImage a = test::spotty_image(t, w, h, rng);
         HostImage b(t, w, h);
         // The second frame: the first shifted by one pixel right (a known motion).
         for (int y = 0; y < h; ++y)
           for (int x = 0; x < w; ++x) {
             const int sx = std::max(0, x - 1);
-            if (t == PixelType::u8) b.at<std::uint8_t>(x, y) = a.at<std::uint8_t>(sx, y);
-            else b.at<float>(x, y) = a.at<float>(sx, y);
+            if (t == PixelType::u8)
+              b.at<std::uint8_t>(x, y) = a.at<std::uint8_t>(sx, y);
+            else
+              b.at<float>(x, y) = a.at<float>(sx, y);
           }
         FlowParams p;
         p.variant = var;
@@ -997,8 +1026,9 @@ TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
         for (int y = 0; y < h; ++y)
           for (int x = 0; x < w; ++x) {
             mag = std::max({mag, std::abs(ru[y * w + x]), std::abs(rv[y * w + x])});
-            err = std::max({err, std::abs(fu.at<float>(x, y) - ru[y * w + x]), std::abs(fv.at<float>(x, y) - rv[y * w + x]),
-                            std::abs(pu.at<float>(x, y) - ru[y * w + x]), std::abs(pv.at<float>(x, y) - rv[y * w + x])});
+            err = std::max({err, std::abs(fu.at<float>(x, y) - ru[y * w + x]),
+                            std::abs(fv.at<float>(x, y) - rv[y * w + x]), std::abs(pu.at<float>(x, y) - ru[y * w + x]),
+                            std::abs(pv.at<float>(x, y) - rv[y * w + x])});
           }
         const double tol = flow_tolerance(p.iterations, mag);
         EXPECT_LE(max_abs_diff(fu, pu), tol);
@@ -1039,7 +1069,8 @@ TEST(VulkanFlow, SixteenMegapixelFusedEqualsPlain) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("vulkan", seed, "u8 4096x4096 jacobi"));
   std::mt19937_64 rng(seed);
-  const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng), b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
+  const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng),
+                  b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
   FlowParams p;
   p.variant = FlowVariant::jacobi;
   p.iterations = 4;  // lean: one fused dispatch (halo 4) against four plain sweeps

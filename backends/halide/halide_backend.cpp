@@ -207,8 +207,7 @@ std::string cpu_level() {
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512bw") &&
       __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
     return "avx512_skylake";
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c"))
-    return "avx2";
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c")) return "avx2";
   return "x86-64 (sse2)";
 #endif
 }
@@ -283,8 +282,9 @@ void require_device(const TargetRow& row, const halide_device_interface_t* devic
   }
   std::string msg = call.message;
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  throw Error(ErrorCategory::unsupported, std::string("the Halide ") + row.what + " runtime finds no usable device (error " +
-                                              std::to_string(rc) + "): " + (msg.empty() ? "(no message)" : msg));
+  throw Error(ErrorCategory::unsupported, std::string("the Halide ") + row.what +
+                                              " runtime finds no usable device (error " + std::to_string(rc) +
+                                              "): " + (msg.empty() ? "(no message)" : msg));
 }
 
 #if DAA_HALIDE_OPENCL
@@ -329,7 +329,8 @@ bool opencl_device(DeviceInfo& out) {
 
 DeviceInfo info(const TargetRow& row) {
   if (row.api == Api::cpu) return {"host cpu (Halide AOT, " + cpu_level() + ")", "", "Halide 21.0.0", "cpu"};
-  DeviceInfo d{std::string(row.what) + " device (Halide AOT, its runtime's default device)", "", "Halide 21.0.0", "gpu"};
+  DeviceInfo d{std::string(row.what) + " device (Halide AOT, its runtime's default device)", "", "Halide 21.0.0",
+               "gpu"};
 #if DAA_HALIDE_OPENCL
   if (row.api == Api::opencl) opencl_device(d);
 #endif
@@ -426,8 +427,8 @@ std::vector<detail::BackendEntry> registry_entries() {
     e.open = [&row, pl](const std::string& selector) -> std::unique_ptr<detail::Backend> {
       const char* one = row.api == Api::cpu ? "cpu" : "gpu";
       if (!selector.empty() && selector != "0" && selector != one)
-        throw Error(ErrorCategory::invalid_argument, "device = '" + selector + "' is unknown for backend '" +
-                                                         row.name + "' (its one device is 0, '" + one + "')");
+        throw Error(ErrorCategory::invalid_argument, "device = '" + selector + "' is unknown for backend '" + row.name +
+                                                         "' (its one device is 0, '" + one + "')");
       if (const auto* device = device_interface(*pl)) require_device(row, device);
       return std::make_unique<HalideBackend>(row, *pl, g_flow_untiled.load());
     };

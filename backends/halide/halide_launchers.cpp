@@ -4,8 +4,8 @@
 // at run time) on Halide's thread pool; a GPU library runs its stages as kernels on the
 // device of its runtime, the buffers' device allocations in and out.
 #include <algorithm>
-#include <utility>
 #include <cstring>
+#include <utility>
 
 #include "../reference/reference.h"
 #include "halide_launchers.h"
@@ -30,7 +30,7 @@ namespace daa::halide {
 // function type per kernel fits them all; index [t] is the pixel type u8, u16, f32 and [v]
 // the K4 variant jacobi, gauss_seidel, sor.
 struct Pipelines {
-  const char* backend;                          ///< "halide", "halide-opencl", ...
+  const char* backend;                           ///< "halide", "halide-opencl", ...
   const halide_device_interface_t* (*device)();  ///< null for the host CPU
   decltype(&daa_hl_morph_u8) morph[3];
   decltype(&daa_hl_select_u8) select[3];
@@ -40,12 +40,14 @@ struct Pipelines {
   decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];  ///< kFusedJacobi / kFusedColour sweeps per call
 };
 
-#define DAA_HL_TYPES(p, k) {&daa_hl_##p##k##_u8, &daa_hl_##p##k##_u16, &daa_hl_##p##k##_f32}
-#define DAA_HL_VARIANTS(p, s) {&daa_hl_##p##hs_jacobi##s, &daa_hl_##p##hs_gauss_seidel##s, &daa_hl_##p##hs_sor##s}
-#define DAA_HL_PIPELINES(name, device, p)                                                                  \
-  Pipelines {                                                                                              \
-    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), DAA_HL_TYPES(p, hs_derivs),             \
-        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                                \
+#define DAA_HL_TYPES(p, k) \
+  { &daa_hl_##p##k##_u8, &daa_hl_##p##k##_u16, &daa_hl_##p##k##_f32 }
+#define DAA_HL_VARIANTS(p, s) \
+  { &daa_hl_##p##hs_jacobi##s, &daa_hl_##p##hs_gauss_seidel##s, &daa_hl_##p##hs_sor##s }
+#define DAA_HL_PIPELINES(name, device, p)                                                                            \
+  Pipelines {                                                                                                        \
+    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), DAA_HL_TYPES(p, hs_derivs), DAA_HL_TYPES(p, fit), \
+        DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                                                               \
   }
 
 const Pipelines* pipelines(Api api) {
@@ -60,17 +62,22 @@ const Pipelines* pipelines(Api api) {
   static const Pipelines cuda = DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_);
 #endif
   switch (api) {
-    case Api::cpu: return &cpu;
+    case Api::cpu:
+      return &cpu;
 #if DAA_HALIDE_OPENCL
-    case Api::opencl: return &opencl;
+    case Api::opencl:
+      return &opencl;
 #endif
 #if DAA_HALIDE_VULKAN
-    case Api::vulkan: return &vulkan;
+    case Api::vulkan:
+      return &vulkan;
 #endif
 #if DAA_HALIDE_CUDA
-    case Api::cuda: return &cuda;
+    case Api::cuda:
+      return &cuda;
 #endif
-    default: return nullptr;
+    default:
+      return nullptr;
   }
 }
 
@@ -128,9 +135,12 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
   const std::size_t n = static_cast<std::size_t>(map.width) * map.height;
   auto value = [&](std::size_t idx) -> double {
     switch (response.type) {
-      case PixelType::u8: return static_cast<const std::uint8_t*>(response.data)[idx];
-      case PixelType::u16: return static_cast<const std::uint16_t*>(response.data)[idx];
-      case PixelType::f32: return static_cast<const float*>(response.data)[idx];
+      case PixelType::u8:
+        return static_cast<const std::uint8_t*>(response.data)[idx];
+      case PixelType::u16:
+        return static_cast<const std::uint16_t*>(response.data)[idx];
+      case PixelType::f32:
+        return static_cast<const float*>(response.data)[idx];
     }
     return 0.0;
   };
@@ -144,8 +154,9 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
   }
   for (; idx < n; ++idx)
     if (bytes[idx]) found.push_back({int(idx % map.width), int(idx / map.width), value(idx)});
-  std::stable_sort(found.begin(), found.end(),
-                   [](const detail::RawCandidate& a, const detail::RawCandidate& b) { return a.response > b.response; });
+  std::stable_sort(found.begin(), found.end(), [](const detail::RawCandidate& a, const detail::RawCandidate& b) {
+    return a.response > b.response;
+  });
   if (found.size() > static_cast<std::size_t>(args.max_count)) found.resize(args.max_count);
   return found;
 }
@@ -245,9 +256,15 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
   const FlowParams& p = args.params;
   int variant = 0, per_call = 1;
   switch (p.variant) {
-    case FlowVariant::jacobi: variant = 0, per_call = kFusedJacobi; break;
-    case FlowVariant::gauss_seidel: variant = 1, per_call = kFusedColour; break;
-    case FlowVariant::sor: variant = 2, per_call = kFusedColour; break;
+    case FlowVariant::jacobi:
+      variant = 0, per_call = kFusedJacobi;
+      break;
+    case FlowVariant::gauss_seidel:
+      variant = 1, per_call = kFusedColour;
+      break;
+    case FlowVariant::sor:
+      variant = 2, per_call = kFusedColour;
+      break;
     case FlowVariant::gauss_seidel_lex:
       throw Error(ErrorCategory::unsupported,
                   "variant = gauss_seidel_lex is not available on backend '" + std::string(pl.backend) +
@@ -277,8 +294,8 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
   int left = p.iterations;
   while (left > 0) {
     const bool use_fused = left >= per_call && per_call > 1;
-    check((use_fused ? fused : one)(&call, ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in(), omega,
-                                    du->out(), dv->out()),
+    check((use_fused ? fused : one)(&call, ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in(), omega, du->out(),
+                                    dv->out()),
           call, what(pl, "hs_iterate"));
     left -= use_fused ? per_call : 1;
     std::swap(su, du);

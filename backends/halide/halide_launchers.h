@@ -35,8 +35,12 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
 /// faults than a few sweeps), counted in its memory.
 struct FlowScratch {
   FlowScratch(detail::MemoryCounter& m, int w, int h, const halide_device_interface_t* d)
-      : ix(m, PixelType::f32, w, h, d), iy(m, PixelType::f32, w, h, d), it(m, PixelType::f32, w, h, d),
-        rden(m, PixelType::f32, w, h, d), u2(m, PixelType::f32, w, h, d), v2(m, PixelType::f32, w, h, d) {}
+      : ix(m, PixelType::f32, w, h, d),
+        iy(m, PixelType::f32, w, h, d),
+        it(m, PixelType::f32, w, h, d),
+        rden(m, PixelType::f32, w, h, d),
+        u2(m, PixelType::f32, w, h, d),
+        v2(m, PixelType::f32, w, h, d) {}
   HlBuffer ix, iy, it, rden, u2, v2;
 };
 void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch,

@@ -14,9 +14,12 @@ constexpr int kOutStride = 24;  // 19 descriptor values, sse, u0, v0, kx, ky (fi
 
 std::string frame_options(PixelType t) {
   switch (t) {
-    case PixelType::u8: return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
-    case PixelType::u16: return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
-    case PixelType::f32: return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
+    case PixelType::u8:
+      return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
+    case PixelType::u16:
+      return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
+    case PixelType::f32:
+      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
   }
   return "";
 }
@@ -53,8 +56,8 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
   check(clEnqueueWriteBuffer(rt.queue(), dpts.get(), CL_FALSE, 0, pts.size() * sizeof(cl_int), pts.data(), 0, nullptr,
                              nullptr),
         "clEnqueueWriteBuffer(points)");
-  const std::string options = frame_options(frame.type) + " -DR=" + std::to_string(p.r) +
-                              " -DK=" + std::to_string(p.sigma_count);
+  const std::string options =
+      frame_options(frame.type) + " -DR=" + std::to_string(p.r) + " -DK=" + std::to_string(p.sigma_count);
   cl_kernel k = rt.kernel(kFitSource, options, "fit");
   // Refinement (m > 0) runs on the host in float64 from the device's grid cell and window:
   // near the optimum the SSE differences LM must resolve (1e-4 relative of SSEs down to 1e-9)

@@ -47,10 +47,10 @@ class ClPipeline final : public detail::PipelineImpl {
       const long long fit_rows = static_cast<long long>(rt.max_alloc() / row);
       band_rows_ = static_cast<int>(std::min<long long>(fit_rows - 2LL * halo_, cfg.height));
       if (band_rows_ < 1)
-        throw Error(ErrorCategory::out_of_memory,
-                    "opencl: even one frame row plus the " + std::to_string(2 * halo_) + "-row halo (" +
-                        std::to_string(row * (1 + 2 * halo_)) + " bytes) exceeds the device's largest allocation of " +
-                        std::to_string(rt.max_alloc()) + " bytes");
+        throw Error(ErrorCategory::out_of_memory, "opencl: even one frame row plus the " + std::to_string(2 * halo_) +
+                                                      "-row halo (" + std::to_string(row * (1 + 2 * halo_)) +
+                                                      " bytes) exceeds the device's largest allocation of " +
+                                                      std::to_string(rt.max_alloc()) + " bytes");
     }
     const int alloc_rows = std::min(cfg.height, band_rows_ + 2 * halo_);
     auto image = [&](PixelType type, cl_mem_flags flags) {
@@ -332,8 +332,8 @@ class ClPipeline final : public detail::PipelineImpl {
         });
       if (f.size() > static_cast<std::size_t>(args_.max_count)) f.resize(args_.max_count);
       for (const auto& x : f) {
-        out.candidates.push_back(Candidate{x.c.x, x.c.y, x.c.response / scale, pol == 0 ? Polarity::bright
-                                                                                        : Polarity::dark});
+        out.candidates.push_back(
+            Candidate{x.c.x, x.c.y, x.c.response / scale, pol == 0 ? Polarity::bright : Polarity::dark});
         out.fits.push_back(x.fit);
       }
     }

@@ -14,9 +14,12 @@ namespace {
 
 std::string frame_options(PixelType t) {
   switch (t) {
-    case PixelType::u8: return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
-    case PixelType::u16: return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
-    case PixelType::f32: return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
+    case PixelType::u8:
+      return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
+    case PixelType::u16:
+      return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
+    case PixelType::f32:
+      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
   }
   return "";
 }
@@ -123,11 +126,11 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
   } else {
     // Fused path.
     const int halo = colour ? 4 * fuse : fuse;
-    const std::string fused_options = options + " -DHALO=" + std::to_string(halo) + " -DTILE_W=" +
-                                      std::to_string(tile) + " -DTILE_H=" + std::to_string(tile);
+    const std::string fused_options = options + " -DHALO=" + std::to_string(halo) +
+                                      " -DTILE_W=" + std::to_string(tile) + " -DTILE_H=" + std::to_string(tile);
     cl_kernel k = rt.kernel(kHornSchunckSource, fused_options, colour ? "hs_colour_fused" : "hs_jacobi_fused");
     DeviceMemory u2 = rt.image_memory(fbytes, memory, "a K4 flow buffer"),
-                   v2 = rt.image_memory(fbytes, memory, "a K4 flow buffer");
+                 v2 = rt.image_memory(fbytes, memory, "a K4 flow buffer");
     // One work-group per tile; its size from the kernel's limit (the loops cover any size).
     // One 2-D work-group per tile, rows of 16 (a CPU vector of f32, half a warp), as many rows
     // as the kernel's limit allows up to 16; the loops cover any region with any group size.

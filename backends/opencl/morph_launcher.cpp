@@ -8,9 +8,12 @@ namespace daa::opencl {
 
 std::string pixel_options(PixelType type) {
   switch (type) {
-    case PixelType::u8: return "-DPIXEL=uchar";
-    case PixelType::u16: return "-DPIXEL=ushort";
-    case PixelType::f32: return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
+    case PixelType::u8:
+      return "-DPIXEL=uchar";
+    case PixelType::u16:
+      return "-DPIXEL=ushort";
+    case PixelType::f32:
+      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
   }
   return "";
 }
@@ -38,9 +41,12 @@ K1Path k1_path(const Runtime& rt) {
 
 const char* vector_type(PixelType t) {
   switch (t) {
-    case PixelType::u8: return "uchar16";
-    case PixelType::u16: return "ushort16";
-    case PixelType::f32: return "float16";
+    case PixelType::u8:
+      return "uchar16";
+    case PixelType::u16:
+      return "ushort16";
+    case PixelType::f32:
+      return "float16";
   }
   return "";
 }
@@ -52,8 +58,8 @@ const char* vector_type(PixelType t) {
 void launch_morph_vector(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
   int rows = 8;
   if (const char* e = std::getenv("DAA_OPENCL_MORPH_ROWS")) rows = std::max(1, std::atoi(e));
-  const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DROWS=" +
-                              std::to_string(rows) + " -DVEC_T=" + vector_type(in.type);
+  const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DROWS=" + std::to_string(rows) +
+                              " -DVEC_T=" + vector_type(in.type);
   cl_kernel k = rt.kernel(kMorphSource, options, "morph_vec");
   Runtime::set_args(k, in.mem, bright.mem, dark.mem, in.width, in.height);
   const std::size_t gx = static_cast<std::size_t>((in.width + 15) / 16);
@@ -80,13 +86,14 @@ bool launch_morph_local(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuf
   const DeviceDesc& d = rt.device();
   const std::size_t ps = pixel_size(in.type), local_mem = static_cast<std::size_t>(d.local_mem);
   std::size_t tx = pow2_at_most(std::min<std::size_t>({32, d.max_item[0], d.max_work_group}));
-  std::size_t ty = pow2_at_most(std::min<std::size_t>({8, d.max_item[1], std::max<std::size_t>(1, d.max_work_group / tx)}));
+  std::size_t ty =
+      pow2_at_most(std::min<std::size_t>({8, d.max_item[1], std::max<std::size_t>(1, d.max_work_group / tx)}));
   auto bytes = [&](std::size_t x, std::size_t y) { return ps * (y * (x + 4 * w) + (y + 4 * w) * x); };
   while (bytes(tx, ty) + 256 > local_mem && (tx > 8 || ty > 1)) (ty > 1 ? ty : tx) /= 2;
   if (bytes(tx, ty) + 256 > local_mem) return false;
   for (;;) {
-    const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DTILE_W=" +
-                                std::to_string(tx) + " -DTILE_H=" + std::to_string(ty);
+    const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) +
+                                " -DTILE_W=" + std::to_string(tx) + " -DTILE_H=" + std::to_string(ty);
     cl_kernel k = rt.kernel(kMorphSource, options, "morph_local");
     if (rt.kernel_work_group(k) < tx * ty) {  // the compiled kernel allows less: a smaller tile
       if (ty > 1)

@@ -26,10 +26,9 @@ class OpenCLBackend final : public detail::Backend {
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
     const std::size_t bytes = pixel_size(type) * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
     if (bytes > limits().max_buffer_bytes)
-      throw Error(ErrorCategory::out_of_memory, "opencl: an image of " + std::to_string(bytes) +
-                                                    " bytes exceeds the device's memory of " +
-                                                    std::to_string(limits().max_buffer_bytes) + " bytes on '" +
-                                                    rt_.device().name + "'");
+      throw Error(ErrorCategory::out_of_memory,
+                  "opencl: an image of " + std::to_string(bytes) + " bytes exceeds the device's memory of " +
+                      std::to_string(limits().max_buffer_bytes) + " bytes on '" + rt_.device().name + "'");
     return allocate_image(rt_, type, width, height, memory_);
   }
 

@@ -62,21 +62,27 @@ std::string device_list(const std::vector<DeviceDesc>& devices) {
 const char* error_name(cl_int err) {
   switch (err) {
 #define DAA_CL_ERR(e) \
-  case e: return #e;
-    DAA_CL_ERR(CL_SUCCESS) DAA_CL_ERR(CL_DEVICE_NOT_FOUND) DAA_CL_ERR(CL_DEVICE_NOT_AVAILABLE)
-    DAA_CL_ERR(CL_COMPILER_NOT_AVAILABLE) DAA_CL_ERR(CL_MEM_OBJECT_ALLOCATION_FAILURE) DAA_CL_ERR(CL_OUT_OF_RESOURCES)
-    DAA_CL_ERR(CL_OUT_OF_HOST_MEMORY) DAA_CL_ERR(CL_BUILD_PROGRAM_FAILURE) DAA_CL_ERR(CL_INVALID_VALUE)
-    DAA_CL_ERR(CL_INVALID_DEVICE) DAA_CL_ERR(CL_INVALID_CONTEXT) DAA_CL_ERR(CL_INVALID_MEM_OBJECT)
-    DAA_CL_ERR(CL_INVALID_BINARY) DAA_CL_ERR(CL_INVALID_BUILD_OPTIONS) DAA_CL_ERR(CL_INVALID_PROGRAM)
-    DAA_CL_ERR(CL_INVALID_KERNEL_NAME) DAA_CL_ERR(CL_INVALID_KERNEL) DAA_CL_ERR(CL_INVALID_ARG_INDEX)
-    DAA_CL_ERR(CL_INVALID_ARG_VALUE) DAA_CL_ERR(CL_INVALID_ARG_SIZE) DAA_CL_ERR(CL_INVALID_KERNEL_ARGS)
-    DAA_CL_ERR(CL_INVALID_WORK_DIMENSION) DAA_CL_ERR(CL_INVALID_WORK_GROUP_SIZE) DAA_CL_ERR(CL_INVALID_WORK_ITEM_SIZE)
-    DAA_CL_ERR(CL_INVALID_GLOBAL_OFFSET) DAA_CL_ERR(CL_INVALID_BUFFER_SIZE) DAA_CL_ERR(CL_INVALID_GLOBAL_WORK_SIZE)
-    DAA_CL_ERR(CL_INVALID_PLATFORM) DAA_CL_ERR(CL_INVALID_COMMAND_QUEUE) DAA_CL_ERR(CL_MAP_FAILURE)
-    DAA_CL_ERR(CL_INVALID_OPERATION) DAA_CL_ERR(CL_INVALID_EVENT)
+  case e:             \
+    return #e;
+    DAA_CL_ERR(CL_SUCCESS)
+    DAA_CL_ERR(CL_DEVICE_NOT_FOUND) DAA_CL_ERR(CL_DEVICE_NOT_AVAILABLE) DAA_CL_ERR(CL_COMPILER_NOT_AVAILABLE)
+        DAA_CL_ERR(CL_MEM_OBJECT_ALLOCATION_FAILURE) DAA_CL_ERR(CL_OUT_OF_RESOURCES) DAA_CL_ERR(CL_OUT_OF_HOST_MEMORY)
+            DAA_CL_ERR(CL_BUILD_PROGRAM_FAILURE) DAA_CL_ERR(CL_INVALID_VALUE) DAA_CL_ERR(CL_INVALID_DEVICE)
+                DAA_CL_ERR(CL_INVALID_CONTEXT) DAA_CL_ERR(CL_INVALID_MEM_OBJECT) DAA_CL_ERR(CL_INVALID_BINARY)
+                    DAA_CL_ERR(CL_INVALID_BUILD_OPTIONS) DAA_CL_ERR(CL_INVALID_PROGRAM)
+                        DAA_CL_ERR(CL_INVALID_KERNEL_NAME) DAA_CL_ERR(CL_INVALID_KERNEL)
+                            DAA_CL_ERR(CL_INVALID_ARG_INDEX) DAA_CL_ERR(CL_INVALID_ARG_VALUE)
+                                DAA_CL_ERR(CL_INVALID_ARG_SIZE) DAA_CL_ERR(CL_INVALID_KERNEL_ARGS)
+                                    DAA_CL_ERR(CL_INVALID_WORK_DIMENSION) DAA_CL_ERR(CL_INVALID_WORK_GROUP_SIZE)
+                                        DAA_CL_ERR(CL_INVALID_WORK_ITEM_SIZE) DAA_CL_ERR(CL_INVALID_GLOBAL_OFFSET)
+                                            DAA_CL_ERR(CL_INVALID_BUFFER_SIZE) DAA_CL_ERR(CL_INVALID_GLOBAL_WORK_SIZE)
+                                                DAA_CL_ERR(CL_INVALID_PLATFORM) DAA_CL_ERR(CL_INVALID_COMMAND_QUEUE)
+                                                    DAA_CL_ERR(CL_MAP_FAILURE) DAA_CL_ERR(CL_INVALID_OPERATION)
+                                                        DAA_CL_ERR(CL_INVALID_EVENT)
 #undef DAA_CL_ERR
-    case -1001: return "CL_PLATFORM_NOT_FOUND_KHR";
-    default: return "CL error";
+                                                            case -1001 : return "CL_PLATFORM_NOT_FOUND_KHR";
+    default:
+      return "CL error";
   }
 }
 
@@ -96,7 +102,9 @@ std::string DeviceDesc::type_name() const {
   return "other";
 }
 
-ProgramCacheStats program_cache_stats() { return {g_source_builds.load(), g_binary_loads.load(), g_memory_hits.load()}; }
+ProgramCacheStats program_cache_stats() {
+  return {g_source_builds.load(), g_binary_loads.load(), g_memory_hits.load()};
+}
 
 std::string cache_dir() {
   if (const char* d = std::getenv("DAA_CACHE_DIR"); d && *d) return d;
@@ -172,16 +180,17 @@ DeviceDesc select_device(const std::vector<DeviceDesc>& devices, const std::stri
   if (std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); })) {
     const long long i = selector.size() > 9 ? -1 : std::stoll(selector);
     if (i < 0 || i >= static_cast<long long>(devices.size()))
-      throw Error(ErrorCategory::invalid_argument, "device = " + selector + " is out of range [0, " +
-                                                       std::to_string(devices.size() - 1) +
-                                                       "] for backend 'opencl' (devices: " + device_list(devices) + ")");
+      throw Error(ErrorCategory::invalid_argument,
+                  "device = " + selector + " is out of range [0, " + std::to_string(devices.size() - 1) +
+                      "] for backend 'opencl' (devices: " + device_list(devices) + ")");
     return devices[static_cast<std::size_t>(i)];
   }
   for (const auto& d : devices)
     if (lower(d.name).find(lower(selector)) != std::string::npos) return d;
   throw Error(ErrorCategory::invalid_argument, "device = '" + selector +
                                                    "' matches no OpenCL device name (an index or a name substring; "
-                                                   "devices: " + device_list(devices) + ")");
+                                                   "devices: " +
+                                                   device_list(devices) + ")");
 }
 
 // ---------------------------------------------------------------- buffers
@@ -270,8 +279,8 @@ Runtime::~Runtime() {
 
 cl_program Runtime::program(const EmbeddedSource& source, const std::string& options) {
   // Cache key (DESIGN): platform, device, driver version, source hash, build options.
-  const std::string key = device_.platform_name + "|" + device_.name + "|" + device_.driver + "|" + source.hash + "|" +
-                          options;
+  const std::string key =
+      device_.platform_name + "|" + device_.name + "|" + device_.driver + "|" + source.hash + "|" + options;
   if (auto it = programs_.find(key); it != programs_.end()) {
     ++g_memory_hits;
     return it->second;
@@ -365,7 +374,8 @@ cl_kernel Runtime::kernel(const EmbeddedSource& source, const std::string& optio
 
 std::size_t Runtime::kernel_work_group(cl_kernel k) const {
   std::size_t n = 0;
-  if (clGetKernelWorkGroupInfo(k, device_.id, CL_KERNEL_WORK_GROUP_SIZE, sizeof(n), &n, nullptr) != CL_SUCCESS || n == 0)
+  if (clGetKernelWorkGroupInfo(k, device_.id, CL_KERNEL_WORK_GROUP_SIZE, sizeof(n), &n, nullptr) != CL_SUCCESS ||
+      n == 0)
     n = device_.max_work_group;
   return std::min(n, device_.max_work_group);
 }
@@ -373,7 +383,8 @@ std::size_t Runtime::kernel_work_group(cl_kernel k) const {
 void Runtime::launch(cl_kernel k, int dims, const std::size_t* global, const std::size_t* local, const char* what) {
   std::size_t g[3] = {1, 1, 1};
   for (int i = 0; i < dims; ++i) g[i] = local ? (global[i] + local[i] - 1) / local[i] * local[i] : global[i];
-  const cl_int err = clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr);
+  const cl_int err =
+      clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr);
   if (err == CL_INVALID_COMMAND_QUEUE || err == CL_INVALID_CONTEXT || err == CL_DEVICE_NOT_AVAILABLE) lost_ = true;
   check(err, what);
 }

@@ -73,7 +73,8 @@ void prepare_environment();
 class DeviceMemory {
  public:
   DeviceMemory() = default;
-  DeviceMemory(cl_context ctx, std::size_t bytes, detail::MemoryCounter& counter, cl_mem_flags flags = CL_MEM_READ_WRITE);
+  DeviceMemory(cl_context ctx, std::size_t bytes, detail::MemoryCounter& counter,
+               cl_mem_flags flags = CL_MEM_READ_WRITE);
   ~DeviceMemory() { reset(); }
   DeviceMemory(DeviceMemory&& o) noexcept { *this = std::move(o); }
   DeviceMemory& operator=(DeviceMemory&& o) noexcept;

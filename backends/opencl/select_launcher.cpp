@@ -64,7 +64,9 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   std::vector<std::pair<double, cl_uint>> keyed(n);
   for (cl_uint i = 0; i < n; ++i) keyed[i] = {value(raw[i]), raw[i].s[0]};
   const std::size_t keep = std::min<std::size_t>(n, static_cast<std::size_t>(args.max_count));
-  auto before = [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; };
+  auto before = [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second < b.second;
+  };
   std::partial_sort(keyed.begin(), keyed.begin() + static_cast<std::ptrdiff_t>(keep), keyed.end(), before);
   std::vector<detail::RawCandidate> out(keep);
   for (std::size_t i = 0; i < keep; ++i)

@@ -46,8 +46,8 @@ struct Plan {
 // row (the widest buffer), `extra_rows_cap` a further row limit (e.g. K2's candidate list).
 // Core rows are rounded down to a multiple of `align`; `min_core` is the least core that
 // makes sense (K4's double buffering needs core >= halo).
-Plan plan_windows(const Runtime& rt, const std::string& what, std::size_t per_row, int height, int halo,
-                  int align = 1, int min_core = 1, long long extra_rows_cap = -1, const char* extra_what = "") {
+Plan plan_windows(const Runtime& rt, const std::string& what, std::size_t per_row, int height, int halo, int align = 1,
+                  int min_core = 1, long long extra_rows_cap = -1, const char* extra_what = "") {
   const std::size_t limit = rt.max_alloc();
   long long rows = static_cast<long long>(limit / per_row);
   const long long capped = static_cast<long long>(kWindowCap / per_row);
@@ -71,7 +71,8 @@ Plan plan_windows(const Runtime& rt, const std::string& what, std::size_t per_ro
                 "opencl: " + what + " needs windows of at least " + std::to_string(min_core + 2 * halo) + " rows (" +
                     std::to_string(per_row * static_cast<std::size_t>(min_core + 2 * halo)) +
                     " bytes per buffer, halo " + std::to_string(halo) + ") but the device's largest allocation of " +
-                    std::to_string(limit) + " bytes holds " + std::to_string(rows) + by + " on '" + rt.device().name + "'");
+                    std::to_string(limit) + " bytes holds " + std::to_string(rows) + by + " on '" + rt.device().name +
+                    "'");
   p.core = static_cast<int>(core);
   p.rows = static_cast<int>(core + 2LL * halo);
   return p;
@@ -160,8 +161,8 @@ void upload_image(Runtime& rt, ConstImageView src, ClBuffer& dst) {
             "clEnqueueWriteBuffer");
     } else {
       const std::size_t origin[3] = {0, 0, 0}, region[3] = {row, static_cast<std::size_t>(y1 - y0), 1};
-      check(clEnqueueWriteBufferRect(rt.queue(), mem, CL_TRUE, origin, origin, region, row, 0, ps * src.stride, 0, s,
-                                     0, nullptr, nullptr),
+      check(clEnqueueWriteBufferRect(rt.queue(), mem, CL_TRUE, origin, origin, region, row, 0, ps * src.stride, 0, s, 0,
+                                     nullptr, nullptr),
             "clEnqueueWriteBufferRect");
     }
   });
@@ -202,8 +203,8 @@ void tiled_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& da
     launch_morph(rt, in, bright, dark, w);
     return;
   }
-  const Plan p = plan_windows(rt, describe("K1", in.type, in.width, in.height), row_bytes(in.type, in.width),
-                              in.height, 2 * w);
+  const Plan p =
+      plan_windows(rt, describe("K1", in.type, in.width, in.height), row_bytes(in.type, in.width), in.height, 2 * w);
   auto wi = window(rt, in.type, in.width, p.rows, memory), wb = window(rt, in.type, in.width, p.rows, memory),
        wd = window(rt, in.type, in.width, p.rows, memory);
   for (const Span& s : spans(p, in.height)) {
@@ -229,8 +230,9 @@ std::vector<detail::RawCandidate> tiled_select(Runtime& rt, const ClBuffer& resp
   const bool list_fits = list_rows >= height;
   if (!response.banded() && !(mask && mask->banded()) && list_fits)
     return launch_select(rt, response, mask, args, scratch, memory);
-  const Plan p = plan_windows(rt, describe("K2", response.type, width, height), row_bytes(response.type, width),
-                              height, q, 1, 1, list_rows, " (its candidate list, 8 bytes per (q+1)^2 pixels, is the larger buffer)");
+  const Plan p =
+      plan_windows(rt, describe("K2", response.type, width, height), row_bytes(response.type, width), height, q, 1, 1,
+                   list_rows, " (its candidate list, 8 bytes per (q+1)^2 pixels, is the larger buffer)");
   auto wr = window(rt, response.type, width, p.rows, memory);
   std::unique_ptr<ClBuffer> wm;
   if (mask) wm = window(rt, PixelType::u8, width, p.rows, memory);

@@ -25,9 +25,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <cmath>
 #include <numbers>
 #include <vector>
 
@@ -66,8 +66,7 @@ double residual_sse(const Window& w, int u0, int v0, const Model& m) {
 }
 
 // m LM trials on (sx, sy, bc, s) with the centre fixed; see the file comment for the choices.
-Model refine(const Window& w, int u0, int v0, Model cur, double cur_sse, int steps, double sigma_lo,
-             double sigma_hi) {
+Model refine(const Window& w, int u0, int v0, Model cur, double cur_sse, int steps, double sigma_lo, double sigma_hi) {
   double lambda = 1e-3;
   for (int it = 0; it < steps; ++it) {
     Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();

@@ -123,10 +123,18 @@ void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v
   Field next_u(jacobi ? u.width : 0, jacobi ? u.height : 0), next_v(next_u.width, next_u.height);
   for (int k = 0; k < params.iterations; ++k) {
     switch (params.variant) {
-      case FlowVariant::jacobi: s.jacobi_sweep(next_u, next_v); break;
-      case FlowVariant::gauss_seidel: s.coloured_sweep(1.0); break;
-      case FlowVariant::sor: s.coloured_sweep(params.omega); break;
-      case FlowVariant::gauss_seidel_lex: s.lex_sweep(); break;
+      case FlowVariant::jacobi:
+        s.jacobi_sweep(next_u, next_v);
+        break;
+      case FlowVariant::gauss_seidel:
+        s.coloured_sweep(1.0);
+        break;
+      case FlowVariant::sor:
+        s.coloured_sweep(params.omega);
+        break;
+      case FlowVariant::gauss_seidel_lex:
+        s.lex_sweep();
+        break;
     }
   }
   store(s.u, u);

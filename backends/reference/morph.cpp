@@ -49,9 +49,12 @@ void morph_typed(ConstImageView in, ImageView bright, ImageView dark, int w) {
 
 void morph(ConstImageView in, ImageView bright, ImageView dark, int w) {
   switch (in.type) {
-    case PixelType::u8: return morph_typed<std::uint8_t>(in, bright, dark, w);
-    case PixelType::u16: return morph_typed<std::uint16_t>(in, bright, dark, w);
-    case PixelType::f32: return morph_typed<float>(in, bright, dark, w);
+    case PixelType::u8:
+      return morph_typed<std::uint8_t>(in, bright, dark, w);
+    case PixelType::u16:
+      return morph_typed<std::uint16_t>(in, bright, dark, w);
+    case PixelType::f32:
+      return morph_typed<float>(in, bright, dark, w);
   }
 }
 

@@ -75,9 +75,12 @@ class ReferenceBackend final : public detail::Backend {
 
 double intensity(ConstImageView image, int x, int y) {
   switch (image.type) {
-    case PixelType::u8: return image.row<std::uint8_t>(y)[x] / 255.0;
-    case PixelType::u16: return image.row<std::uint16_t>(y)[x] / 65535.0;
-    case PixelType::f32: return image.row<float>(y)[x];
+    case PixelType::u8:
+      return image.row<std::uint8_t>(y)[x] / 255.0;
+    case PixelType::u16:
+      return image.row<std::uint16_t>(y)[x] / 65535.0;
+    case PixelType::f32:
+      return image.row<float>(y)[x];
   }
   return 0.0;
 }

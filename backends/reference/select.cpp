@@ -56,9 +56,12 @@ std::vector<detail::RawCandidate> select_typed(ConstImageView R, const ConstImag
 std::vector<detail::RawCandidate> select(ConstImageView response, const ConstImageView* mask,
                                          const detail::SelectArgs& args) {
   switch (response.type) {
-    case PixelType::u8: return select_typed<std::uint8_t>(response, mask, args);
-    case PixelType::u16: return select_typed<std::uint16_t>(response, mask, args);
-    case PixelType::f32: return select_typed<float>(response, mask, args);
+    case PixelType::u8:
+      return select_typed<std::uint8_t>(response, mask, args);
+    case PixelType::u16:
+      return select_typed<std::uint16_t>(response, mask, args);
+    case PixelType::f32:
+      return select_typed<float>(response, mask, args);
   }
   return {};
 }

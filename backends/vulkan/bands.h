@@ -66,6 +66,8 @@ inline std::vector<std::pair<int, int>> plan_bands(const Device& dev, int height
 }
 
 /// Bytes of one device row of `img`.
-inline std::size_t row_bytes(const ImageBuffer& img) { return pixel_size(img.type) * static_cast<std::size_t>(img.stride); }
+inline std::size_t row_bytes(const ImageBuffer& img) {
+  return pixel_size(img.type) * static_cast<std::size_t>(img.stride);
+}
 
 }  // namespace daa::vulkan

@@ -38,12 +38,12 @@ struct FinishPush {
   float tau;
   std::int32_t y_first, rows, f_origin, m_origin;
 };
-static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(FusedPush) == 32 && sizeof(StepPush) == 44 &&
-              sizeof(JacobiPush) == 36);
+static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(FusedPush) == 32 &&
+              sizeof(StepPush) == 44 && sizeof(JacobiPush) == 36);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
-constexpr std::uint32_t kRun = 16;         // RUN in horn_schunck.comp, horn_schunck_jacobi.comp, _derivatives.comp
-constexpr std::uint32_t kJacobiRows = 4;   // ROWS in horn_schunck_jacobi.comp
+constexpr std::uint32_t kRun = 16;        // RUN in horn_schunck.comp, horn_schunck_jacobi.comp, _derivatives.comp
+constexpr std::uint32_t kJacobiRows = 4;  // ROWS in horn_schunck_jacobi.comp
 
 // Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
@@ -98,8 +98,9 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     const RowsBinding a1 = bind_rows(dev_, i1, y0, y1 + 1), a2 = bind_rows(dev_, i2, y0, y1 + 1);
     const RowsBinding ox = rows(gx.get(), y0, y1), oy = rows(gy.get(), y0, y1), ot = rows(gt.get(), y0, y1);
     const DerivPush dp{W, H, stride, y0, y1 - y0, a1.origin, ox.origin};
-    batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)}, {a1.binding, a2.binding, ox.binding, oy.binding, ot.binding},
-                   &dp, static_cast<std::uint32_t>(stride) / kRun * static_cast<std::uint32_t>(y1 - y0));
+    batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)},
+                   {a1.binding, a2.binding, ox.binding, oy.binding, ot.binding}, &dp,
+                   static_cast<std::uint32_t>(stride) / kRun * static_cast<std::uint32_t>(y1 - y0));
   }
   batch.barrier();
 
@@ -126,7 +127,8 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
       for (auto [y0, y1] : plan_bands(dev_, H, frow, halo, halo, tile, "horn_schunck")) {
         const int r0 = y0 - halo, r1 = y1 + halo;
         const RowsBinding g0 = rows(gx.get(), r0, r1), g1 = rows(gy.get(), r0, r1), g2 = rows(gt.get(), r0, r1);
-        const RowsBinding iu = rows(a_u, r0, r1), iv = rows(a_v, r0, r1), ou = rows(b_u, y0, y1), ov = rows(b_v, y0, y1);
+        const RowsBinding iu = rows(a_u, r0, r1), iv = rows(a_v, r0, r1), ou = rows(b_u, y0, y1),
+                          ov = rows(b_v, y0, y1);
         const FusedPush fp{W, H, stride, alpha2, omega, y0 / tile, g0.origin, ou.origin};
         batch.dispatch_groups(hs_fused_k_, {16, 8, tile, k, jacobi ? 0 : 1},
                               {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &fp,
@@ -144,7 +146,8 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
                     const Allocation* out_v) {
       for (auto [y0, y1] : plan_bands(dev_, H, frow, 1, 1, 2, "horn_schunck")) {
         const int cx = colour < 0 ? 0 : colour & 1, cy = colour < 0 ? 0 : colour >> 1;
-        const std::uint32_t nx = colour < 0 ? static_cast<std::uint32_t>(W) : static_cast<std::uint32_t>((W - cx + 1) / 2);
+        const std::uint32_t nx =
+            colour < 0 ? static_cast<std::uint32_t>(W) : static_cast<std::uint32_t>((W - cx + 1) / 2);
         const std::uint32_t ny = colour < 0 ? static_cast<std::uint32_t>(y1 - y0)
                                             : static_cast<std::uint32_t>(std::max(0, (y1 - y0 - cy + 1) / 2));
         const std::uint32_t n = (nx + kRun - 1) / kRun * ny;
@@ -157,13 +160,14 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
           // per invocation (its header says why); origins are multiples of 4 floats (bands.h
           // aligns bindings to 16 bytes).
           const JacobiPush jp{W, H, stride, alpha2, y0, y1, g0.origin, iu.origin, ou.origin};
-          batch.dispatch(hs_jacobi_k_, {wg}, {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding},
-                         &jp, static_cast<std::uint32_t>(stride) / kRun * ((ny + kJacobiRows - 1) / kJacobiRows));
+          batch.dispatch(hs_jacobi_k_, {wg},
+                         {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &jp,
+                         static_cast<std::uint32_t>(stride) / kRun * ((ny + kJacobiRows - 1) / kJacobiRows));
           continue;
         }
         const StepPush sp{W, H, stride, colour, alpha2, omega, y0, y1, g0.origin, iu.origin, ou.origin};
-        batch.dispatch(hs_step_k_, {wg}, {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding},
-                       &sp, n);
+        batch.dispatch(hs_step_k_, {wg},
+                       {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &sp, n);
       }
     };
     if (jacobi) {
@@ -192,8 +196,8 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     for (auto [y0, y1] : plan_bands(dev_, H, frow, 0, 0, 1, "horn_schunck")) {
       const RowsBinding fu = rows(u.mem.get(), y0, y1), fv = rows(v.mem.get(), y0, y1);
       const RowsBinding mag = args.magnitude ? bind_rows(dev_, image(*args.magnitude), y0, y1) : rows(gx.get(), y0, y1);
-      const RowsBinding mask = args.mask ? bind_rows(dev_, image(*args.mask), y0, y1)
-                                         : bind_rows(dev_, gy.get(), 1, stride, H, y0, y1);
+      const RowsBinding mask =
+          args.mask ? bind_rows(dev_, image(*args.mask), y0, y1) : bind_rows(dev_, gy.get(), 1, stride, H, y0, y1);
       const FinishPush fp{W, H, stride, flags, float_at_or_below(p.tau), y0, y1 - y0, fu.origin, mask.origin};
       batch.dispatch(hs_finish_k_, {wg}, {fu.binding, fv.binding, mag.binding, mask.binding}, &fp,
                      static_cast<std::uint32_t>(stride / 4 * (y1 - y0)));

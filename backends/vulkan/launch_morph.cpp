@@ -34,14 +34,15 @@ void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffe
   for (auto [y0, y1] : plan_bands(dev_, in.height, row_bytes(in), 2 * w, 2 * w, kRows, "morph")) {
     const RowsBinding src = bind_rows(dev_, in, y0 - 2 * w, y1 + 2 * w);
     const RowsBinding b = bind_rows(dev_, bright, y0, y1), d = bind_rows(dev_, dark, y0, y1);
-    const MorphPush push{in.width,        in.height, in.stride, in.stride / kRun * ((y1 - y0 + kRows - 1) / kRows),
-                         y0,              src.origin, b.origin};
+    const MorphPush push{in.width, in.height,  in.stride, in.stride / kRun * ((y1 - y0 + kRows - 1) / kRows),
+                         y0,       src.origin, b.origin};
     batch.dispatch(morph_k_, {wg, w, pixel_code(in.type), direct_max()}, {src.binding, b.binding, d.binding}, &push,
                    static_cast<std::uint32_t>(push.runs));
   }
 }
 
-void VulkanBackend::morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) {
+void VulkanBackend::morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark,
+                          const MorphParams& p) {
   Batch batch(dev_);
   record_morph(batch, image(in), image(bright), image(dark), p.w);
   batch.submit();

@@ -106,7 +106,8 @@ class VulkanPipeline final : public detail::PipelineImpl {
   std::size_t device_bytes_beyond_input() const override {
     // One slot's buffers (a stream holds a second copy while it runs), plus the templates.
     const Slot& s = slots_[0];
-    std::size_t n = image(*s.bright).mem->reserved + image(*s.dark).mem->reserved + s.points->reserved + s.fits->reserved;
+    std::size_t n =
+        image(*s.bright).mem->reserved + image(*s.dark).mem->reserved + s.points->reserved + s.fits->reserved;
     for (const auto& l : s.lists) n += l->reserved;
     const auto* plan = static_cast<const FitPlanImpl*>(plan_.get());
     n += plan->templates->reserved;

@@ -55,8 +55,17 @@ void VulkanBackend::record_select(Batch& batch, const ImageBuffer& response, con
     const RowsBinding r = bind_rows(dev_, response, y0 - q, y1 + q);
     // Without a mask the response stands in for binding 1, which the shader skips.
     const RowsBinding m = mask ? bind_rows(dev_, *mask, y0, y1) : r;
-    const SelectPush push{response.width, response.height, response.stride, q, args.threshold_f32,
-                          static_cast<std::int32_t>(t), capacity, y0, y1 - y0, r.origin, m.origin};
+    const SelectPush push{response.width,
+                          response.height,
+                          response.stride,
+                          q,
+                          args.threshold_f32,
+                          static_cast<std::int32_t>(t),
+                          capacity,
+                          y0,
+                          y1 - y0,
+                          r.origin,
+                          m.origin};
     batch.dispatch(select_k_, {wg, pixel_code(response.type), mask ? 1 : 0, run}, {r.binding, m.binding, &out}, &push,
                    static_cast<std::uint32_t>(response.stride / run) * static_cast<std::uint32_t>(y1 - y0));
   }
@@ -69,8 +78,8 @@ std::vector<detail::RawCandidate> VulkanBackend::finish_select(const std::uint32
     const std::uint32_t id = items[2 * i];
     float r;
     std::memcpy(&r, &items[2 * i + 1], sizeof r);
-    out[i] = {static_cast<int>(id % static_cast<std::uint32_t>(width)), static_cast<int>(id / static_cast<std::uint32_t>(width)),
-              static_cast<double>(r)};
+    out[i] = {static_cast<int>(id % static_cast<std::uint32_t>(width)),
+              static_cast<int>(id / static_cast<std::uint32_t>(width)), static_cast<double>(r)};
   }
   (void)type;  // u8/u16 responses arrive as exact float integers, f32 as themselves
   // SPEC order: R descending, then y, then x: a total order, so the list is deterministic.

@@ -20,8 +20,8 @@ bool env_on(const char* name) {
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
 VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                          VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                          void* user) {
+                                          VkDebugUtilsMessageTypeFlagsEXT,
+                                          const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
   // The loader reports through the same messenger (e.g. "Found no drivers" when probing a
   // machine without one): that is the probe's answer, not a validation finding.
@@ -64,8 +64,9 @@ InstanceHandle make_instance(Messages* sink, bool& validation) {
     vkEnumerateInstanceLayerProperties(&n, nullptr);
     std::vector<VkLayerProperties> props(n);
     vkEnumerateInstanceLayerProperties(&n, props.data());
-    const bool have = std::any_of(props.begin(), props.end(),
-                                  [](const VkLayerProperties& p) { return std::strcmp(p.layerName, kValidationLayer) == 0; });
+    const bool have = std::any_of(props.begin(), props.end(), [](const VkLayerProperties& p) {
+      return std::strcmp(p.layerName, kValidationLayer) == 0;
+    });
     if (!have)
       throw Error(ErrorCategory::unsupported,
                   "DAA_VULKAN_VALIDATION=1 but the layer VK_LAYER_KHRONOS_validation is not installed "
@@ -129,9 +130,12 @@ const char* type_name(VkPhysicalDeviceType t) {
   switch (t) {
     case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
     case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "gpu";
-    case VK_PHYSICAL_DEVICE_TYPE_CPU: return "cpu";
-    default: return "other";
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+      return "gpu";
+    case VK_PHYSICAL_DEVICE_TYPE_CPU:
+      return "cpu";
+    default:
+      return "other";
   }
 }
 
@@ -155,23 +159,40 @@ std::string lower(std::string s) {
 
 const char* result_name(VkResult r) {
   switch (r) {
-    case VK_SUCCESS: return "VK_SUCCESS";
-    case VK_NOT_READY: return "VK_NOT_READY";
-    case VK_TIMEOUT: return "VK_TIMEOUT";
-    case VK_ERROR_OUT_OF_HOST_MEMORY: return "VK_ERROR_OUT_OF_HOST_MEMORY";
-    case VK_ERROR_OUT_OF_DEVICE_MEMORY: return "VK_ERROR_OUT_OF_DEVICE_MEMORY";
-    case VK_ERROR_INITIALIZATION_FAILED: return "VK_ERROR_INITIALIZATION_FAILED";
-    case VK_ERROR_DEVICE_LOST: return "VK_ERROR_DEVICE_LOST";
-    case VK_ERROR_MEMORY_MAP_FAILED: return "VK_ERROR_MEMORY_MAP_FAILED";
-    case VK_ERROR_LAYER_NOT_PRESENT: return "VK_ERROR_LAYER_NOT_PRESENT";
-    case VK_ERROR_EXTENSION_NOT_PRESENT: return "VK_ERROR_EXTENSION_NOT_PRESENT";
-    case VK_ERROR_FEATURE_NOT_PRESENT: return "VK_ERROR_FEATURE_NOT_PRESENT";
-    case VK_ERROR_INCOMPATIBLE_DRIVER: return "VK_ERROR_INCOMPATIBLE_DRIVER";
-    case VK_ERROR_TOO_MANY_OBJECTS: return "VK_ERROR_TOO_MANY_OBJECTS";
-    case VK_ERROR_FORMAT_NOT_SUPPORTED: return "VK_ERROR_FORMAT_NOT_SUPPORTED";
-    case VK_ERROR_OUT_OF_POOL_MEMORY: return "VK_ERROR_OUT_OF_POOL_MEMORY";
-    case VK_ERROR_INVALID_SHADER_NV: return "VK_ERROR_INVALID_SHADER_NV";
-    default: return "VkResult(other)";
+    case VK_SUCCESS:
+      return "VK_SUCCESS";
+    case VK_NOT_READY:
+      return "VK_NOT_READY";
+    case VK_TIMEOUT:
+      return "VK_TIMEOUT";
+    case VK_ERROR_OUT_OF_HOST_MEMORY:
+      return "VK_ERROR_OUT_OF_HOST_MEMORY";
+    case VK_ERROR_OUT_OF_DEVICE_MEMORY:
+      return "VK_ERROR_OUT_OF_DEVICE_MEMORY";
+    case VK_ERROR_INITIALIZATION_FAILED:
+      return "VK_ERROR_INITIALIZATION_FAILED";
+    case VK_ERROR_DEVICE_LOST:
+      return "VK_ERROR_DEVICE_LOST";
+    case VK_ERROR_MEMORY_MAP_FAILED:
+      return "VK_ERROR_MEMORY_MAP_FAILED";
+    case VK_ERROR_LAYER_NOT_PRESENT:
+      return "VK_ERROR_LAYER_NOT_PRESENT";
+    case VK_ERROR_EXTENSION_NOT_PRESENT:
+      return "VK_ERROR_EXTENSION_NOT_PRESENT";
+    case VK_ERROR_FEATURE_NOT_PRESENT:
+      return "VK_ERROR_FEATURE_NOT_PRESENT";
+    case VK_ERROR_INCOMPATIBLE_DRIVER:
+      return "VK_ERROR_INCOMPATIBLE_DRIVER";
+    case VK_ERROR_TOO_MANY_OBJECTS:
+      return "VK_ERROR_TOO_MANY_OBJECTS";
+    case VK_ERROR_FORMAT_NOT_SUPPORTED:
+      return "VK_ERROR_FORMAT_NOT_SUPPORTED";
+    case VK_ERROR_OUT_OF_POOL_MEMORY:
+      return "VK_ERROR_OUT_OF_POOL_MEMORY";
+    case VK_ERROR_INVALID_SHADER_NV:
+      return "VK_ERROR_INVALID_SHADER_NV";
+    default:
+      return "VkResult(other)";
   }
 }
 
@@ -208,9 +229,9 @@ std::vector<DeviceInfo> Device::probe() {
   std::string seen;
   const auto devices = usable_devices(inst.get(), seen);
   if (devices.empty())
-    throw Error(ErrorCategory::unsupported, "Vulkan loader found but no usable device" +
-                                                (seen.empty() ? std::string(" (0 physical devices)") : " (found: " + seen + ")") +
-                                                icd_note());
+    throw Error(ErrorCategory::unsupported,
+                "Vulkan loader found but no usable device" +
+                    (seen.empty() ? std::string(" (0 physical devices)") : " (found: " + seen + ")") + icd_note());
   std::vector<DeviceInfo> out;
   for (const auto& d : devices) out.push_back(info_of(d.props));
   return out;
@@ -225,9 +246,9 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
   std::string seen;
   const auto devices = usable_devices(instance_.get(), seen);
   if (devices.empty())
-    throw Error(ErrorCategory::unsupported, "Vulkan loader found but no usable device" +
-                                                (seen.empty() ? std::string(" (0 physical devices)") : " (found: " + seen + ")") +
-                                                icd_note());
+    throw Error(ErrorCategory::unsupported,
+                "Vulkan loader found but no usable device" +
+                    (seen.empty() ? std::string(" (0 physical devices)") : " (found: " + seen + ")") + icd_note());
   std::string names;
   for (std::size_t i = 0; i < devices.size(); ++i)
     names += (i ? ", " : "") + std::to_string(i) + " '" + devices[i].props.deviceName + "'";
@@ -236,11 +257,13 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
     for (const auto& d : devices)
       if (!chosen && std::string(type_name(d.props.deviceType)) == "gpu") chosen = &d;
     if (!chosen) chosen = &devices[0];
-  } else if (std::all_of(selector.begin(), selector.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); })) {
+  } else if (std::all_of(selector.begin(), selector.end(),
+                         [](char c) { return std::isdigit(static_cast<unsigned char>(c)); })) {
     const std::size_t idx = std::stoul(selector);
     if (idx >= devices.size())
       throw Error(ErrorCategory::invalid_argument, "device = " + selector + " is outside [0, " +
-                                                       std::to_string(devices.size() - 1) + "] (devices: " + names + ")");
+                                                       std::to_string(devices.size() - 1) + "] (devices: " + names +
+                                                       ")");
     chosen = &devices[idx];
   } else {
     for (const auto& d : devices)
@@ -271,7 +294,9 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
   const std::int64_t uni = find_type(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host_bits, 0);
   const std::int64_t dev = find_type(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);
   const std::int64_t stage = find_type(host_bits, VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
-  if (stage < 0) throw Error(ErrorCategory::unsupported, std::string("vulkan: device '") + props_.deviceName + "' has no host-visible coherent memory");
+  if (stage < 0)
+    throw Error(ErrorCategory::unsupported,
+                std::string("vulkan: device '") + props_.deviceName + "' has no host-visible coherent memory");
   unified_ = uni >= 0 && !env_on("DAA_VULKAN_FORCE_STAGING");
   device_type_ = static_cast<std::uint32_t>(unified_ ? uni : (dev >= 0 ? dev : stage));
   staging_type_ = static_cast<std::uint32_t>(stage);
@@ -298,8 +323,8 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
 
   // Work-group size from the device's limits: 64 where allowed (a multiple of every
   // subgroup size seen, 8 or 16 on lavapipe).
-  wg_size_ = std::min<std::uint32_t>({64u, props_.limits.maxComputeWorkGroupSize[0],
-                                      props_.limits.maxComputeWorkGroupInvocations});
+  wg_size_ = std::min<std::uint32_t>(
+      {64u, props_.limits.maxComputeWorkGroupSize[0], props_.limits.maxComputeWorkGroupInvocations});
 
   // Buffers may exceed the descriptor range: kernels bind bands of rows (see bands.h).
   max_range_ = props_.limits.maxStorageBufferRange;
@@ -348,7 +373,8 @@ std::unique_ptr<Allocation> Device::allocate(VkDeviceSize bytes, bool host) {
   a->memory = MemoryHandle(get(), m);
   check(vkBindBufferMemory(get(), b, m, 0), "vkBindBufferMemory");
   const VkMemoryPropertyFlags flags = mem_props_.memoryTypes[type].propertyFlags;
-  if (flags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) check(vkMapMemory(get(), m, 0, VK_WHOLE_SIZE, 0, &a->mapped), "vkMapMemory");
+  if (flags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)
+    check(vkMapMemory(get(), m, 0, VK_WHOLE_SIZE, 0, &a->mapped), "vkMapMemory");
   if (!host && !unified_) a->mapped = nullptr;  // staging path: the host never touches it
   a->reserved = req.size;
   a->counter = &counter_;
@@ -525,12 +551,14 @@ void Batch::dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spe
                             std::initializer_list<Binding> buffers, const void* push, std::uint32_t groups_x,
                             std::uint32_t groups_y) {
   if (static_cast<int>(buffers.size()) != kernel.bindings())
-    throw Error(ErrorCategory::device, std::string("vulkan: kernel ") + kernel.name() + " bound with a wrong buffer count");
+    throw Error(ErrorCategory::device,
+                std::string("vulkan: kernel ") + kernel.name() + " bound with a wrong buffer count");
   const VkPipeline p = kernel.pipeline(spec);
   const VkDescriptorSet set = descriptor_set(kernel, buffers);
   vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, p);
   vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.layout(), 0, 1, &set, 0, nullptr);
-  if (kernel.push_bytes()) vkCmdPushConstants(cmd_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, kernel.push_bytes(), push);
+  if (kernel.push_bytes())
+    vkCmdPushConstants(cmd_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, kernel.push_bytes(), push);
   vkCmdDispatch(cmd_, groups_x, groups_y, 1);
   recorded_ = true;
 }

@@ -51,8 +51,8 @@ void load_vulkan() {
     }
   }
   std::string missing;
-#define DAA_VK_LOAD(name)                                                       \
-  name = reinterpret_cast<PFN_##name>(dlsym(g_handle, #name));                  \
+#define DAA_VK_LOAD(name)                                      \
+  name = reinterpret_cast<PFN_##name>(dlsym(g_handle, #name)); \
   if (!name) missing += std::string(missing.empty() ? "" : ", ") + #name;
   DAA_VK_FUNCTIONS(DAA_VK_LOAD)
 #undef DAA_VK_LOAD

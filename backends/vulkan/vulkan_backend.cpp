@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cstring>
 
+#include "spirv/fit.h"
 #include "spirv/horn_schunck.h"
 #include "spirv/horn_schunck_derivatives.h"
 #include "spirv/horn_schunck_finish.h"
 #include "spirv/horn_schunck_fused.h"
 #include "spirv/horn_schunck_jacobi.h"
-#include "spirv/fit.h"
 #include "spirv/morph.h"
 #include "spirv/select.h"
 #include "vulkan_internal.h"

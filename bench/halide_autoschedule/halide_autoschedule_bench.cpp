@@ -15,8 +15,8 @@
 #include <HalideBuffer.h>
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -118,88 +118,90 @@ int main(int argc, char** argv) {
   const int W = 4096, H = 4096;
   std::mt19937 rng(42);
   for (int round = 0; round < rounds; ++round) {
-  std::printf("Halide hand vs autoschedule, median of %d (interleaved), wall ms (CPU ms), load = 1-min load average\n%-30s",
-              g_reps, "kernel");
-  for (const char* n : kNames) std::printf(" %17s", n);
-  std::printf("\n");
+    std::printf(
+        "Halide hand vs autoschedule, median of %d (interleaved), wall ms (CPU ms), load = 1-min load average\n%-30s",
+        g_reps, "kernel");
+    for (const char* n : kNames) std::printf(" %17s", n);
+    std::printf("\n");
 
-  Buffer<uint8_t, 2> in8(W, H), b8(W, H), d8(W, H), map(W, H), one(1, 1);
-  Buffer<float, 2> inf(W, H), bf(W, H), df(W, H);
-  in8.for_each_value([&](uint8_t& v) { v = static_cast<uint8_t>(rng() & 255); });
-  inf.for_each_value([&](float& v) { v = float(rng() & 0xffff) / 65535.0f; });
-  one(0, 0) = 255;
-  const void* uc = nullptr;
+    Buffer<uint8_t, 2> in8(W, H), b8(W, H), d8(W, H), map(W, H), one(1, 1);
+    Buffer<float, 2> inf(W, H), bf(W, H), df(W, H);
+    in8.for_each_value([&](uint8_t& v) { v = static_cast<uint8_t>(rng() & 255); });
+    inf.for_each_value([&](float& v) { v = float(rng() & 0xffff) / 65535.0f; });
+    one(0, 0) = 255;
+    const void* uc = nullptr;
 
-  // K1 u8 at 4, 8, 12, 16 MP, each next to its memory floor: read the frame once, write both
-  // maps once, timed as a memcpy of the same 3 W H bytes (read + write) in the same run.
-  for (int mp : {4, 8, 12, 16}) {
-    const int h = mp * 1024 * 1024 / W;
-    std::vector<unsigned char> a(size_t(W) * h * 3), b(a.size());
-    for (auto& x : a) x = static_cast<unsigned char>(rng());
-    const double floor_ms = median_ms([&] {
-      std::memcpy(b.data(), a.data(), a.size());
-      return 0;
-    });
-    g_cpu.clear();
-    std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 u8 %d MP floor\n", a.size() >> 20, floor_ms,
-                2.0 * double(a.size()) / floor_ms / 1e6, mp);
-    auto i8 = in8.cropped(1, 0, h), bb = b8.cropped(1, 0, h), dd = d8.cropped(1, 0, h);
-    const std::string name = "K1 morph u8 " + std::to_string(mp) + " MP";
-    std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_u8(uc, i8, 2, bb, dd); },
-                                         [&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, i8, 2, bb, dd); },
-                                         [&] { return daa_hl_auto_morph_u8_Adams2019(uc, i8, 2, bb, dd); }});
-    std::printf("  hand / floor = %.2f\n", ms[0] / floor_ms);
-    row(name.c_str(), ms, "Mpixel/s", double(W) * h);
-  }
-  {
-    // K1 f32's floor: the same memcpy of 3 W H pixels, now 4 bytes each.
-    std::vector<unsigned char> a(size_t(W) * H * 3 * sizeof(float)), b(a.size());
-    for (auto& x : a) x = static_cast<unsigned char>(rng());
-    const double floor_ms = median_ms([&] {
-      std::memcpy(b.data(), a.data(), a.size());
-      return 0;
-    });
-    g_cpu.clear();
-    std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 f32 16 MP floor\n", a.size() >> 20, floor_ms,
-                2.0 * double(a.size()) / floor_ms / 1e6);
-    std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); },
-                                         [&] { return daa_hl_auto_morph_f32_Mullapudi2016(uc, inf, 2, bf, df); },
-                                         [&] { return daa_hl_auto_morph_f32_Adams2019(uc, inf, 2, bf, df); }});
-    std::printf("  hand / floor = %.2f, Adams2019 / floor = %.2f\n", ms[0] / floor_ms, ms[2] / floor_ms);
-    row("K1 morph f32 16 MP", ms, "Mpixel/s", double(W) * H);
-  }
-  row("K2 select map u8 (q=7)",
-      medians_ms({[&] { return daa_hl_select_u8(uc, b8, one, false, 5, 0.0f, 7, map); },
-                  nullptr /* Mullapudi2016 fails on select (empty error) */,
-                  [&] { return daa_hl_auto_select_u8_Adams2019(uc, b8, one, false, 5, 0.0f, 7, map); }}),
-      "Mpixel/s", double(W) * H);
+    // K1 u8 at 4, 8, 12, 16 MP, each next to its memory floor: read the frame once, write both
+    // maps once, timed as a memcpy of the same 3 W H bytes (read + write) in the same run.
+    for (int mp : {4, 8, 12, 16}) {
+      const int h = mp * 1024 * 1024 / W;
+      std::vector<unsigned char> a(size_t(W) * h * 3), b(a.size());
+      for (auto& x : a) x = static_cast<unsigned char>(rng());
+      const double floor_ms = median_ms([&] {
+        std::memcpy(b.data(), a.data(), a.size());
+        return 0;
+      });
+      g_cpu.clear();
+      std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 u8 %d MP floor\n", a.size() >> 20,
+                  floor_ms, 2.0 * double(a.size()) / floor_ms / 1e6, mp);
+      auto i8 = in8.cropped(1, 0, h), bb = b8.cropped(1, 0, h), dd = d8.cropped(1, 0, h);
+      const std::string name = "K1 morph u8 " + std::to_string(mp) + " MP";
+      std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_u8(uc, i8, 2, bb, dd); },
+                                           [&] { return daa_hl_auto_morph_u8_Mullapudi2016(uc, i8, 2, bb, dd); },
+                                           [&] { return daa_hl_auto_morph_u8_Adams2019(uc, i8, 2, bb, dd); }});
+      std::printf("  hand / floor = %.2f\n", ms[0] / floor_ms);
+      row(name.c_str(), ms, "Mpixel/s", double(W) * h);
+    }
+    {
+      // K1 f32's floor: the same memcpy of 3 W H pixels, now 4 bytes each.
+      std::vector<unsigned char> a(size_t(W) * H * 3 * sizeof(float)), b(a.size());
+      for (auto& x : a) x = static_cast<unsigned char>(rng());
+      const double floor_ms = median_ms([&] {
+        std::memcpy(b.data(), a.data(), a.size());
+        return 0;
+      });
+      g_cpu.clear();
+      std::printf("memcpy %zu MB: %.2f ms = %.1f GB/s (read + write) = the K1 f32 16 MP floor\n", a.size() >> 20,
+                  floor_ms, 2.0 * double(a.size()) / floor_ms / 1e6);
+      std::vector<double> ms = medians_ms({[&] { return daa_hl_morph_f32(uc, inf, 2, bf, df); },
+                                           [&] { return daa_hl_auto_morph_f32_Mullapudi2016(uc, inf, 2, bf, df); },
+                                           [&] { return daa_hl_auto_morph_f32_Adams2019(uc, inf, 2, bf, df); }});
+      std::printf("  hand / floor = %.2f, Adams2019 / floor = %.2f\n", ms[0] / floor_ms, ms[2] / floor_ms);
+      row("K1 morph f32 16 MP", ms, "Mpixel/s", double(W) * H);
+    }
+    row("K2 select map u8 (q=7)",
+        medians_ms({[&] { return daa_hl_select_u8(uc, b8, one, false, 5, 0.0f, 7, map); },
+                    nullptr /* Mullapudi2016 fails on select (empty error) */,
+                    [&] { return daa_hl_auto_select_u8_Adams2019(uc, b8, one, false, 5, 0.0f, 7, map); }}),
+        "Mpixel/s", double(W) * H);
 
-  Buffer<float, 2> ix(W, H), iy(W, H), it(W, H), rd(W, H), u(W, H), v(W, H), u2(W, H), v2(W, H);
-  for (auto* b : {&ix, &iy, &it}) b->for_each_value([&](float& x) { x = float(int(rng() % 2001) - 1000) / 1e4f; });
-  rd.for_each_value([&](float& x) { x = 1.0f / (0.0004f + float(rng() % 1000) / 1e4f); });
-  u.fill(0.0f);
-  v.fill(0.0f);
-  row("K4 jacobi, 8 fused sweeps",
-      medians_ms({[&] { return daa_hl_hs_jacobi_f(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
-                  [&] { return daa_hl_auto_hs_jacobi_8_Mullapudi2016(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
-                  [&] { return daa_hl_auto_hs_jacobi_8_Adams2019(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); }}),
-      "Gpixel-it/s", 8.0 * W * H / 1e3);
+    Buffer<float, 2> ix(W, H), iy(W, H), it(W, H), rd(W, H), u(W, H), v(W, H), u2(W, H), v2(W, H);
+    for (auto* b : {&ix, &iy, &it}) b->for_each_value([&](float& x) { x = float(int(rng() % 2001) - 1000) / 1e4f; });
+    rd.for_each_value([&](float& x) { x = 1.0f / (0.0004f + float(rng() % 1000) / 1e4f); });
+    u.fill(0.0f);
+    v.fill(0.0f);
+    row("K4 jacobi, 8 fused sweeps",
+        medians_ms({[&] { return daa_hl_hs_jacobi_f(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
+                    [&] { return daa_hl_auto_hs_jacobi_8_Mullapudi2016(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); },
+                    [&] { return daa_hl_auto_hs_jacobi_8_Adams2019(uc, ix, iy, it, rd, u, v, 1.0f, u2, v2); }}),
+        "Gpixel-it/s", 8.0 * W * H / 1e3);
 
-  // K3: 20000 windows of 15 x 15, grid 15 x 15 (the defaults).
-  const int n = 20000, r = 7, K = 15, span = 4 * r + 1;
-  Buffer<int32_t, 2> pts(2, n);
-  for (int k = 0; k < n; ++k) pts(0, k) = int(rng() % W), pts(1, k) = int(rng() % H);
-  Buffer<float, 2> tpl(span, K);
-  Buffer<float, 1> sig(K);
-  for (int k = 0; k < K; ++k) {
-    sig(k) = 0.5f + 0.25f * k;
-    for (int t = 0; t < span; ++t) tpl(t, k) = std::exp(-float((t - 2 * r) * (t - 2 * r)) / (2 * sig(k) * sig(k)));
-  }
-  Buffer<float, 2> out(24, n);
-  row("K3 fit, 20000 windows", medians_ms({[&] { return daa_hl_fit_u8(uc, in8, pts, tpl, sig, r, out); },
-                                           [&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); },
-                                           nullptr /* Adams2019 rejects fit: data-dependent (unbounded) window reads */}),
-      "M fits/s", double(n));
+    // K3: 20000 windows of 15 x 15, grid 15 x 15 (the defaults).
+    const int n = 20000, r = 7, K = 15, span = 4 * r + 1;
+    Buffer<int32_t, 2> pts(2, n);
+    for (int k = 0; k < n; ++k) pts(0, k) = int(rng() % W), pts(1, k) = int(rng() % H);
+    Buffer<float, 2> tpl(span, K);
+    Buffer<float, 1> sig(K);
+    for (int k = 0; k < K; ++k) {
+      sig(k) = 0.5f + 0.25f * k;
+      for (int t = 0; t < span; ++t) tpl(t, k) = std::exp(-float((t - 2 * r) * (t - 2 * r)) / (2 * sig(k) * sig(k)));
+    }
+    Buffer<float, 2> out(24, n);
+    row("K3 fit, 20000 windows",
+        medians_ms({[&] { return daa_hl_fit_u8(uc, in8, pts, tpl, sig, r, out); },
+                    [&] { return daa_hl_auto_fit_u8_Mullapudi2016(uc, in8, pts, tpl, sig, r, out); },
+                    nullptr /* Adams2019 rejects fit: data-dependent (unbounded) window reads */}),
+        "M fits/s", double(n));
   }
   return 0;
 }

@@ -51,9 +51,22 @@ const char* kBenchUsage =
 
 int cmd_bench(const std::vector<std::string>& argv) {
   Args args(argv,
-            {{"kernels", true}, {"backends", true}, {"sizes", true}, {"types", true}, {"iterations", true},
-             {"variants", true}, {"peers", true}, {"repetitions", true}, {"budget", true}, {"min-repetitions", true}, {"warmup", true},
-             {"fits", true}, {"stream-frames", true}, {"python", true}, {"out", true}, {"append", false}},
+            {{"kernels", true},
+             {"backends", true},
+             {"sizes", true},
+             {"types", true},
+             {"iterations", true},
+             {"variants", true},
+             {"peers", true},
+             {"repetitions", true},
+             {"budget", true},
+             {"min-repetitions", true},
+             {"warmup", true},
+             {"fits", true},
+             {"stream-frames", true},
+             {"python", true},
+             {"out", true},
+             {"append", false}},
             kBenchUsage);
   args.expect_positional(0, "no positional arguments");
   bench::Options opt;
@@ -93,7 +106,8 @@ int cmd_bench(const std::vector<std::string>& argv) {
   opt.budget_s = args.number("budget", 1.0);
   if (!(opt.budget_s >= 0) || opt.budget_s > 3600) throw UsageError("--budget must be in [0, 3600] seconds");
   opt.min_repetitions = args.integer("min-repetitions", 3);
-  if (opt.min_repetitions < 1 || opt.min_repetitions > 100000) throw UsageError("--min-repetitions must be in [1, 100000]");
+  if (opt.min_repetitions < 1 || opt.min_repetitions > 100000)
+    throw UsageError("--min-repetitions must be in [1, 100000]");
   opt.warmup = args.integer("warmup", 1);
   if (opt.warmup < 0 || opt.warmup > 1000) throw UsageError("--warmup must be in [0, 1000]");
   opt.fits = args.integer("fits", 1000);

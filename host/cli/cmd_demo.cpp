@@ -1,6 +1,7 @@
 // daa demo: the whole K1 -> K2 -> K3 frame pipeline on a built-in synthetic sky scene with
 // small aircraft; prints per-stage times, the candidates and which planted targets were
 // found, and writes an annotated PNG.
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,7 +11,6 @@
 #include <numeric>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unistd.h>
 
 #include "cli_util.h"
 
@@ -71,8 +71,7 @@ void write_annotated(const std::string& path, const SynthScene& scene, const Hos
   }
   for (const Candidate& c : result.candidates)
     cv::circle(rgb, cv::Point(c.x, c.y), r,
-               c.polarity == Polarity::bright ? cv::Scalar(0, 255, 255) : cv::Scalar(255, 255, 0), thick,
-               cv::LINE_AA);
+               c.polarity == Polarity::bright ? cv::Scalar(0, 255, 255) : cv::Scalar(255, 255, 0), thick, cv::LINE_AA);
   for (const SynthTruth& t : scene.truth) {
     if (t.frame != 0 || !t.in_frame) continue;
     const int s = r * 2;
@@ -103,8 +102,17 @@ void write_annotated(const std::string& path, const SynthScene& scene, const Hos
 
 int cmd_demo(const std::vector<std::string>& argv) {
   Args args(argv,
-            {{"backend", true}, {"width", true}, {"height", true}, {"seed", true}, {"targets", true}, {"w", true},
-             {"threshold", true}, {"radius", true}, {"max", true}, {"top", true}, {"out", true}},
+            {{"backend", true},
+             {"width", true},
+             {"height", true},
+             {"seed", true},
+             {"targets", true},
+             {"w", true},
+             {"threshold", true},
+             {"radius", true},
+             {"max", true},
+             {"top", true},
+             {"out", true}},
             kDemoUsage);
   args.expect_positional(0, "no positional arguments");
   SynthConfig sc;
@@ -134,7 +142,8 @@ int cmd_demo(const std::vector<std::string>& argv) {
     std::string m = e.what();
     for (const char* f : {"width", "height", "targets"}) {
       const std::string key = std::string("config.") + f;
-      for (auto pos = m.find(key); pos != std::string::npos; pos = m.find(key)) m.replace(pos, key.size(), std::string("--") + f);
+      for (auto pos = m.find(key); pos != std::string::npos; pos = m.find(key))
+        m.replace(pos, key.size(), std::string("--") + f);
     }
     throw UsageError(m);
   }
@@ -160,9 +169,10 @@ int cmd_demo(const std::vector<std::string>& argv) {
               sc.width * double(sc.height) / 1e6, 100.0 * sky / (double(sc.width) * sc.height));
   std::printf("scene      %zu aircraft (SBR in [%.2f, %.2f]), %zu dead pixels, noise sigma %.3f\n",
               scene.targets.size(), kRandomSbrMin, kRandomSbrMax, scene.dead_pixels.size(), sc.noise);
-  std::printf("params     K1 w=%d; K2 threshold %.3f radius %d max %d per polarity; K3 r=%d sigma %.2f..%.2f refine %d\n",
-              pc.morph.w, pc.select.threshold, pc.select.radius, pc.select.max_count, pc.fit.r, pc.fit.sigma_min,
-              pc.fit.sigma_min + (pc.fit.sigma_count - 1) * pc.fit.sigma_step, pc.fit.refine);
+  std::printf(
+      "params     K1 w=%d; K2 threshold %.3f radius %d max %d per polarity; K3 r=%d sigma %.2f..%.2f refine %d\n",
+      pc.morph.w, pc.select.threshold, pc.select.radius, pc.select.max_count, pc.fit.r, pc.fit.sigma_min,
+      pc.fit.sigma_min + (pc.fit.sigma_count - 1) * pc.fit.sigma_step, pc.fit.refine);
   const StageTimes& t = res.times;
   std::printf("times ms   synth %.1f | upload %.1f  morph %.1f  select %.1f  fit %.1f  pipeline total %.1f\n", synth_ms,
               t.upload_ms, t.morph_ms, t.select_ms, t.fit_ms, t.total_ms);
@@ -213,8 +223,11 @@ int cmd_demo(const std::vector<std::string>& argv) {
     const bool hit = tr.visible && best < order.size() && best_d <= kMatchPx;
     visible += tr.visible;
     found += hit;
-    std::printf("  %4d %-5s %-8s %8.1f %8.1f  %11.3f  %-5s", tr.id, tr.shape == SynthTarget::Shape::blob ? "blob" : "wing",
-                to_string(tr.polarity), tr.x, tr.y, tr.sbr, !tr.visible ? "(hid)" : hit ? "yes" : "no");
+    std::printf("  %4d %-5s %-8s %8.1f %8.1f  %11.3f  %-5s", tr.id,
+                tr.shape == SynthTarget::Shape::blob ? "blob" : "wing", to_string(tr.polarity), tr.x, tr.y, tr.sbr,
+                !tr.visible ? "(hid)"
+                : hit       ? "yes"
+                            : "no");
     if (hit) {
       const Fit* f = fit_of(order[best]);
       std::printf("  %4zu  %4.1f  %10.3f", best + 1, best_d, f ? f->descriptor[4] : NAN);

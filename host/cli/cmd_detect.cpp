@@ -1,6 +1,7 @@
 // daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl [--annotate OUT]
 // One JSON line per frame, written and flushed as each frame completes, so an error
 // mid-stream keeps every line already written.
+#include <unistd.h>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -10,7 +11,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-#include <unistd.h>
 
 #include "cli_util.h"
 #include "frame_source.h"
@@ -55,7 +55,8 @@ CascadeParams cascade_params(const Args& a) {
     std::ifstream in(f);
     if (!in) throw Error(ErrorCategory::io, "cannot open --dead-pixels '" + f + "'");
     try {
-      for (const auto& xy : nlohmann::json::parse(in)) p.dead_pixels.push_back({xy.at(0).get<int>(), xy.at(1).get<int>()});
+      for (const auto& xy : nlohmann::json::parse(in))
+        p.dead_pixels.push_back({xy.at(0).get<int>(), xy.at(1).get<int>()});
     } catch (const nlohmann::json::exception& e) {
       throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' is not a JSON list of [x, y]: " + e.what());
     }
@@ -102,19 +103,24 @@ class Annotator {
     cv::Mat g(frame.height(), frame.width(), frame.type() == PixelType::u16 ? CV_16U : CV_8U,
               const_cast<void*>(frame.data()));
     cv::Mat g8, img;
-    if (frame.type() == PixelType::u16) g.convertTo(g8, CV_8U, 1.0 / 257);
-    else g8 = g;
+    if (frame.type() == PixelType::u16)
+      g.convertTo(g8, CV_8U, 1.0 / 257);
+    else
+      g8 = g;
     cv::cvtColor(g8, img, cv::COLOR_GRAY2BGR);
     if (horizon.found)
       cv::line(img, cv::Point(0, static_cast<int>(horizon.row(0))),
                cv::Point(img.cols - 1, static_cast<int>(horizon.row(img.cols - 1))), cv::Scalar(255, 128, 0), 1);
     for (const Detection& d : f.detections) {
       if (d.stage >= 3 && d.track_id >= 0) trails_[d.track_id].push_back(cv::Point(int(d.x), int(d.y)));
-      const cv::Scalar colour = d.stage >= 3 ? cv::Scalar(0, 255, 0) : d.stage == 2 ? cv::Scalar(0, 200, 255) : cv::Scalar(0, 0, 200);
+      const cv::Scalar colour = d.stage >= 3   ? cv::Scalar(0, 255, 0)
+                                : d.stage == 2 ? cv::Scalar(0, 200, 255)
+                                               : cv::Scalar(0, 0, 200);
       if (d.stage == 1 && d.kind != DetectionKind::motion) continue;  // stage 1 clutter would hide the picture
       const int grow = d.stage >= 3 ? 4 : 1;
-      cv::rectangle(img, cv::Rect(int(d.box.x) - grow, int(d.box.y) - grow, int(d.box.w) + 2 * grow, int(d.box.h) + 2 * grow),
-                    colour, d.stage >= 3 ? 2 : 1);
+      cv::rectangle(
+          img, cv::Rect(int(d.box.x) - grow, int(d.box.y) - grow, int(d.box.w) + 2 * grow, int(d.box.h) + 2 * grow),
+          colour, d.stage >= 3 ? 2 : 1);
       if (d.stage >= 3)
         cv::putText(img, std::to_string(d.track_id), cv::Point(int(d.box.x + d.box.w) + 6, int(d.box.y)),
                     cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1);
@@ -125,8 +131,9 @@ class Annotator {
     }
     if (video_) {
       if (!writer_.isOpened()) {
-        const int fourcc = out_.size() > 4 && out_.substr(out_.size() - 4) == ".avi" ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
-                                                                                      : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+        const int fourcc = out_.size() > 4 && out_.substr(out_.size() - 4) == ".avi"
+                               ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+                               : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
         writer_.open(out_, fourcc, 30.0, img.size(), true);
         if (!writer_.isOpened()) throw Error(ErrorCategory::io, "cannot write annotated video '" + out_ + "'");
       }
@@ -148,7 +155,7 @@ class Annotator {
 }  // namespace
 
 int cmd_detect(const std::vector<std::string>& argv) {
-  std::map<std::string, bool> spec = {{"backend", true}, {"method", true}, {"output", true}, {"annotate", true},
+  std::map<std::string, bool> spec = {{"backend", true}, {"method", true},      {"output", true}, {"annotate", true},
                                       {"frames", true},  {"write-truth", true}, {"quiet", false}};
   add_detector_options(spec);
   Args args(expand_short_output(argv), spec,
@@ -165,7 +172,8 @@ int cmd_detect(const std::vector<std::string>& argv) {
   args.expect_positional(1, "one INPUT");
   if (!args.has("output")) throw UsageError("-o detections.jsonl is required");
   const std::string method = args.str("method", "cascade");
-  if (method != "cascade" && method != "flow") throw UsageError("--method = '" + method + "' is not one of cascade, flow");
+  if (method != "cascade" && method != "flow")
+    throw UsageError("--method = '" + method + "' is not one of cascade, flow");
   const std::string input = args.positional()[0], output = args.str("output", "");
   const int max_frames = args.integer("frames", 0);
   if (max_frames < 0) throw UsageError("--frames must be >= 0");

@@ -40,15 +40,18 @@ std::vector<Point> read_candidates(const std::string& path) {
 
 int cmd_fit(const std::vector<std::string>& argv) {
   const FitParams defaults;
-  Args args(argv, {{"backend", true}, {"r", true}, {"refine", true}, {"at", true}, {"candidates", true}, {"json", false}},
+  Args args(argv,
+            {{"backend", true}, {"r", true}, {"refine", true}, {"at", true}, {"candidates", true}, {"json", false}},
             "usage: daa fit [--backend B] [--r 7] [--refine M] IN (--at X,Y ... | --candidates FILE.json) [--json]\n\n"
             "K3: fits a Gaussian to the (2r+1)^2 window at each position (grid search over\n"
             "sigma 0.5..4.0 px, then M Levenberg-Marquardt steps) and prints the 19-value\n"
             "descriptor. r in [1, 32] (default " +
-                std::to_string(defaults.r) + "), M in [0, 1000] (default 0). FILE.json is the\n"
-                                             "output of 'daa candidates --json' (or a list of {x, y}).\n");
+                std::to_string(defaults.r) +
+                "), M in [0, 1000] (default 0). FILE.json is the\n"
+                "output of 'daa candidates --json' (or a list of {x, y}).\n");
   args.expect_positional(1, "one input image");
-  if (args.has("at") == args.has("candidates")) throw UsageError("give either --at X,Y (repeatable) or --candidates FILE");
+  if (args.has("at") == args.has("candidates"))
+    throw UsageError("give either --at X,Y (repeatable) or --candidates FILE");
   FitParams p;
   p.r = args.integer("r", p.r);
   p.refine = args.integer("refine", p.refine);
@@ -67,7 +70,8 @@ int cmd_fit(const std::vector<std::string>& argv) {
     j["descriptor_names"] = descriptor_names();
     j["fits"] = nlohmann::json::array();
     for (const auto& f : fits)
-      j["fits"].push_back({{"x", f.x}, {"y", f.y}, {"descriptor", f.descriptor}, {"sse", f.sse}, {"centre", {f.u0, f.v0}}});
+      j["fits"].push_back(
+          {{"x", f.x}, {"y", f.y}, {"descriptor", f.descriptor}, {"sse", f.sse}, {"centre", {f.u0, f.v0}}});
     std::cout << j.dump(2) << "\n";
   } else {
     for (const auto& f : fits) {

@@ -44,9 +44,11 @@ std::string usage() {
          "  --alpha A       smoothness, in f(I) units (intensities in [0, 1]); finite, > 0 (default " +
          fmt(d.alpha) +
          ")\n"
-         "  --iterations N  full sweeps, in [0, 100000] (default " + std::to_string(d.iterations) +
+         "  --iterations N  full sweeps, in [0, 100000] (default " +
+         std::to_string(d.iterations) +
          ")\n"
-         "  --variant V     jacobi, gauss_seidel (four-colour) or sor (default " + to_string(d.variant) +
+         "  --variant V     jacobi, gauss_seidel (four-colour) or sor (default " +
+         to_string(d.variant) +
          ")\n"
          "  --omega W       SOR relaxation, in (0, 2), only with --variant sor (default " +
          fmt(d.omega) +
@@ -61,8 +63,13 @@ std::string usage() {
 int cmd_flow(const std::vector<std::string>& argv) {
   const std::string text = usage();
   Args args(expand_short_output(argv),
-            {{"backend", true}, {"alpha", true}, {"iterations", true}, {"variant", true}, {"omega", true},
-             {"o", true}, {"vis", true}},
+            {{"backend", true},
+             {"alpha", true},
+             {"iterations", true},
+             {"variant", true},
+             {"omega", true},
+             {"o", true},
+             {"vis", true}},
             text);
   args.expect_positional(2, "two input frames I1 I2");
   if (!args.has("o")) throw UsageError("-o OUT.flo is required");
@@ -93,8 +100,8 @@ int cmd_flow(const std::vector<std::string>& argv) {
   const std::string& p2 = args.positional()[1];
   const HostImage i1 = read_image(p1), i2 = read_image(p2);
   if (i1.width() != i2.width() || i1.height() != i2.height() || i1.type() != i2.type())
-    throw UsageError("frames differ: '" + p1 + "' is " + to_string(i1.type()) + " " + std::to_string(i1.width()) +
-                     "x" + std::to_string(i1.height()) + ", '" + p2 + "' is " + to_string(i2.type()) + " " +
+    throw UsageError("frames differ: '" + p1 + "' is " + to_string(i1.type()) + " " + std::to_string(i1.width()) + "x" +
+                     std::to_string(i1.height()) + ", '" + p2 + "' is " + to_string(i2.type()) + " " +
                      std::to_string(i2.width()) + "x" + std::to_string(i2.height()) +
                      " (both frames must have one size and pixel type)");
   const FlowResult r = ctx.horn_schunck(ctx.upload(i1), ctx.upload(i2), p);

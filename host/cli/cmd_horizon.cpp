@@ -28,8 +28,11 @@ int cmd_horizon(const std::vector<std::string>& argv) {
   if (!source->next(frame)) throw Error(ErrorCategory::io, "'" + args.positional()[0] + "' holds no frame");
   const Horizon h = estimate_horizon(frame, p);
   write_image(args.str("output", ""), horizon_mask(h, frame.width(), frame.height(), margin));
-  nlohmann::json j = {{"found", h.found}, {"intercept", h.intercept}, {"slope", h.slope},
-                      {"width", frame.width()}, {"height", frame.height()}};
+  nlohmann::json j = {{"found", h.found},
+                      {"intercept", h.intercept},
+                      {"slope", h.slope},
+                      {"width", frame.width()},
+                      {"height", frame.height()}};
   std::cout << j.dump() << "\n";
   return 0;
 }

@@ -1,13 +1,13 @@
 // daa synth [OPTIONS] -o OUTDIR: a synthetic sky sequence (frame_0000.png ... or .tif for
 // f32) and its ground truth (truth.json). Written into OUTDIR.tmp<pid>, renamed at the end,
 // so a failure leaves nothing behind.
+#include <unistd.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <regex>
-#include <unistd.h>
 
 #include "cli_util.h"
 
@@ -84,10 +84,23 @@ int cmd_synth(const std::vector<std::string>& argv_in) {
   for (auto& a : argv)
     if (a == "-o") a = "--out";
   Args args(argv,
-            {{"width", true}, {"height", true}, {"type", true}, {"seed", true}, {"frames", true},
-             {"targets", true}, {"horizon", true}, {"horizon-tilt", true}, {"clouds", true}, {"noise", true},
-             {"dead-pixels", true}, {"camera-dx", true}, {"camera-dy", true}, {"camera-rotation", true},
-             {"masks", false}, {"force", false}, {"out", true}},
+            {{"width", true},
+             {"height", true},
+             {"type", true},
+             {"seed", true},
+             {"frames", true},
+             {"targets", true},
+             {"horizon", true},
+             {"horizon-tilt", true},
+             {"clouds", true},
+             {"noise", true},
+             {"dead-pixels", true},
+             {"camera-dx", true},
+             {"camera-dy", true},
+             {"camera-rotation", true},
+             {"masks", false},
+             {"force", false},
+             {"out", true}},
             kSynthUsage);
   args.expect_positional(0, "no positional arguments (the output folder is -o OUTDIR)");
   if (!args.has("out") || args.str("out", "").empty()) throw UsageError("-o OUTDIR is required (see --help)");

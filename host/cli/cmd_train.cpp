@@ -10,8 +10,13 @@
 namespace daa::cli {
 
 int cmd_train(const std::vector<std::string>& argv) {
-  std::map<std::string, bool> spec = {{"backend", true}, {"output", true}, {"truth", true}, {"every", true},
-                                      {"radius", true},  {"seed", true}, {"max-negatives-per-frame", true}};
+  std::map<std::string, bool> spec = {{"backend", true},
+                                      {"output", true},
+                                      {"truth", true},
+                                      {"every", true},
+                                      {"radius", true},
+                                      {"seed", true},
+                                      {"max-negatives-per-frame", true}};
   add_detector_options(spec);
   Args args(expand_short_output(argv), spec,
             std::string("usage: daa train [--backend B] -o MODEL.json [--truth T.json ...] [--every N]\n"
@@ -59,10 +64,10 @@ int cmd_train(const std::vector<std::string>& argv) {
                                                          std::to_string(k) + " is past their " +
                                                          std::to_string(truth.frames) + " frames");
       if (truth.width && (frame.width() != truth.width || frame.height() != truth.height))
-        throw Error(ErrorCategory::invalid_argument, "labels '" + truth_name + "' do not match '" + seq + "': frame " +
-                                                         std::to_string(k) + " is " + std::to_string(frame.width()) + "x" +
-                                                         std::to_string(frame.height()) + ", the labels say " +
-                                                         std::to_string(truth.width) + "x" + std::to_string(truth.height));
+        throw Error(ErrorCategory::invalid_argument,
+                    "labels '" + truth_name + "' do not match '" + seq + "': frame " + std::to_string(k) + " is " +
+                        std::to_string(frame.width()) + "x" + std::to_string(frame.height()) + ", the labels say " +
+                        std::to_string(truth.width) + "x" + std::to_string(truth.height));
       const FrameDetections f = stage1.process(frame);
       if (k % every) continue;
       const FrameResult& s1 = stage1.last_stage1();

@@ -1,11 +1,11 @@
 #include "frame_source.h"
 
+#include <glob.h>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <glob.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <random>
@@ -43,7 +43,8 @@ class VideoSource : public FrameSource {
  public:
   explicit VideoSource(const std::string& path) {
     name_ = path;
-    if (!std::filesystem::exists(path)) throw Error(ErrorCategory::io, "cannot open video '" + path + "': no such file");
+    if (!std::filesystem::exists(path))
+      throw Error(ErrorCategory::io, "cannot open video '" + path + "': no such file");
     cap_.open(path);
     if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
     const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
@@ -140,7 +141,8 @@ std::vector<std::string> glob_files(const std::string& pattern) {
 std::unique_ptr<FrameSource> FrameSource::open(const std::string& input) {
   if (input.rfind("synth:", 0) == 0) return std::make_unique<SynthSource>(input);
   if (input.find('%') != std::string::npos) return std::make_unique<SequenceSource>(input, printf_files(input));
-  if (input.find_first_of("*?[") != std::string::npos) return std::make_unique<SequenceSource>(input, glob_files(input));
+  if (input.find_first_of("*?[") != std::string::npos)
+    return std::make_unique<SequenceSource>(input, glob_files(input));
   const std::string ext = std::filesystem::path(input).extension().string();
   for (const char* e : {".png", ".tif", ".tiff", ".pgm", ".ppm", ".jpg", ".jpeg"})
     if (ext == e) return std::make_unique<SequenceSource>(input, std::vector<std::string>{input});
@@ -157,7 +159,9 @@ SynthConfig parse_synth_spec(const std::string& spec) {
   std::string polarity = "mixed";
   std::stringstream ss(spec.substr(6));
   std::string item;
-  auto bad = [&](const std::string& why) { throw Error(ErrorCategory::invalid_argument, "input '" + spec + "': " + why); };
+  auto bad = [&](const std::string& why) {
+    throw Error(ErrorCategory::invalid_argument, "input '" + spec + "': " + why);
+  };
   while (std::getline(ss, item, ',')) {
     if (item.empty()) continue;
     const auto eq = item.find('=');
@@ -165,24 +169,42 @@ SynthConfig parse_synth_spec(const std::string& spec) {
     const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
     auto num = [&]() { return parse_double("synth " + k, v); };
     auto integer = [&]() { return parse_int("synth " + k, v); };
-    if (k == "frames") c.frames = integer();
-    else if (k == "seed") c.seed = static_cast<std::uint64_t>(std::stoull(v));
-    else if (k == "width") c.width = integer();
-    else if (k == "height") c.height = integer();
-    else if (k == "type") c.type = v == "u16" ? PixelType::u16 : v == "u8" ? PixelType::u8 : (bad("type must be u8 or u16"), PixelType::u8);
-    else if (k == "targets") c.targets = integer();
-    else if (k == "sbr") sbr = num();
-    else if (k == "sigma") sigma = num();
-    else if (k == "polarity") polarity = v;
-    else if (k == "horizon") c.horizon = num();
-    else if (k == "tilt") c.horizon_tilt = num();
-    else if (k == "clouds") c.clouds = num();
-    else if (k == "noise") c.noise = num();
-    else if (k == "dead") c.dead_pixels = integer();
-    else if (k == "dx") c.camera_dx = num();
-    else if (k == "dy") c.camera_dy = num();
-    else if (k == "rot") c.camera_rotation = num();
-    else bad("unknown key '" + k + "'");
+    if (k == "frames")
+      c.frames = integer();
+    else if (k == "seed")
+      c.seed = static_cast<std::uint64_t>(std::stoull(v));
+    else if (k == "width")
+      c.width = integer();
+    else if (k == "height")
+      c.height = integer();
+    else if (k == "type")
+      c.type = v == "u16" ? PixelType::u16 : v == "u8" ? PixelType::u8 : (bad("type must be u8 or u16"), PixelType::u8);
+    else if (k == "targets")
+      c.targets = integer();
+    else if (k == "sbr")
+      sbr = num();
+    else if (k == "sigma")
+      sigma = num();
+    else if (k == "polarity")
+      polarity = v;
+    else if (k == "horizon")
+      c.horizon = num();
+    else if (k == "tilt")
+      c.horizon_tilt = num();
+    else if (k == "clouds")
+      c.clouds = num();
+    else if (k == "noise")
+      c.noise = num();
+    else if (k == "dead")
+      c.dead_pixels = integer();
+    else if (k == "dx")
+      c.camera_dx = num();
+    else if (k == "dy")
+      c.camera_dy = num();
+    else if (k == "rot")
+      c.camera_rotation = num();
+    else
+      bad("unknown key '" + k + "'");
   }
   if (polarity != "mixed" && polarity != "dark" && polarity != "bright") bad("polarity must be mixed, dark or bright");
   if (sbr > 0 || polarity != "mixed" || sigma != 1.5) {
@@ -195,8 +217,9 @@ SynthConfig parse_synth_spec(const std::string& spec) {
     if (bottom <= top + 10) bad("no room for targets above the horizon");
     for (int i = 0; i < c.targets; ++i) {
       SynthTarget t;
-      t.polarity = polarity == "dark" ? Polarity::dark : polarity == "bright" ? Polarity::bright
-                                                                                : (i % 2 ? Polarity::bright : Polarity::dark);
+      t.polarity = polarity == "dark"     ? Polarity::dark
+                   : polarity == "bright" ? Polarity::bright
+                                          : (i % 2 ? Polarity::bright : Polarity::dark);
       t.sigma = sigma;
       t.sbr = sbr > 0 ? sbr : 1.15 + 0.5 * u(rng);
       for (int tries = 0; tries < 100; ++tries) {

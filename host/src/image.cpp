@@ -10,9 +10,12 @@ namespace daa {
 
 std::size_t pixel_size(PixelType type) {
   switch (type) {
-    case PixelType::u8: return 1;
-    case PixelType::u16: return 2;
-    case PixelType::f32: return 4;
+    case PixelType::u8:
+      return 1;
+    case PixelType::u16:
+      return 2;
+    case PixelType::f32:
+      return 4;
   }
   throw Error(ErrorCategory::invalid_argument,
               "pixel type " + std::to_string(static_cast<int>(type)) + " is unknown (u8, u16, f32)");
@@ -20,18 +23,24 @@ std::size_t pixel_size(PixelType type) {
 
 const char* to_string(PixelType type) {
   switch (type) {
-    case PixelType::u8: return "u8";
-    case PixelType::u16: return "u16";
-    case PixelType::f32: return "f32";
+    case PixelType::u8:
+      return "u8";
+    case PixelType::u16:
+      return "u16";
+    case PixelType::f32:
+      return "f32";
   }
   return "unknown";
 }
 
 double pixel_scale(PixelType type) {
   switch (type) {
-    case PixelType::u8: return 255.0;
-    case PixelType::u16: return 65535.0;
-    case PixelType::f32: return 1.0;
+    case PixelType::u8:
+      return 255.0;
+    case PixelType::u16:
+      return 65535.0;
+    case PixelType::f32:
+      return 1.0;
   }
   return 1.0;
 }

@@ -1,10 +1,10 @@
 // host/src/io.cpp - image files through OpenCV; colour to grey by BT.601 luma.
+#include <unistd.h>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unistd.h>
 
 #include "daa/error.h"
 #include "daa/io.h"
@@ -15,9 +15,12 @@ namespace daa {
 namespace {
 int cv_depth(PixelType t) {
   switch (t) {
-    case PixelType::u8: return CV_8U;
-    case PixelType::u16: return CV_16U;
-    case PixelType::f32: return CV_32F;
+    case PixelType::u8:
+      return CV_8U;
+    case PixelType::u16:
+      return CV_16U;
+    case PixelType::f32:
+      return CV_32F;
   }
   return CV_8U;
 }
@@ -34,21 +37,32 @@ HostImage read_image(const std::string& path) {
     throw Error(ErrorCategory::io, "cannot read image '" + path + "': " + e.what());
   }
   if (m.empty())
-    throw Error(ErrorCategory::io, "cannot read image '" + path + "': not a readable PNG, TIFF, PGM/PPM or JPEG, or truncated");
+    throw Error(ErrorCategory::io,
+                "cannot read image '" + path + "': not a readable PNG, TIFF, PGM/PPM or JPEG, or truncated");
   if (m.channels() == 3 || m.channels() == 4) {
     cv::Mat grey;
     // OpenCV's BGR->grey weights are BT.601's 0.299 R + 0.587 G + 0.114 B.
     cv::cvtColor(m, grey, m.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
     m = grey;
   } else if (m.channels() != 1) {
-    throw Error(ErrorCategory::io, "image '" + path + "' has " + std::to_string(m.channels()) + " channels (1, 3 or 4)");
+    throw Error(ErrorCategory::io,
+                "image '" + path + "' has " + std::to_string(m.channels()) + " channels (1, 3 or 4)");
   }
   PixelType type;
   switch (m.depth()) {
-    case CV_8U: type = PixelType::u8; break;
-    case CV_16U: type = PixelType::u16; break;
-    case CV_32F: type = PixelType::f32; break;
-    case CV_64F: m.convertTo(m, CV_32F); type = PixelType::f32; break;
+    case CV_8U:
+      type = PixelType::u8;
+      break;
+    case CV_16U:
+      type = PixelType::u16;
+      break;
+    case CV_32F:
+      type = PixelType::f32;
+      break;
+    case CV_64F:
+      m.convertTo(m, CV_32F);
+      type = PixelType::f32;
+      break;
     default:
       throw Error(ErrorCategory::io, "image '" + path + "' has an unsupported sample type (8-bit, 16-bit or float)");
   }
@@ -75,8 +89,8 @@ void write_image(const std::string& path, ConstImageView image) {
   }
   if (!ok) {
     std::remove(tmp.c_str());
-    throw Error(ErrorCategory::io, "cannot write image '" + path + "' (" + to_string(image.type) +
-                                       "; use .png for u8/u16, .tif for f32)");
+    throw Error(ErrorCategory::io,
+                "cannot write image '" + path + "' (" + to_string(image.type) + "; use .png for u8/u16, .tif for f32)");
   }
   std::error_code ec;
   std::filesystem::rename(tmp, p, ec);

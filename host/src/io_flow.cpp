@@ -2,6 +2,7 @@
 //
 // .flo (Middlebury flow-code README): float32 magic 202021.25, int32 width, int32 height,
 // then width*height interleaved float32 (u, v) pairs in row-major order, little endian.
+#include <unistd.h>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -14,7 +15,6 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
-#include <unistd.h>
 #include <vector>
 
 #include "daa/error.h"
@@ -77,7 +77,8 @@ void check_flow(const FlowField& flow, const char* what) {
   const HostImage& v = flow.v;
   if (u.empty() || v.empty()) detail::fail(std::string(what) + ": the flow field is empty");
   if (u.type() != PixelType::f32 || v.type() != PixelType::f32)
-    detail::fail(std::string(what) + ": flow u, v must be f32, got " + to_string(u.type()) + ", " + to_string(v.type()));
+    detail::fail(std::string(what) + ": flow u, v must be f32, got " + to_string(u.type()) + ", " +
+                 to_string(v.type()));
   if (u.width() != v.width() || u.height() != v.height())
     detail::fail(std::string(what) + ": flow u is " + std::to_string(u.width()) + "x" + std::to_string(u.height()) +
                  " but v is " + std::to_string(v.width()) + "x" + std::to_string(v.height()) + " (must match)");
@@ -94,7 +95,8 @@ std::vector<std::array<double, 3>> colour_wheel() {
     int full;     // channel held at 255
   };
   // Channels: 0 = R, 1 = G, 2 = B.
-  const Sector sectors[] = {{15, 1, -1, 0}, {6, -1, 0, 1}, {4, 2, -1, 1}, {11, -1, 1, 2}, {13, 0, -1, 2}, {6, -1, 2, 0}};
+  const Sector sectors[] = {{15, 1, -1, 0}, {6, -1, 0, 1},  {4, 2, -1, 1},
+                            {11, -1, 1, 2}, {13, 0, -1, 2}, {6, -1, 2, 0}};
   std::vector<std::array<double, 3>> wheel;
   for (const Sector& s : sectors)
     for (int i = 0; i < s.steps; ++i) {
@@ -107,7 +109,9 @@ std::vector<std::array<double, 3>> colour_wheel() {
   return wheel;
 }
 
-bool known(float u, float v) { return std::isfinite(u) && std::isfinite(v) && std::fabs(u) <= 1e9f && std::fabs(v) <= 1e9f; }
+bool known(float u, float v) {
+  return std::isfinite(u) && std::isfinite(v) && std::fabs(u) <= 1e9f && std::fabs(v) <= 1e9f;
+}
 
 }  // namespace
 
@@ -130,10 +134,11 @@ FlowField read_flo(const std::string& path) {
   const auto height = static_cast<std::int32_t>(get_le32(header + 8));
   if (width < 1 || width > detail::kMaxSide || height < 1 || height > detail::kMaxSide ||
       static_cast<long long>(width) * height > detail::kMaxPixels)
-    io_fail("flow file '" + path + "' has a bad header: size " + std::to_string(width) + "x" +
-            std::to_string(height) + " is outside [1, " + std::to_string(detail::kMaxSide) + "] per side and " +
+    io_fail("flow file '" + path + "' has a bad header: size " + std::to_string(width) + "x" + std::to_string(height) +
+            " is outside [1, " + std::to_string(detail::kMaxSide) + "] per side and " +
             std::to_string(detail::kMaxPixels) + " pixels");
-  const std::uintmax_t expected = kFloHeader + 8ull * static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(height);
+  const std::uintmax_t expected =
+      kFloHeader + 8ull * static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(height);
   if (size < expected)
     io_fail("flow file '" + path + "' is truncated: " + std::to_string(size) + " bytes, " + std::to_string(width) +
             "x" + std::to_string(height) + " needs " + std::to_string(expected));

@@ -88,8 +88,8 @@ const detail::Buffer* FramePipeline::check_frame(ConstImageView frame, const Ima
   const PipelineConfig& cfg = config();
   detail::check_view("frame", frame);
   if (frame.type != cfg.type || frame.width != cfg.width || frame.height != cfg.height)
-    detail::fail("frame is " + detail::describe(frame) + ", the pipeline was planned for " + to_string(cfg.type) +
-                 " " + std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
+    detail::fail("frame is " + detail::describe(frame) + ", the pipeline was planned for " + to_string(cfg.type) + " " +
+                 std::to_string(cfg.width) + "x" + std::to_string(cfg.height));
   detail::check_finite("frame", frame);
   if (mask) {
     if (!mask->valid()) detail::fail("mask is an empty image");

@@ -6,6 +6,7 @@
 // coordinates, so the camera motion moves them rigidly and the true flow is exact. Random
 // numbers come from our own splitmix64 / xoshiro256** (std:: distributions differ between
 // standard libraries), one independent stream per purpose, frame and row.
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -15,7 +16,6 @@
 #include <set>
 #include <sstream>
 #include <type_traits>
-#include <unistd.h>
 
 #include "daa/context.h"
 #include "daa/error.h"
@@ -314,8 +314,10 @@ void draw_target(std::vector<float>& img, int W, int H, const SynthTarget& t, do
   if (t.shape == SynthTarget::Shape::blob) {
     // Point-sampled Gaussian: the K3 model sampled at pixel centres, peak amp at the centre.
     const int R = static_cast<int>(std::ceil(4.5 * t.sigma)) + 1;
-    const int x0 = std::max(0, static_cast<int>(std::floor(x)) - R), x1 = std::min(W - 1, static_cast<int>(std::floor(x)) + R + 1);
-    const int y0 = std::max(0, static_cast<int>(std::floor(y)) - R), y1 = std::min(H - 1, static_cast<int>(std::floor(y)) + R + 1);
+    const int x0 = std::max(0, static_cast<int>(std::floor(x)) - R),
+              x1 = std::min(W - 1, static_cast<int>(std::floor(x)) + R + 1);
+    const int y0 = std::max(0, static_cast<int>(std::floor(y)) - R),
+              y1 = std::min(H - 1, static_cast<int>(std::floor(y)) + R + 1);
     const double k = 1.0 / (2.0 * t.sigma * t.sigma);
     for (int yy = y0; yy <= y1; ++yy)
       for (int xx = x0; xx <= x1; ++xx) {
@@ -386,8 +388,7 @@ void place_random_targets(SynthScene& scene) {
       t.y = rng.uniform(my, std::max(my, top));
       bool ok = in_sky(t.x, t.y, 0) && in_sky(t.x + last * t.vx, t.y + last * t.vy, last) &&
                 in_sky(t.x + last / 2 * t.vx, t.y + last / 2 * t.vy, last / 2);
-      for (const SynthTarget& o : scene.targets)
-        ok = ok && std::hypot(o.x - t.x, o.y - t.y) >= 24.0;
+      for (const SynthTarget& o : scene.targets) ok = ok && std::hypot(o.x - t.x, o.y - t.y) >= 24.0;
       if (ok || attempt >= 200) {
         if (!ok) t.vx = t.vy = 0;  // a crowded or tiny frame: keep the last draw, standing still
         break;
@@ -532,9 +533,15 @@ HostImage SynthScene::render_frame(int frame) const {
       for (int x = 0; x < W; ++x) row[x] = static_cast<float>(row[x] + c.noise * rng.normal());
     }
     switch (c.type) {
-      case PixelType::u8: quantise_row(row, out.row<std::uint8_t>(y), W, scale); break;
-      case PixelType::u16: quantise_row(row, out.row<std::uint16_t>(y), W, scale); break;
-      case PixelType::f32: quantise_row(row, out.row<float>(y), W, scale); break;
+      case PixelType::u8:
+        quantise_row(row, out.row<std::uint8_t>(y), W, scale);
+        break;
+      case PixelType::u16:
+        quantise_row(row, out.row<std::uint16_t>(y), W, scale);
+        break;
+      case PixelType::f32:
+        quantise_row(row, out.row<float>(y), W, scale);
+        break;
     }
   }
   // 5. Dead pixels: the sensor's, so the same place in every frame.
@@ -542,9 +549,15 @@ HostImage SynthScene::render_frame(int frame) const {
     const int x = dead_pixels[i].x, y = dead_pixels[i].y;
     const bool high = dead_pixel_high[i];
     switch (c.type) {
-      case PixelType::u8: out.at<std::uint8_t>(x, y) = high ? 255 : 0; break;
-      case PixelType::u16: out.at<std::uint16_t>(x, y) = high ? 65535 : 0; break;
-      case PixelType::f32: out.at<float>(x, y) = high ? 1.0f : 0.0f; break;
+      case PixelType::u8:
+        out.at<std::uint8_t>(x, y) = high ? 255 : 0;
+        break;
+      case PixelType::u16:
+        out.at<std::uint16_t>(x, y) = high ? 65535 : 0;
+        break;
+      case PixelType::f32:
+        out.at<float>(x, y) = high ? 1.0f : 0.0f;
+        break;
     }
   }
   return out;
@@ -605,8 +618,8 @@ void write_truth_json(const std::string& path, const SynthScene& scene, const st
   using nlohmann::json;
   const SynthConfig& c = scene.config;
   if (!frame_files.empty() && frame_files.size() != static_cast<std::size_t>(c.frames))
-    bad("frame_files.size() = " + std::to_string(frame_files.size()) + " must be 0 or config.frames = " +
-        std::to_string(c.frames));
+    bad("frame_files.size() = " + std::to_string(frame_files.size()) +
+        " must be 0 or config.frames = " + std::to_string(c.frames));
   auto shape = [](SynthTarget::Shape s) { return s == SynthTarget::Shape::blob ? "blob" : "wing"; };
   const Centre centre = centre_of(c);
   json j;
@@ -647,8 +660,8 @@ void write_truth_json(const std::string& path, const SynthScene& scene, const st
                             {"sbr", t.sbr},
                             {"angle", t.angle}});
   }
-  j["camera"] = {{"dx", c.camera_dx}, {"dy", c.camera_dy}, {"rotation", c.camera_rotation},
-                 {"centre", {centre.x, centre.y}}};
+  j["camera"] = {
+      {"dx", c.camera_dx}, {"dy", c.camera_dy}, {"rotation", c.camera_rotation}, {"centre", {centre.x, centre.y}}};
   j["background_flow"] = {
       {"model", "rotation by r about the centre (cx, cy), then shift (dx, dy), from every frame to the next"},
       {"u", "cos(r) (x - cx) - sin(r) (y - cy) + cx + dx - x"},

@@ -56,8 +56,8 @@ void check_finite(const char* argument, const ConstImageView& view) {
     const float* row = view.row<float>(y);
     for (int x = 0; x < view.width; ++x)
       if (!std::isfinite(row[x]))
-        fail(std::string(argument) + " pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") = " +
-             num(row[x]) + " is not finite (f32 pixels must be finite)");
+        fail(std::string(argument) + " pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") = " + num(row[x]) +
+             " is not finite (f32 pixels must be finite)");
   }
 }
 

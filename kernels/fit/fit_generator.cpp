@@ -18,8 +18,8 @@
 //   its residuals D(u,v) = b' + s c gx gy - Vc (not from the expanded formula, which cancels).
 #include <cmath>
 
-#include "Halide.h"
 #include "../halide_gpu_schedule.h"
+#include "Halide.h"
 
 using namespace Halide;
 
@@ -27,10 +27,10 @@ namespace {
 
 class Fit : public Generator<Fit> {
  public:
-  Input<Buffer<void, 2>> frame{"frame"};            // frame.type = uint8|uint16|float32
-  Input<Buffer<int32_t, 2>> points{"points"};       // (0, i) = x, (1, i) = y, inside the frame
-  Input<Buffer<float, 2>> templates{"templates"};   // (t + 2r, k) = exp(-t^2 / (2 sigma_k^2))
-  Input<Buffer<float, 1>> sigmas{"sigmas"};         // the grid, K values
+  Input<Buffer<void, 2>> frame{"frame"};           // frame.type = uint8|uint16|float32
+  Input<Buffer<int32_t, 2>> points{"points"};      // (0, i) = x, (1, i) = y, inside the frame
+  Input<Buffer<float, 2>> templates{"templates"};  // (t + 2r, k) = exp(-t^2 / (2 sigma_k^2))
+  Input<Buffer<float, 1>> sigmas{"sigmas"};        // the grid, K values
   Input<int> r{"r", 7, 1, 32};
   Output<Buffer<float, 2>> out{"out"};
   // GPU targets only: work-items per work-group gpu_tile_x * gpu_tile_y
@@ -126,7 +126,7 @@ class Fit : public Generator<Fit> {
     Expr d = resid(w.x, w.y, i);
     Expr pos = max(d, 0.0f), neg = max(-d, 0.0f);
     Expr hr = r / 2;
-    Expr inUL = w.x < 0 && w.y < 0, inUR = w.x > 0 && w.y < 0, inLL = w.x < 0 && w.y > 0, inLR = w.x > 0 && w.y > 0;
+    Expr inUL = w.x < 0 && w.y<0, inUR = w.x> 0 && w.y < 0, inLL = w.x < 0 && w.y > 0, inLR = w.x > 0 && w.y > 0;
     Expr inC = abs(w.x) <= hr && abs(w.y) <= hr;
     std::vector<Expr> zero(11, 0.0f);
     sums(i) = Tuple(zero);
@@ -148,10 +148,30 @@ class Fit : public Generator<Fit> {
       smmin = min(smmin, sm[q]), smmax = max(smmax, sm[q]);
     }
     Expr sbr = (bb + abs(s_amp) * c) / bb;
-    std::vector<Expr> cols = {b,        s_amp,     sx,        sy,        sbr,       lg(spmin), lg(spmax), lg(smmin),
-                              lg(smmax), lg(sp[0]), lg(sp[1]), lg(sp[2]), lg(sp[3]), lg(sp[4]), lg(sm[0]), lg(sm[1]),
-                              lg(sm[2]), lg(sm[3]), lg(sm[4]), sums(i)[0], cast<float>(u0), cast<float>(v0),
-                              cast<float>(kx),      cast<float>(ky)};
+    std::vector<Expr> cols = {b,
+                              s_amp,
+                              sx,
+                              sy,
+                              sbr,
+                              lg(spmin),
+                              lg(spmax),
+                              lg(smmin),
+                              lg(smmax),
+                              lg(sp[0]),
+                              lg(sp[1]),
+                              lg(sp[2]),
+                              lg(sp[3]),
+                              lg(sp[4]),
+                              lg(sm[0]),
+                              lg(sm[1]),
+                              lg(sm[2]),
+                              lg(sm[3]),
+                              lg(sm[4]),
+                              sums(i)[0],
+                              cast<float>(u0),
+                              cast<float>(v0),
+                              cast<float>(kx),
+                              cast<float>(ky)};
     out(j, i) = mux(j, cols);
 
     // ---------------------------------------------------------------- schedule
@@ -224,7 +244,7 @@ class Fit : public Generator<Fit> {
       }
     };
     std::vector<Func> stages = {mu, q0, s1x, s2x, s1y, s2y, mud, centre, best, fit_params, sums,
-                                V, Vc, gx, gy, P, Q, det, gain, amp, gxw, gyw};
+                                V,  Vc, gx,  gy,  P,   Q,   det, gain,   amp,  gxw,        gyw};
     if (!frame.type().is_float()) {
       stages.push_back(isum);
       stages.push_back(Vi);

@@ -14,8 +14,8 @@
 // Every stage reads the previous one through repeat_edge at the image bounds, so a tile's
 // intermediate sweeps are clamped where the definition clamps, and nowhere else: the fused
 // result is the untiled one (the halo, fused or 4*fused pixels, comes from bounds inference).
-#include "Halide.h"
 #include "../halide_gpu_schedule.h"
+#include "Halide.h"
 
 using namespace Halide;
 
@@ -72,8 +72,9 @@ class HsDerivs : public Generator<HsDerivs> {
     }
     // CPU: once per frame pair and memory bound; strips in parallel, vectorised.
     Var yo{"yo"}, yi{"yi"};
-    coeffs.split(y, yo, yi, 32, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, t.natural_vector_size<float>(),
-                                                                                  TailStrategy::GuardWithIf);
+    coeffs.split(y, yo, yi, 32, TailStrategy::GuardWithIf)
+        .parallel(yo)
+        .vectorize(x, t.natural_vector_size<float>(), TailStrategy::GuardWithIf);
   }
 };
 
@@ -81,8 +82,10 @@ enum class Variant { jacobi, gauss_seidel, sor };
 
 class HsIterate : public Generator<HsIterate> {
  public:
-  GeneratorParam<Variant> variant{"variant", Variant::jacobi,
-                                  {{"jacobi", Variant::jacobi}, {"gauss_seidel", Variant::gauss_seidel}, {"sor", Variant::sor}}};
+  GeneratorParam<Variant> variant{
+      "variant",
+      Variant::jacobi,
+      {{"jacobi", Variant::jacobi}, {"gauss_seidel", Variant::gauss_seidel}, {"sor", Variant::sor}}};
   GeneratorParam<int> fused{"fused", 1};  // sweeps per call; 1 = the untiled definition
   // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
   GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
@@ -168,8 +171,10 @@ class HsIterate : public Generator<HsIterate> {
       // The untiled definition: every stage (a jacobi sweep, or one colour) is a full-image
       // pass, strips in parallel.
       for (Func& g : stages)
-        g.compute_root().split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec,
-                                                                                          TailStrategy::GuardWithIf);
+        g.compute_root()
+            .split(y, yo, yi, 16, TailStrategy::GuardWithIf)
+            .parallel(yo)
+            .vectorize(x, vec, TailStrategy::GuardWithIf);
       flow.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
       return;
     }
@@ -211,11 +216,11 @@ class HsIterate : public Generator<HsIterate> {
         .parallel(chunk)
         .vectorize(xi, vec, TailStrategy::GuardWithIf);
     for (Func& g : stages)
-        g.compute_at(flow, ti)
-            .vectorize(x, vec, TailStrategy::RoundUp)
-            .bound_storage(x, tw + vec * ns)
-            .bound_storage(y, th + 2 * ns)
-            .hoist_storage(flow, chunk);
+      g.compute_at(flow, ti)
+          .vectorize(x, vec, TailStrategy::RoundUp)
+          .bound_storage(x, tw + vec * ns)
+          .bound_storage(y, th + 2 * ns)
+          .hoist_storage(flow, chunk);
   }
 
  private:

@@ -8,8 +8,8 @@
 // unbounded domain of Ĩ, so the outer max reads the erosion at x+i beyond the image without
 // clamping it again; that is exactly "pad once, read Ĩ at the summed offset". min/max and
 // the final subtraction are exact in every type, so the maps are bit-exact.
-#include "Halide.h"
 #include "../halide_gpu_schedule.h"
+#include "Halide.h"
 
 using namespace Halide;
 

@@ -11,8 +11,8 @@
 // f32: the host rejects non-finite input), so it never suppresses anything.
 #include <limits>
 
-#include "Halide.h"
 #include "../halide_gpu_schedule.h"
+#include "Halide.h"
 
 using namespace Halide;
 
@@ -44,9 +44,10 @@ class Select : public Generator<Select> {
     // lifts out of the interior (BoundaryConditions::constant_exterior's one combined test
     // left a clamped, gathered load in every vector).
     Expr W = response.width(), H = response.height();
-    Rx(x, y) = select(y >= 0 && y < H,
-                      select(likely(x >= 0 && x < W), cast(wide, response(clamp(x, 0, W - 1), clamp(y, 0, H - 1))), below_all),
-                      below_all);
+    Rx(x, y) =
+        select(y >= 0 && y < H,
+               select(likely(x >= 0 && x < W), cast(wide, response(clamp(x, 0, W - 1), clamp(y, 0, H - 1))), below_all),
+               below_all);
 
     // q-wide running maxima along x and y; every window of the test is two of them:
     //   Hq(x, y) = max Rx(x .. x+q-1, y)        Vq(x, y) = max row_max(x, y .. y+q-1)

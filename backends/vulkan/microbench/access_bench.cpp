@@ -63,15 +63,18 @@ void main() {
 const Variant kVariants[] = {
     {"copy, 1 px/inv, scalar", "2", 1, "s_out[id] = s_in[id];"},
     {"copy, 4 px/inv, vec4", "0.5", 4, "v_out[id] = v_in[id];"},
-    {"copy, 16 px/inv, scalar", "2", 16, "[[unroll]] for (int k = 0; k < 16; ++k) s_out[16 * id + k] = s_in[16 * id + k];"},
-    {"copy, 16 px/inv, vec4", "0.5", 16, "[[unroll]] for (int k = 0; k < 4; ++k) v_out[4 * id + k] = v_in[4 * id + k];"},
+    {"copy, 16 px/inv, scalar", "2", 16,
+     "[[unroll]] for (int k = 0; k < 16; ++k) s_out[16 * id + k] = s_in[16 * id + k];"},
+    {"copy, 16 px/inv, vec4", "0.5", 16,
+     "[[unroll]] for (int k = 0; k < 4; ++k) v_out[4 * id + k] = v_in[4 * id + k];"},
     {"stencil, 1 px/inv, scalar", "6", 1,
      "const int x = id % pc.w, y = id / pc.w;\n"
      "s_out[id] = at(x, y) + at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1);"},
     {"stencil, 16 px/inv, scalar", "4.4", 16,
      "const int x0 = 16 * (id % (pc.w / 16)), y = id / (pc.w / 16);\n"
      "float r[3][18];\n"
-     "[[unroll]] for (int j = 0; j < 3; ++j) [[unroll]] for (int k = 0; k < 18; ++k) r[j][k] = at(x0 - 1 + k, y - 1 + j);\n"
+     "[[unroll]] for (int j = 0; j < 3; ++j) [[unroll]] for (int k = 0; k < 18; ++k) r[j][k] = at(x0 - 1 + k, y - 1 + "
+     "j);\n"
      "[[unroll]] for (int k = 0; k < 16; ++k)\n"
      "  s_out[y * pc.w + x0 + k] = r[1][k + 1] + r[1][k] + r[1][k + 2] + r[0][k + 1] + r[2][k + 1];"},
     {"stencil, 16 px/inv, vec4", "1.4", 16,
@@ -157,7 +160,8 @@ struct Vk {
     for (int i = 0; i < kN; ++i) f[i] = static_cast<float>(i % 251);
 
     VkDescriptorSetLayoutBinding b[4]{};
-    for (uint32_t i = 0; i < 4; ++i) b[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    for (uint32_t i = 0; i < 4; ++i)
+      b[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
     VkDescriptorSetLayoutCreateInfo sli{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
     sli.bindingCount = 4;
     sli.pBindings = b;
@@ -180,7 +184,8 @@ struct Vk {
     dai.descriptorSetCount = 1;
     dai.pSetLayouts = &set_layout;
     vk_check(vkAllocateDescriptorSets(device, &dai, &set), "vkAllocateDescriptorSets");
-    VkDescriptorBufferInfo bi[4] = {{in, 0, VK_WHOLE_SIZE}, {out, 0, VK_WHOLE_SIZE}, {in, 0, VK_WHOLE_SIZE}, {out, 0, VK_WHOLE_SIZE}};
+    VkDescriptorBufferInfo bi[4] = {
+        {in, 0, VK_WHOLE_SIZE}, {out, 0, VK_WHOLE_SIZE}, {in, 0, VK_WHOLE_SIZE}, {out, 0, VK_WHOLE_SIZE}};
     VkWriteDescriptorSet w[4]{};
     for (uint32_t i = 0; i < 4; ++i) {
       w[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
@@ -229,7 +234,8 @@ struct Vk {
     vkGetPhysicalDeviceMemoryProperties(phys, &mp);
     uint32_t type = 0;
     const VkMemoryPropertyFlags want = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-    while (type < mp.memoryTypeCount && (!(req.memoryTypeBits & (1u << type)) || (mp.memoryTypes[type].propertyFlags & want) != want))
+    while (type < mp.memoryTypeCount &&
+           (!(req.memoryTypeBits & (1u << type)) || (mp.memoryTypes[type].propertyFlags & want) != want))
       ++type;
     VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     mai.allocationSize = req.size;
@@ -245,7 +251,13 @@ struct Vk {
     VkShaderModule module;
     vk_check(vkCreateShaderModule(device, &smi, nullptr, &module), "vkCreateShaderModule");
     VkComputePipelineCreateInfo cpi{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-    cpi.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT, module, "main", nullptr};
+    cpi.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+                 nullptr,
+                 0,
+                 VK_SHADER_STAGE_COMPUTE_BIT,
+                 module,
+                 "main",
+                 nullptr};
     cpi.layout = layout;
     VkPipeline p;
     vk_check(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &cpi, nullptr, &p), "vkCreateComputePipelines");
@@ -278,7 +290,8 @@ struct Vk {
 std::vector<uint32_t> compile_glsl(const std::string& src, int index) {
   const std::string base = "/tmp/daa_vk_access_" + std::to_string(index);
   std::ofstream(base + ".comp") << src;
-  const std::string cmd = std::string(DAA_GLSLANG) + " -V --target-env vulkan1.1 --quiet -o " + base + ".spv " + base + ".comp";
+  const std::string cmd =
+      std::string(DAA_GLSLANG) + " -V --target-env vulkan1.1 --quiet -o " + base + ".spv " + base + ".comp";
   if (std::system(cmd.c_str()) != 0) throw std::runtime_error("glslangValidator failed on " + base + ".comp");
   std::ifstream f(base + ".spv", std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -288,7 +301,8 @@ std::vector<uint32_t> compile_glsl(const std::string& src, int index) {
 }
 
 void print(const char* api, const char* name, const char* what, double ms, double bytes) {
-  std::printf("%-8s %-30s %-7s %9.1f ms %7.2f GB/s  %6.2f ns/px\n", api, name, what, ms, bytes / ms / 1e6, ms * 1e6 / kN);
+  std::printf("%-8s %-30s %-7s %9.1f ms %7.2f GB/s  %6.2f ns/px\n", api, name, what, ms, bytes / ms / 1e6,
+              ms * 1e6 / kN);
 }
 
 }  // namespace
@@ -296,8 +310,8 @@ void print(const char* api, const char* name, const char* what, double ms, doubl
 int main(int argc, char** argv) {
   const int reps = argc > 1 ? std::max(1, std::atoi(argv[1])) : 5;
   const double bytes = 2.0 * sizeof(float) * kN;  // one read and one write per pixel (nominal)
-  std::printf("%d x %d float, median of %d; GB/s counts one read + one write per pixel; LP_NATIVE_VECTOR_WIDTH=%s\n", kW,
-              kH, reps, std::getenv("LP_NATIVE_VECTOR_WIDTH") ? std::getenv("LP_NATIVE_VECTOR_WIDTH") : "(unset)");
+  std::printf("%d x %d float, median of %d; GB/s counts one read + one write per pixel; LP_NATIVE_VECTOR_WIDTH=%s\n",
+              kW, kH, reps, std::getenv("LP_NATIVE_VECTOR_WIDTH") ? std::getenv("LP_NATIVE_VECTOR_WIDTH") : "(unset)");
   try {
     Vk vk;
     std::printf("Vulkan device: %s\n", vk.name.c_str());
@@ -329,7 +343,8 @@ int main(int argc, char** argv) {
     cl_check(err, "clCreateCommandQueue");
     std::vector<float> host(kN);
     for (int i = 0; i < kN; ++i) host[i] = static_cast<float>(i % 251);
-    cl_mem in = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 4 * static_cast<size_t>(kN), host.data(), &err);
+    cl_mem in =
+        clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 4 * static_cast<size_t>(kN), host.data(), &err);
     cl_check(err, "clCreateBuffer");
     cl_mem out = clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, 4 * static_cast<size_t>(kN), nullptr, &err);
     cl_check(err, "clCreateBuffer");
@@ -358,7 +373,8 @@ int main(int argc, char** argv) {
       }
       auto once = [&] {
         const auto t0 = std::chrono::steady_clock::now();
-        cl_check(clEnqueueNDRangeKernel(q, k, static_cast<cl_uint>(cv.dims), nullptr, cv.global, nullptr, 0, nullptr, nullptr),
+        cl_check(clEnqueueNDRangeKernel(q, k, static_cast<cl_uint>(cv.dims), nullptr, cv.global, nullptr, 0, nullptr,
+                                        nullptr),
                  "clEnqueueNDRangeKernel");
         cl_check(clFinish(q), "clFinish");
         return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

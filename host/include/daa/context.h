@@ -27,7 +27,7 @@ Buffer& buffer_of(const Image& image);
 
 /// One device a backend can run on.
 struct DeviceInfo {
-  std::string name;    ///< e.g. "cpu (scalar reference)", "pthread-AMD EPYC ..."
+  std::string name;  ///< e.g. "cpu (scalar reference)", "pthread-AMD EPYC ..."
   std::string vendor;
   std::string driver;  ///< driver or runtime version
   std::string type;    ///< "cpu", "gpu", "dsp", ...
@@ -35,7 +35,7 @@ struct DeviceInfo {
 
 /// One entry of the backend registry, as seen on this machine.
 struct BackendInfo {
-  std::string name;    ///< "reference", "opencl", "vulkan", "halide", ...
+  std::string name;  ///< "reference", "opencl", "vulkan", "halide", ...
   bool available = false;
   std::string reason;  ///< why it cannot run here (empty when available)
   std::vector<DeviceInfo> devices;
@@ -214,8 +214,8 @@ class Context {
   // ---- K2
   /// Candidates of one response map in SPEC order, at most params.max_count. `mask`, if
   /// given, is a u8 image of the map's size.
-  std::vector<Candidate> select(const Image& response, Polarity polarity,
-                                const SelectParams& params = {}, const Image* mask = nullptr);
+  std::vector<Candidate> select(const Image& response, Polarity polarity, const SelectParams& params = {},
+                                const Image* mask = nullptr);
 
   // ---- K3
   /// Templates for `params`, made once and reused for every call.

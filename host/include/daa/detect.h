@@ -59,11 +59,11 @@ struct FrameDetections {
 /// best splits the strip's row means into two classes; a RANSAC line through those points is
 /// the horizon.
 struct HorizonParams {
-  int strips = 32;              ///< column strips, [4, 4096]
-  double min_contrast = 0.05;   ///< sky/ground mean difference (f units) a strip needs
-  double inlier_px = 0.0;       ///< RANSAC inlier distance; 0: 1% of the height (>= 2 px)
-  double min_inliers = 0.5;     ///< fraction of strips on the line for a horizon to exist
-  int margin = 0;               ///< rows above the line also masked as ground
+  int strips = 32;             ///< column strips, [4, 4096]
+  double min_contrast = 0.05;  ///< sky/ground mean difference (f units) a strip needs
+  double inlier_px = 0.0;      ///< RANSAC inlier distance; 0: 1% of the height (>= 2 px)
+  double min_inliers = 0.5;    ///< fraction of strips on the line for a horizon to exist
+  int margin = 0;              ///< rows above the line also masked as ground
 };
 
 /// An estimated horizon: row(x) = intercept + slope * x. Rows at or below it are ground.
@@ -98,8 +98,8 @@ struct TrackerParams {
   /// the target for a frame: the target coasts instead of following clutter.
   double miss_sigmas = 3.0;
   double descriptor_weight = 1.0;  ///< weight of descriptor similarity in the pairing LLR
-  int min_track_length = 10;    ///< frames seen before a target is declared (paper: 10)
-  int max_missed = 5;  ///< frames a target may go unseen before it is dropped (shorter than 3: none)
+  int min_track_length = 10;       ///< frames seen before a target is declared (paper: 10)
+  int max_missed = 5;              ///< frames a target may go unseen before it is dropped (shorter than 3: none)
   /// Stationary removal: a track whose last `stationary_frames` sightings lie within this
   /// many pixels of its latest one is a dead pixel or dust; the site is suppressed from then
   /// on. A track is "moving" (and may be declared) when it moved more than this over its
@@ -122,12 +122,12 @@ struct TrackInput {
 
 /// What it says about it.
 struct TrackOutput {
-  int track_id = -1;        ///< -1: dropped (dead pixel / stationary)
+  int track_id = -1;  ///< -1: dropped (dead pixel / stationary)
   int track_length = 0;
   /// The track is a target: long enough, has moved more than stationary_px, not stationary.
   bool declared = false;
-  double track_llr = 0;     ///< accumulated evidence of the track
-  bool moving = false;      ///< moved more than stationary_px since it was born
+  double track_llr = 0;  ///< accumulated evidence of the track
+  bool moving = false;   ///< moved more than stationary_px since it was born
 };
 
 /// Multi-target tracker: constant-velocity prediction, gating, pairing log-likelihoods of
@@ -257,26 +257,26 @@ class CascadeDetector {
 /// Flow detector parameters.
 struct FlowDetectorParams {
   FlowParams flow{0.02, 60};
-  int downscale = 1;           ///< run K4 on frames reduced by this factor (1, 2, 4)
-  double ransac_px = 0.5;      ///< RANSAC reprojection threshold of the background fit
+  int downscale = 1;       ///< run K4 on frames reduced by this factor (1, 2, 4)
+  double ransac_px = 0.5;  ///< RANSAC reprojection threshold of the background fit
   /// Background motion model: a similarity (shift, roll, zoom: what a camera in flight
   /// mostly does, and it extrapolates well into textureless sky), a full affine, or a
   /// homography (strong perspective).
   enum class Motion : std::uint8_t { similarity, affine, homography };
   Motion motion = Motion::similarity;
-  int grid = 16;               ///< background fit samples one flow vector per grid cell
-  double residual_px = 0.6;    ///< residual motion magnitude threshold, pixels per frame
-  int open_px = 1;             ///< morphological opening radius (0: none)
-  int close_px = 2;            ///< morphological closing radius (0: none)
-  int min_area = 3;            ///< smallest blob kept, pixels (at K4 resolution)
-  int max_area = 2000;         ///< largest blob kept
+  int grid = 16;             ///< background fit samples one flow vector per grid cell
+  double residual_px = 0.6;  ///< residual motion magnitude threshold, pixels per frame
+  int open_px = 1;           ///< morphological opening radius (0: none)
+  int close_px = 2;          ///< morphological closing radius (0: none)
+  int min_area = 3;          ///< smallest blob kept, pixels (at K4 resolution)
+  int max_area = 2000;       ///< largest blob kept
   bool use_horizon = true;
   HorizonParams horizon;
   int horizon_every = 10;
   bool below_horizon = false;  ///< also report objects below the horizon (stage 1 only)
   int persist_frames = 3;      ///< temporal filter: seen in this many of the last window
   int persist_window = 5;
-  double persist_px = 6.0;     ///< association radius of the temporal filter (per frame)
+  double persist_px = 6.0;  ///< association radius of the temporal filter (per frame)
 };
 
 /// The IDAAS-style optical-flow detector. Detections of the first frame are empty (K4 needs
@@ -304,8 +304,8 @@ struct TruthEntry {
   int frame = 0;
   int id = 0;
   double x = 0, y = 0;
-  Box box;           ///< w = h = 0: a point target (match by radius)
-  double sbr = 0;    ///< signal-to-background ratio when known (synthetic), else 0
+  Box box;         ///< w = h = 0: a point target (match by radius)
+  double sbr = 0;  ///< signal-to-background ratio when known (synthetic), else 0
 };
 
 /// Ground truth of a sequence.
@@ -325,8 +325,8 @@ std::string detections_json_line(const FrameDetections& frame);
 /// One operating point of a stage.
 struct RocPoint {
   double threshold = 0;
-  double tp_rate = 0;        ///< fraction of truth entries matched
-  double fp_per_frame = 0;   ///< unmatched detections per frame
+  double tp_rate = 0;       ///< fraction of truth entries matched
+  double fp_per_frame = 0;  ///< unmatched detections per frame
 };
 
 /// Evaluation of one detections file against truth.

@@ -25,7 +25,7 @@ struct SelectParams {
   /// A pixel is a candidate only if f(R) > threshold, with f(R) = R/255 (u8), R/65535 (u16),
   /// R (f32): the same threshold means the same thing for every pixel type.
   double threshold = 0.02;
-  int radius = 7;         ///< suppression radius q, allowed range [1, 256]
+  int radius = 7;        ///< suppression radius q, allowed range [1, 256]
   int max_count = 1000;  ///< keep the first n candidates, allowed range [1, 2^24]
 };
 
@@ -87,10 +87,10 @@ FlowVariant parse_flow_variant(const std::string& name);
 /// K4 parameters. Intensities are f(I) (in [0, 1] for integer frames), so alpha is in those
 /// units too.
 struct FlowParams {
-  double alpha = 0.02;     ///< smoothness, > 0 and finite
-  int iterations = 100;    ///< full sweeps, allowed range [0, 100000]
+  double alpha = 0.02;   ///< smoothness, > 0 and finite
+  int iterations = 100;  ///< full sweeps, allowed range [0, 100000]
   FlowVariant variant = FlowVariant::gauss_seidel;
-  double omega = 1.9;      ///< SOR relaxation, only for variant sor, in (0, 2)
+  double omega = 1.9;           ///< SOR relaxation, only for variant sor, in (0, 2)
   bool want_magnitude = false;  ///< also return |w|^2 = u^2 + v^2
   bool want_mask = false;       ///< also return the u8 mask |w|^2 > tau (0 or 255)
   double tau = 1.0;             ///< mask threshold on |w|^2 in px^2, >= 0

@@ -32,23 +32,23 @@ struct SynthTarget {
   /// Signal-to-background ratio (SPEC eq. 3), [1, 10]: the rendered peak deviation from the
   /// noise-free local background b is (sbr - 1) b, brighter or darker by polarity.
   double sbr = 1.3;
-  double angle = 0.0;                  ///< wing only: roll of the wing line, radians
+  double angle = 0.0;  ///< wing only: roll of the wing line, radians
 };
 
 /// A scene description. Everything is deterministic from `seed`.
 struct SynthConfig {
-  int width = 4096;            ///< [1, 65536], width x height at most 16 MP (2^24 pixels)
+  int width = 4096;  ///< [1, 65536], width x height at most 16 MP (2^24 pixels)
   int height = 3000;
   PixelType type = PixelType::u8;
   std::uint64_t seed = 1;
-  int frames = 1;              ///< [1, 100000]
-  double horizon = 0.8;        ///< horizon row at the centre column as a fraction of the height
-                               ///< ([0, 10]; >= 1: no ground)
-  double horizon_tilt = 0.0;   ///< horizon slope, rows per column, [-10, 10]
-  double clouds = 0.5;         ///< cloud cover strength in [0, 1]
-  double noise = 0.004;        ///< Gaussian sensor noise sigma, f(I) units, [0, 0.5]
-  int dead_pixels = 8;         ///< stuck-high or stuck-low pixels, same in every frame, [0, 10000]
-  double camera_dx = 0.0;      ///< background shift per frame, pixels (moving camera), [-1000, 1000]
+  int frames = 1;             ///< [1, 100000]
+  double horizon = 0.8;       ///< horizon row at the centre column as a fraction of the height
+                              ///< ([0, 10]; >= 1: no ground)
+  double horizon_tilt = 0.0;  ///< horizon slope, rows per column, [-10, 10]
+  double clouds = 0.5;        ///< cloud cover strength in [0, 1]
+  double noise = 0.004;       ///< Gaussian sensor noise sigma, f(I) units, [0, 0.5]
+  int dead_pixels = 8;        ///< stuck-high or stuck-low pixels, same in every frame, [0, 10000]
+  double camera_dx = 0.0;     ///< background shift per frame, pixels (moving camera), [-1000, 1000]
   double camera_dy = 0.0;
   double camera_rotation = 0.0;  ///< background rotation per frame, radians, [-0.5, 0.5]
   /// Planted when `target_list` is empty: random targets, [0, 1000]. They start above the
@@ -76,7 +76,7 @@ struct SynthTruth {
   double sbr = 0;
   Polarity polarity = Polarity::dark;
   SynthTarget::Shape shape = SynthTarget::Shape::blob;
-  bool visible = true;  ///< inside the frame and above the horizon (in_frame && above_horizon)
+  bool visible = true;        ///< inside the frame and above the horizon (in_frame && above_horizon)
   bool in_frame = true;       ///< centre inside [0, W-1] x [0, H-1]
   bool above_horizon = true;  ///< centre on sky, not ground
   double background = 0;      ///< noise-free local background b at the centre, f(I) units

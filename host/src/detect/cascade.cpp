@@ -15,9 +15,12 @@ namespace daa {
 
 const char* to_string(DetectionKind kind) {
   switch (kind) {
-    case DetectionKind::bright: return "bright";
-    case DetectionKind::dark: return "dark";
-    case DetectionKind::motion: return "motion";
+    case DetectionKind::bright:
+      return "bright";
+    case DetectionKind::dark:
+      return "dark";
+    case DetectionKind::motion:
+      return "motion";
   }
   return "?";
 }
@@ -40,8 +43,7 @@ struct CascadeDetector::Impl {
     if (p.horizon_every < 1)
       throw Error(ErrorCategory::invalid_argument,
                   "CascadeParams::horizon_every = " + std::to_string(p.horizon_every) + ", must be >= 1");
-    if (!std::isfinite(p.p_min))
-      throw Error(ErrorCategory::invalid_argument, "CascadeParams::p_min must be finite");
+    if (!std::isfinite(p.p_min)) throw Error(ErrorCategory::invalid_argument, "CascadeParams::p_min must be finite");
   }
 };
 
@@ -70,9 +72,9 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     s.type = frame.type;
   } else if (frame.width != s.width || frame.height != s.height || frame.type != s.type) {
     throw Error(ErrorCategory::invalid_argument,
-                "frame " + std::to_string(s.frame) + " is " + to_string(frame.type) + " " + std::to_string(frame.width) +
-                    "x" + std::to_string(frame.height) + ", the sequence started as " + to_string(s.type) + " " +
-                    std::to_string(s.width) + "x" + std::to_string(s.height));
+                "frame " + std::to_string(s.frame) + " is " + to_string(frame.type) + " " +
+                    std::to_string(frame.width) + "x" + std::to_string(frame.height) + ", the sequence started as " +
+                    to_string(s.type) + " " + std::to_string(s.width) + "x" + std::to_string(s.height));
   }
   if (s.params.use_horizon && s.frame % s.params.horizon_every == 0) {
     s.horizon = estimate_horizon(frame, s.params.horizon);

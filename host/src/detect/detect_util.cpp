@@ -11,8 +11,8 @@ cv::Mat mat_view(ConstImageView f) {
 
 cv::Mat to_float_mat(ConstImageView f) {
   if (f.data == nullptr || f.width <= 0 || f.height <= 0)
-    throw Error(ErrorCategory::invalid_argument, "frame is empty (" + std::to_string(f.width) + "x" +
-                                                     std::to_string(f.height) + ")");
+    throw Error(ErrorCategory::invalid_argument,
+                "frame is empty (" + std::to_string(f.width) + "x" + std::to_string(f.height) + ")");
   cv::Mat out;
   mat_view(f).convertTo(out, CV_32F, 1.0 / pixel_scale(f.type));
   return out;

@@ -1,8 +1,8 @@
 // Internal helpers of the detectors (not public API).
 #pragma once
 
-#include <opencv2/core.hpp>
 #include <cstddef>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 

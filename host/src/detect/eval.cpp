@@ -1,7 +1,7 @@
 // Evaluation of detections against ground truth, per stage, as in Dey et al. 2011 section 6:
 // stage 1 swept on the K2 response, stage 2 on the LUT log-likelihood ratio, stage 3 on the
-// minimum track length (over the detections on moving tracks); a truth entry is found when a detection of the stage lies on it, and
-// every detection that lies on no truth entry is a false positive.
+// minimum track length (over the detections on moving tracks); a truth entry is found when a detection of the stage
+// lies on it, and every detection that lies on no truth entry is a false positive.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -122,7 +122,8 @@ GroundTruth read_ground_truth(const std::string& path) {
       }
     }
   } catch (const json::exception& e) {
-    throw Error(ErrorCategory::io, "ground truth '" + path + "' is not daa synth truth nor converted labels: " + e.what());
+    throw Error(ErrorCategory::io,
+                "ground truth '" + path + "' is not daa synth truth nor converted labels: " + e.what());
   }
   return g;
 }
@@ -188,10 +189,10 @@ EvalResult evaluate(const std::vector<FrameDetections>& dets, const GroundTruth&
                                                        " is outside the ground truth's " +
                                                        std::to_string(truth.frames) + " frames");
     if (f.width && truth.width && (f.width != truth.width || f.height != truth.height))
-      throw Error(ErrorCategory::invalid_argument,
-                  "detections frame " + std::to_string(f.frame) + " is " + std::to_string(f.width) + "x" +
-                      std::to_string(f.height) + ", the ground truth is " + std::to_string(truth.width) + "x" +
-                      std::to_string(truth.height));
+      throw Error(ErrorCategory::invalid_argument, "detections frame " + std::to_string(f.frame) + " is " +
+                                                       std::to_string(f.width) + "x" + std::to_string(f.height) +
+                                                       ", the ground truth is " + std::to_string(truth.width) + "x" +
+                                                       std::to_string(truth.height));
     if (!seen.insert(f.frame).second)
       throw Error(ErrorCategory::invalid_argument, "detections frame " + std::to_string(f.frame) + " appears twice");
     FrameMatch m;
@@ -239,9 +240,8 @@ EvalResult evaluate(const std::vector<FrameDetections>& dets, const GroundTruth&
       r.roc[1].push_back(operating_point(frames, total, t, [t](const Detection& d) { return d.llr >= t; }));
   if (any_stage3_capable)
     for (int L = 1; L <= std::min(max_len, 60); ++L)
-      r.roc[2].push_back(operating_point(frames, total, L, [L](const Detection& d) {
-        return d.track_id >= 0 && d.moving && d.track_length >= L;
-      }));
+      r.roc[2].push_back(operating_point(
+          frames, total, L, [L](const Detection& d) { return d.track_id >= 0 && d.moving && d.track_length >= L; }));
   for (int k = 0; k < 3; ++k)
     r.at_default[k] = operating_point(frames, total, k + 1, [k](const Detection& d) { return d.stage >= k + 1; });
   return r;

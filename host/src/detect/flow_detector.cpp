@@ -50,7 +50,7 @@ struct FlowDetector::Impl {
   Context& ctx;
   FlowDetectorParams params;
   Tracker persist;
-  cv::Mat prev;                          ///< previous frame at K4 resolution, f(I)
+  cv::Mat prev;                                  ///< previous frame at K4 resolution, f(I)
   cv::Mat predict = cv::Mat::eye(3, 3, CV_64F);  ///< background motion prev -> cur, K4 coordinates
   cv::Mat last = cv::Mat::eye(3, 3, CV_64F);
   Horizon horizon;
@@ -58,14 +58,19 @@ struct FlowDetector::Impl {
   PixelType type = PixelType::u8;
 
   Impl(Context& c, const FlowDetectorParams& p) : ctx(c), params(p), persist(persistence_tracker(p)) {
-    auto bad = [](const std::string& what) { throw Error(ErrorCategory::invalid_argument, "FlowDetectorParams::" + what); };
-    if (p.downscale != 1 && p.downscale != 2 && p.downscale != 4) bad("downscale = " + std::to_string(p.downscale) + ", must be 1, 2 or 4");
+    auto bad = [](const std::string& what) {
+      throw Error(ErrorCategory::invalid_argument, "FlowDetectorParams::" + what);
+    };
+    if (p.downscale != 1 && p.downscale != 2 && p.downscale != 4)
+      bad("downscale = " + std::to_string(p.downscale) + ", must be 1, 2 or 4");
     if (!(p.ransac_px > 0)) bad("ransac_px must be > 0");
     if (p.grid < 2 || p.grid > 512) bad("grid = " + std::to_string(p.grid) + ", allowed range [2, 512]");
     if (!(p.residual_px > 0)) bad("residual_px must be > 0");
-    if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16) bad("open_px/close_px allowed range [0, 16]");
+    if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
+      bad("open_px/close_px allowed range [0, 16]");
     if (p.min_area < 1 || p.max_area < p.min_area) bad("min_area/max_area: need 1 <= min_area <= max_area");
-    if (p.persist_frames < 1 || p.persist_window < p.persist_frames) bad("persist_frames/persist_window: need 1 <= frames <= window");
+    if (p.persist_frames < 1 || p.persist_window < p.persist_frames)
+      bad("persist_frames/persist_window: need 1 <= frames <= window");
     if (p.horizon_every < 1) bad("horizon_every must be >= 1");
   }
 };
@@ -98,9 +103,9 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     s.type = frame.type;
   } else if (frame.width != s.width || frame.height != s.height || frame.type != s.type) {
     throw Error(ErrorCategory::invalid_argument,
-                "frame " + std::to_string(s.frame) + " is " + to_string(frame.type) + " " + std::to_string(frame.width) +
-                    "x" + std::to_string(frame.height) + ", the sequence started as " + to_string(s.type) + " " +
-                    std::to_string(s.width) + "x" + std::to_string(s.height));
+                "frame " + std::to_string(s.frame) + " is " + to_string(frame.type) + " " +
+                    std::to_string(frame.width) + "x" + std::to_string(frame.height) + ", the sequence started as " +
+                    to_string(s.type) + " " + std::to_string(s.width) + "x" + std::to_string(s.height));
   }
   cv::Mat cur = detail::to_float_mat(frame);
   if (p.downscale > 1) {
@@ -171,9 +176,10 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
         cv::Mat h = cv::findHomography(src, dst, cv::RANSAC, p.ransac_px / scale);
         if (!h.empty()) C = h;
       } else {
-        cv::Mat a = p.motion == FlowDetectorParams::Motion::similarity
-                        ? cv::estimateAffinePartial2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10)
-                        : cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
+        cv::Mat a =
+            p.motion == FlowDetectorParams::Motion::similarity
+                ? cv::estimateAffinePartial2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10)
+                : cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
         if (!a.empty()) a.copyTo(C.rowRange(0, 2));
       }
     }
@@ -192,7 +198,9 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       double bx, by;
-      const double w = (p.motion == FlowDetectorParams::Motion::homography) ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2) : 1.0;
+      const double w = (p.motion == FlowDetectorParams::Motion::homography)
+                           ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
+                           : 1.0;
       bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
       by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
       const float r = static_cast<float>(std::hypot(u.at<float>(y, x) - bx, v.at<float>(y, x) - by) * scale);

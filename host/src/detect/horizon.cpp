@@ -139,8 +139,7 @@ HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin
   HostImage mask(PixelType::u8, width, height);
   for (int y = 0; y < height; ++y) {
     auto* r = mask.row<std::uint8_t>(y);
-    for (int x = 0; x < width; ++x)
-      r[x] = (!horizon.found || y < horizon.row(x) - margin) ? 255 : 0;
+    for (int x = 0; x < width; ++x) r[x] = (!horizon.found || y < horizon.row(x) - margin) ? 255 : 0;
   }
   return mask;
 }

@@ -68,8 +68,8 @@ std::vector<int> hungarian_rows_le_cols(const std::vector<double>& a, int n, int
 std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int cols) {
   if (rows < 0 || cols < 0 || cost.size() != static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols))
     throw Error(ErrorCategory::invalid_argument, "solve_assignment: cost has " + std::to_string(cost.size()) +
-                                                     " entries, must be rows x cols = " + std::to_string(rows) +
-                                                     " x " + std::to_string(cols));
+                                                     " entries, must be rows x cols = " + std::to_string(rows) + " x " +
+                                                     std::to_string(cols));
   std::vector<int> result(rows, -1);
   if (rows == 0 || cols == 0) return result;
   // Forbidden entries become `big`, a cost no feasible assignment can reach.

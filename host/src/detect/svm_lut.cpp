@@ -34,7 +34,8 @@ double log_density(const std::vector<double>& s, double x, double h) {
 void check_finite(const std::vector<double>& v, const char* name) {
   for (double x : v)
     if (!std::isfinite(x))
-      throw Error(ErrorCategory::invalid_argument, std::string("ScoreLut::build: ") + name + " holds a non-finite value");
+      throw Error(ErrorCategory::invalid_argument,
+                  std::string("ScoreLut::build: ") + name + " holds a non-finite value");
 }
 
 }  // namespace
@@ -45,7 +46,8 @@ ScoreLut ScoreLut::build(const std::vector<double>& pos, const std::vector<doubl
                                                      ") and negatives (" + std::to_string(neg.size()) +
                                                      ") must both be non-empty");
   if (bins < 8 || bins > 65536)
-    throw Error(ErrorCategory::invalid_argument, "ScoreLut::build: bins = " + std::to_string(bins) + ", allowed range [8, 65536]");
+    throw Error(ErrorCategory::invalid_argument,
+                "ScoreLut::build: bins = " + std::to_string(bins) + ", allowed range [8, 65536]");
   check_finite(pos, "positives");
   check_finite(neg, "negatives");
   double lo = std::min(*std::min_element(pos.begin(), pos.end()), *std::min_element(neg.begin(), neg.end()));
@@ -210,8 +212,10 @@ CascadeModel CascadeModel::train(const std::vector<std::array<double, kDescripto
     int np = 0, nn = 0;
     for (int r : rows) {
       const double v = svm->predict(x.row(r), cv::noArray(), cv::ml::StatModel::RAW_OUTPUT);
-      if (y.at<int>(r) > 0) mp += v, ++np;
-      else mn += v, ++nn;
+      if (y.at<int>(r) > 0)
+        mp += v, ++np;
+      else
+        mn += v, ++nn;
     }
     return (np ? mp / np : 0) >= (nn ? mn / nn : 0) ? 1.0 : -1.0;
   };
@@ -271,7 +275,8 @@ std::string dirname_of(const std::string& p) {
 }  // namespace
 
 void CascadeModel::save(const std::string& path) const {
-  if (!trained()) throw Error(ErrorCategory::invalid_argument, "CascadeModel::save('" + path + "'): the model is not trained");
+  if (!trained())
+    throw Error(ErrorCategory::invalid_argument, "CascadeModel::save('" + path + "'): the model is not trained");
   const std::string svm_path = svm_path_of(path);
   try {
     impl_->svm->save(svm_path);
@@ -289,7 +294,9 @@ void CascadeModel::save(const std::string& path) const {
   j["svm_gamma"] = impl_->gamma;
   j["positives"] = impl_->positives;
   j["negatives"] = impl_->negatives;
-  j["lut"] = {{"lo", impl_->lut.lo()}, {"hi", impl_->lut.hi()}, {"bandwidth", impl_->lut.bandwidth()},
+  j["lut"] = {{"lo", impl_->lut.lo()},
+              {"hi", impl_->lut.hi()},
+              {"bandwidth", impl_->lut.bandwidth()},
               {"llr", impl_->lut.table()}};
   const std::string tmp = path + ".tmp";
   {
@@ -309,7 +316,8 @@ CascadeModel CascadeModel::load(const std::string& path) {
   try {
     const nlohmann::json j = nlohmann::json::parse(in);
     if (j.at("format").get<std::string>() != "daa cascade model 1")
-      throw Error(ErrorCategory::io, "model '" + path + "': unknown format '" + j.at("format").get<std::string>() + "'");
+      throw Error(ErrorCategory::io,
+                  "model '" + path + "': unknown format '" + j.at("format").get<std::string>() + "'");
     im.mean = j.at("mean").get<std::array<double, kDescriptorSize>>();
     im.scale = j.at("scale").get<std::array<double, kDescriptorSize>>();
     im.sign = j.at("sign").get<double>();

@@ -108,7 +108,8 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
       ++s.length;
       s.llr += d.llr;
       if (s.descriptor.size() == d.descriptor.size())
-        for (std::size_t k = 0; k < d.descriptor.size(); ++k) s.descriptor[k] = 0.8 * s.descriptor[k] + 0.2 * d.descriptor[k];
+        for (std::size_t k = 0; k < d.descriptor.size(); ++k)
+          s.descriptor[k] = 0.8 * s.descriptor[k] + 0.2 * d.descriptor[k];
       s.trail.push_back({d.x, d.y});
       // Motion over the recent past, not since birth: a target's track that latches onto a
       // dead pixel it passes must stop counting as moving.
@@ -164,7 +165,8 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
 std::vector<Tracker::Track> Tracker::tracks() const {
   std::vector<Track> r;
   for (const State& s : live_)
-    r.push_back({s.id, s.trail, !s.stationary && s.length >= params_.min_track_length && s.max_excursion > params_.stationary_px,
+    r.push_back({s.id, s.trail,
+                 !s.stationary && s.length >= params_.min_track_length && s.max_excursion > params_.stationary_px,
                  s.stationary});
   return r;
 }
