@@ -14,7 +14,7 @@ with frame k 0-based (the k-th decoded frame) and the box converted to 0-based p
 coordinates (x0 = x_matlab - 1). The frame count and size come from the video (OpenCV is
 not needed: they are passed on the command line or read from ffprobe-free defaults below).
 
-usage: .venv/bin/python scripts/convert_labels.py SHARED_DATA_DIR OUT_DIR
+usage: .venv/bin/python scripts/convert_labels.py DATA_DIR OUT_DIR
 """
 import json
 import os
@@ -22,7 +22,7 @@ import sys
 
 from mcos_decoder import load_groundtruth
 
-# Frame counts and sizes of the clips (from shared/data/drone_detection_airplane/README.md).
+# Frame counts and sizes of the clips (from data/drone_detection_airplane/README.md).
 CLIPS = {
     "IR_AIRPLANE_004": (320, 256, 327), "IR_AIRPLANE_008": (320, 256, 302),
     "IR_AIRPLANE_024": (320, 256, 309), "IR_AIRPLANE_034": (320, 256, 321),

@@ -20,7 +20,7 @@ if(DAA_KERNELS_ONLY)
 endif()
 add_executable(daa_tests harness.cpp ${DAA_TEST_SOURCES})
 target_include_directories(daa_tests PRIVATE ${CMAKE_SOURCE_DIR})
-target_compile_definitions(daa_tests PRIVATE DAA_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data"
+target_compile_definitions(daa_tests PRIVATE DAA_DATA_DIR="${CMAKE_SOURCE_DIR}/data" DAA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                            $<$<BOOL:${DAA_KERNELS_ONLY}>:DAA_KERNELS_ONLY=1>)
 target_link_libraries(daa_tests PRIVATE daa_core daa_warnings GTest::gtest GTest::gtest_main ${OpenCV_LIBS}
                       Eigen3::Eigen nlohmann_json::nlohmann_json)
@@ -33,7 +33,7 @@ endif()
 file(GLOB DAA_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
 foreach(script ${DAA_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
-  add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:daa_tool> ${CMAKE_SOURCE_DIR}/../shared/data)
+  add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:daa_tool> ${CMAKE_SOURCE_DIR}/data)
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
 endforeach()
 

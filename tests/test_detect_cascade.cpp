@@ -125,12 +125,7 @@ Counts run(Context& ctx, CascadeModel model, const SynthScene& scene) {
   return n;
 }
 
-std::string model_path() {
-  // The tests know the shared data folder, <source>/../shared/data; the model is <source>/models.
-  std::string s = DAA_SHARED_DATA;
-  const std::string tail = "/../shared/data";
-  return s.substr(0, s.size() - tail.size()) + "/models/default.json";
-}
+std::string model_path() { return std::string(DAA_SOURCE_DIR) + "/models/default.json"; }
 
 TEST(DetectCascade, EndToEndWithTheDefaultModel) {
   const std::uint64_t seed = test::fresh_seed();

@@ -364,7 +364,7 @@ double end_point_error(const Flow& f, const Flow& truth, long long* counted = nu
   return sum / double(n);
 }
 
-const std::string kRubberWhale = DAA_SHARED_DATA "/middlebury_rubberwhale";
+const std::string kRubberWhale = DAA_DATA_DIR "/middlebury_rubberwhale";
 
 // (d) RubberWhale (Middlebury): EPE of the defaults (alpha = 0.02, 100 four-colour
 // Gauss-Seidel sweeps). An independent float64 reading of SPEC gives 0.37 px there, and

@@ -2,7 +2,7 @@
 # CI smoke test of `daa bench`: tiny frames, one repetition, every kernel, every peer; checks
 # that results.json is well formed and complete (every record has every field, every kernel
 # and backend shows up, the summary and the plot exist). No timing is asserted.
-#   usage: bash test_bench.sh DAA_BINARY SHARED_DATA_DIR
+#   usage: bash test_bench.sh DAA_BINARY DATA_DIR
 set -euo pipefail
 daa="$1"
 out="$(mktemp -d)"

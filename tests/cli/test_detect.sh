@@ -3,7 +3,7 @@
 # one JSON line per frame, --annotate PNGs, eval tables and ROC, bad input (missing video, a
 # frame whose size changes, an unreadable model, labels that do not match) gives a clear
 # error naming file and frame and keeps the lines already written.
-# usage: bash test_detect.sh DAA_BINARY SHARED_DATA_DIR
+# usage: bash test_detect.sh DAA_BINARY DATA_DIR
 set -euo pipefail
 daa="$1"
 data="$2"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CLI: daa flow on the RubberWhale pair and tiny generated frames; .flo header and size, the
 # --vis PNG, exit codes (0 ok, 2 bad usage, 1 failure) and no output left by a failed run.
-# usage: bash test_flow.sh DAA_BINARY SHARED_DATA_DIR
+# usage: bash test_flow.sh DAA_BINARY DATA_DIR
 set -euo pipefail
 daa="$1"
 data="$2"
