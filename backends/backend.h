@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <functional>
 #include <future>
+#include <initializer_list>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -92,6 +94,8 @@ class PipelineImpl {
   virtual void finish() {}
   virtual std::size_t device_bytes_beyond_input() const = 0;
   PipelineConfig config;
+  /// Set by the host where it finishes the fits (refine > 0 on a backend that does not).
+  std::shared_ptr<const FitTemplates> refine_templates;
 };
 
 /// Device memory the backend holds through its buffers and plans, for the memory budget
@@ -131,9 +135,16 @@ class Backend {
   virtual std::vector<RawCandidate> select(const Buffer& response, const Buffer* mask, const SelectArgs& args) = 0;
   /// K3 plan: backends may upload the templates here; the default keeps them on the host.
   virtual std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const FitTemplates> t) { return t; }
-  /// K3: one fit per point, points inside the frame.
+  /// K3: one fit per point, points inside the frame: the grid search and its descriptor.
+  /// With refine > 0 the host finishes every fit in float64 (reference::refine_fits) from
+  /// the grid cell, u0, v0 and the sigma indices returned here, unless refines_fits().
   virtual std::vector<Fit> fit(const Buffer& frame, std::span<const Point> at, const FitTemplates& templates,
                                const void* plan) = 0;
+  /// True where fit() already refines in float64 (the reference).
+  virtual bool refines_fits() const { return false; }
+  /// K4 variants this backend runs; the host refuses the others naming the ones it has.
+  /// gauss_seidel_lex (raster order) is sequential: the reference alone runs it.
+  virtual bool runs(FlowVariant variant) const { return variant != FlowVariant::gauss_seidel_lex; }
   /// K4: u, v (f32) hold the initial flow on entry and the result on return.
   virtual void horn_schunck(const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v, const FlowArgs& args) = 0;
 
@@ -154,15 +165,68 @@ std::shared_ptr<const FitTemplates> make_fit_templates(const FitParams& params);
 /// Converts a K2 threshold in f(R) units to the map's own units (see SelectArgs).
 SelectArgs make_select_args(PixelType type, const SelectParams& params);
 
+/// Options after the device in an open spec, "name[:device][,key=value]...": limits a test
+/// shrinks and the internal variants a test forces (DESIGN: variants as data, never getenv).
+/// The host splits the spec and rejects keys the backend does not declare; the backend reads
+/// values with the getters, which name the option, its value and the allowed range.
+class OpenOptions {
+ public:
+  OpenOptions() = default;
+  explicit OpenOptions(std::string backend) : backend_(std::move(backend)) {}
+  void set(const std::string& key, const std::string& value) { values_[key] = value; }
+  bool has(const std::string& key) const { return values_.count(key) != 0; }
+  const std::map<std::string, std::string>& values() const { return values_; }
+  /// The value of `key`, one of `allowed`; `fallback` when absent.
+  std::string choice(const std::string& key, std::initializer_list<const char*> allowed,
+                     const std::string& fallback) const;
+  /// The value of `key` as an integer in [lo, hi]; `fallback` when absent.
+  long long integer(const std::string& key, long long lo, long long hi, long long fallback) const;
+  /// "1"/"on"/"true" or "0"/"off"/"false"; `fallback` when absent.
+  bool flag(const std::string& key, bool fallback = false) const;
+  /// The value as given (for paths); `fallback` when absent.
+  std::string text(const std::string& key, const std::string& fallback = "") const;
+
+ private:
+  std::string backend_;
+  std::map<std::string, std::string> values_;
+};
+
+/// One option a backend declares. `variants` lists the values that select internal code
+/// paths: the shared test harness runs the kernel suites of `kernel` once per value against
+/// the reference. An option with no variants is a limit or a switch (tests set it by hand).
+struct OptionSpec {
+  std::string key;
+  std::string kernel;                 ///< "K1".."K4", or "" when it is not a kernel variant
+  std::vector<std::string> variants;  ///< values the harness iterates
+  std::string help;                   ///< values, and what picks the default
+};
+
 /// One row of the backend registry (DESIGN.md): name, can it run here (and why not), open.
 struct BackendEntry {
   std::string name;
   int priority = 0;  ///< "auto" picks the available backend with the highest priority
   /// Returns the devices; throws daa::Error(unsupported) with the reason when unavailable.
   std::function<std::vector<DeviceInfo>()> probe;
-  /// Opens the backend on the device `selector` names ("" = default, "N" or a substring).
-  std::function<std::unique_ptr<Backend>(const std::string& selector)> open;
+  /// Opens the backend on the device `selector` names ("" = default, "N" or a substring),
+  /// with the options of the spec (only keys declared in `options`).
+  std::function<std::unique_ptr<Backend>(const std::string& selector, const OpenOptions& options)> open;
+  std::vector<OptionSpec> options;
 };
+
+/// The device a selector names among `names` (DESIGN: one parser for every backend): ""
+/// gives `preferred` (e.g. the first GPU), "N" the N-th, anything else the first name that
+/// contains it, case-insensitively. Throws invalid_argument listing the devices.
+std::size_t pick_device(const std::string& backend, const std::vector<std::string>& names, std::size_t preferred,
+                        const std::string& selector);
+
+/// SPEC K2 order (R descending, then y, then x: a total order) and the first max_count.
+void spec_order(std::vector<RawCandidate>& candidates, int max_count);
+
+/// Floats per K3 device record: 19 descriptor values, SSE, u0, v0, sigma_x index, sigma_y
+/// index (fit.cl, fit.comp and the Halide generator write this layout).
+inline constexpr int kFitRecordFloats = 24;
+/// A fit from its device record, at the window centre `at`.
+Fit decode_fit_record(const float* record, Point at);
 
 /// The one table of backends built into this library.
 const std::vector<BackendEntry>& registry();

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <sstream>
 
 namespace daa::test {
@@ -40,9 +41,27 @@ bool required(const std::string& backend) {
   return std::find(names.begin(), names.end(), backend) != names.end();
 }
 
+namespace {
+std::map<std::string, std::string>& default_options() {
+  static std::map<std::string, std::string> options;
+  return options;
+}
+}  // namespace
+
+void add_default_options(const std::string& backend, const std::string& options) {
+  std::string& o = default_options()[backend];
+  o += (o.empty() ? "" : ",") + options;
+}
+
+Context open(const std::string& spec) {
+  const std::string name = spec.substr(0, spec.find_first_of(":,"));
+  const auto it = default_options().find(name);
+  return Context::open(it == default_options().end() ? spec : spec + "," + it->second);
+}
+
 void open_or_skip(const std::string& backend, std::optional<Context>& out) {
   try {
-    out.emplace(Context::open(backend));
+    out.emplace(open(backend));
   } catch (const Error& e) {
     if (required(backend)) {
       ADD_FAILURE() << "backend '" << backend << "' is listed in DAA_REQUIRE_BACKENDS but cannot run: " << e.what();

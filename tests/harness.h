@@ -25,6 +25,12 @@ bool required(const std::string& backend);
 /// The names in DAA_REQUIRE_BACKENDS, in order (empty when it is not set).
 std::vector<std::string> required_backends();
 
+/// Options the harness appends whenever it opens `backend` (test_vulkan.cpp turns on the
+/// validation layer this way for every Vulkan context of the process).
+void add_default_options(const std::string& backend, const std::string& options);
+/// Context::open(spec) with the default options of spec's backend appended.
+Context open(const std::string& spec);
+
 /// Opens `backend` into `out`, or leaves it empty after GTEST_SKIP (ADD_FAILURE when the
 /// backend is required).
 void open_or_skip(const std::string& backend, std::optional<Context>& out);

@@ -174,9 +174,7 @@ TEST(Halide, FusedTilesEqualUntiledDefinition) {
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   Context fused = Context::open("halide");
-  halide::testing::set_flow_untiled(true);
-  Context untiled = Context::open("halide");
-  halide::testing::set_flow_untiled(false);
+  Context untiled = Context::open("halide,k4=untiled");
   std::vector<std::pair<int, int>> sizes = test::odd_sizes();
   sizes.push_back({523, 301});  // several 256 x 64 tiles, none whole at the right/bottom
   for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
@@ -308,9 +306,7 @@ TEST(Halide, SixteenMegapixelFlowAndTimings) {
   std::mt19937_64 rng(seed);
   const int W = 4096, H = 4096;
   Context ctx = Context::open("halide");
-  halide::testing::set_flow_untiled(true);
-  Context untiled = Context::open("halide");
-  halide::testing::set_flow_untiled(false);
+  Context untiled = Context::open("halide,k4=untiled");
 
   for (PixelType t : {PixelType::u8, PixelType::f32}) {
     const Image in = ctx.upload(test::spotty_image(t, W, H, rng));

@@ -1,6 +1,7 @@
 // OpenCL-specific checks: device selection, the program cache, errors and limits, K4's fused
 // tiles against the plain one-iteration-per-launch path, and 16 MP timings (printed).
 #include <gtest/gtest.h>
+#include <map>
 
 #include <algorithm>
 #include <chrono>
@@ -118,7 +119,7 @@ TEST(OpenCL, ProgramCacheHitOnSecondContext) {
 TEST(OpenCL, BuildFailureIsDeviceErrorWithLog) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
   (void)ctx;  // opened only to skip where OpenCL cannot run
-  opencl::Runtime rt(opencl::select_device(opencl::enumerate_devices(), ""));
+  opencl::Runtime rt(opencl::select_device(opencl::enumerate_devices(), ""), {});
   static const char broken[] = "__kernel void broken(__global float* a) { a[0] = undeclared_name; }";
   const opencl::EmbeddedSource src{broken, sizeof(broken) - 1, "0000000000000000", "test/broken.cl"};
   std::string msg;
@@ -151,8 +152,7 @@ TEST(OpenCL, OutOfMemoryLeavesContextUsable) {
 TEST(OpenCL, AllocationLimitKnobLowersLimits) {
   DAA_OPEN_OR_SKIP(ctx0, "opencl");
   (void)ctx0;  // opened only to skip where OpenCL cannot run
-  ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", "4096");
-  Context ctx = Context::open("opencl");
+  Context ctx = Context::open("opencl,max_alloc_bytes=4096");
   // Images up to the limit are one buffer; larger ones are row bands (the tiler); a row that
   // does not fit one allocation cannot be held at all.
   const Image one = ctx.create_image(PixelType::u8, 64, 64), banded = ctx.create_image(PixelType::u8, 65, 64);
@@ -173,11 +173,12 @@ TEST(OpenCL, AllocationLimitKnobLowersLimits) {
 // ties. The default on a CPU (the 16-lane vector path) is checked by the MorphBackend suite.
 // One w per type keeps the program builds (W is a build option) to six.
 TEST(OpenCL, MorphForcedPathsBitExact) {
-  DAA_OPEN_OR_SKIP(ctx, "opencl");
+  DAA_OPEN_OR_SKIP(ctx0, "opencl");
+  (void)ctx0;  // opened only to skip where OpenCL cannot run
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   for (const char* path : {"local", "register"}) {
-    ScopedEnv env("DAA_OPENCL_K1_PATH", path);
+    Context ctx = Context::open(std::string("opencl,k1=") + path);
     for (auto [t, mw] :
          std::vector<std::pair<PixelType, int>>{{PixelType::u8, 2}, {PixelType::u16, 1}, {PixelType::f32, 5}})
       for (auto [w, h] : test::odd_sizes()) {
@@ -193,11 +194,12 @@ TEST(OpenCL, MorphForcedPathsBitExact) {
         EXPECT_EQ(test::bit_difference(ctx.download(dark), d), "");
       }
   }
-  ScopedEnv env("DAA_OPENCL_K1_PATH", "texture");
   std::string msg;
-  const Image one = ctx.upload(HostImage(PixelType::u8, 3, 3));
-  EXPECT_EQ(category_of([&] { ctx.morph(one); }, &msg), ErrorCategory::invalid_argument);
+  EXPECT_EQ(category_of([&] { Context::open("opencl,k1=texture"); }, &msg), ErrorCategory::invalid_argument);
   EXPECT_NE(msg.find("texture"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("local, register, vector"), std::string::npos) << msg;
+  EXPECT_EQ(category_of([&] { Context::open("opencl,no_such_option=1"); }, &msg), ErrorCategory::invalid_argument);
+  EXPECT_NE(msg.find("max_alloc_bytes"), std::string::npos) << msg;
 }
 
 // ---------------------------------------------------------------- K4
@@ -253,9 +255,13 @@ Flow spec_flow(const HostImage& a, const HostImage& b, const FlowParams& p) {
   return f;
 }
 
-HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParams& p, const char* fuse, HostImage* v) {
-  ScopedEnv env("DAA_OPENCL_K4_FUSE", fuse);
-  const FlowResult r = ctx.horn_schunck(a, b, p);
+// K4 with `fuse` sweeps per launch (the k4_fuse variant), on a context opened once per depth.
+HostImage run_flow(const HostImage& a, const HostImage& b, const FlowParams& p, const char* fuse, HostImage* v) {
+  static std::map<std::string, Context> contexts;
+  auto it = contexts.find(fuse);
+  if (it == contexts.end()) it = contexts.emplace(fuse, Context::open(std::string("opencl,k4_fuse=") + fuse)).first;
+  Context& ctx = it->second;
+  const FlowResult r = ctx.horn_schunck(ctx.upload(a), ctx.upload(b), p);
   if (v) *v = ctx.download(r.v);
   return ctx.download(r.u);
 }
@@ -270,6 +276,7 @@ HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParam
 // so its bound gets a factor 4. Bound used: 1e-4 * (1 + max|u|), 4e-4 for SOR.
 TEST(OpenCL, HornSchunckFusedEqualsPlainAndSpec) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
+  (void)ctx;  // opened only to skip where OpenCL cannot run
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
@@ -284,12 +291,11 @@ TEST(OpenCL, HornSchunckFusedEqualsPlainAndSpec) {
         p.iterations = 23;  // not a multiple of any fusion depth: a short last launch
         p.alpha = 0.05;
         p.omega = 1.9;
-        const Image da = ctx.upload(a), db = ctx.upload(b);
         HostImage pv, fv, f3v;
-        const HostImage pu = run_flow(ctx, da, db, p, "1", &pv);
+        const HostImage pu = run_flow(a, b, p, "1", &pv);
         const char* gpu_depth = variant == FlowVariant::jacobi ? "8" : "2";  // the GPU default
-        const HostImage fu = run_flow(ctx, da, db, p, gpu_depth, &fv);
-        const HostImage f3u = run_flow(ctx, da, db, p, "3", &f3v);
+        const HostImage fu = run_flow(a, b, p, gpu_depth, &fv);
+        const HostImage f3u = run_flow(a, b, p, "3", &f3v);
         EXPECT_EQ(test::bit_difference(fu, pu), "");
         EXPECT_EQ(test::bit_difference(fv, pv), "");
         EXPECT_EQ(test::bit_difference(f3u, pu), "");
@@ -495,8 +501,7 @@ TEST(OpenCL, PipelineTiledByAllocationLimitMatches) {
       // 30 frame rows per buffer: bands of 30 - 2 * max(3 + 4, 7) = 16 core rows, 9 bands; the
       // mask is held in bands of 30 (u8) or 120 (f32) rows.
       const std::string limit = std::to_string(30 * w * pixel_size(t));
-      ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
-      Context tiled = Context::open("opencl");
+      Context tiled = Context::open("opencl,max_alloc_bytes=" + limit);
       FramePipeline pt = tiled.make_pipeline(cfg), pw = whole.make_pipeline(cfg);
       EXPECT_LT(pt.device_bytes_beyond_input(), pw.device_bytes_beyond_input());
       Image mt, mw;
@@ -552,8 +557,7 @@ TEST(OpenCL, MorphAndSelectTiledByAllocationLimit) {
         SCOPED_TRACE(test::trace("opencl", seed,
                                  std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) +
                                      " w=" + std::to_string(mw) + " limit=" + limit));
-        ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
-        Context ctx = Context::open("opencl");
+        Context ctx = Context::open("opencl,max_alloc_bytes=" + limit);
         const HostImage in = test::spotty_image(t, w, h, rng);
         const Image din = ctx.upload(in);
         EXPECT_EQ(is_banded(din), in.size_bytes() > bytes);
@@ -604,8 +608,7 @@ TEST(OpenCL, FitTiledByAllocationLimit) {
     const int w = 61, h = 97, rows = 2 * 7 + 2 + static_cast<int>(rng() % 10);
     const std::string limit = std::to_string(static_cast<std::size_t>(rows) * w * pixel_size(t));
     SCOPED_TRACE(test::trace("opencl", seed, std::string(to_string(t)) + " 61x97 limit=" + limit));
-    ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
-    Context tiled = Context::open("opencl");
+    Context tiled = Context::open("opencl,max_alloc_bytes=" + limit);
     const HostImage frame = test::spotty_image(t, w, h, rng);
     const Image dt = tiled.upload(frame), dw = whole.upload(frame);
     ASSERT_TRUE(is_banded(dt));
@@ -643,8 +646,7 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
       SCOPED_TRACE(test::trace(
           "opencl", seed,
           std::string(to_string(variant)) + " u8 " + std::to_string(w) + "x" + std::to_string(h) + " limit=" + limit));
-      ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
-      Context tiled = Context::open("opencl");
+      Context tiled = Context::open("opencl,max_alloc_bytes=" + limit);
       const HostImage a = test::spotty_image(PixelType::u8, w, h, rng),
                       b = test::spotty_image(PixelType::u8, w, h, rng);
       HostImage iu = test::random_image(PixelType::f32, w, h, rng), iv = test::random_image(PixelType::f32, w, h, rng);
@@ -698,8 +700,7 @@ TEST(OpenCL, TilerRefusesWhatCannotFit) {
   SCOPED_TRACE(test::trace("opencl", seed, "u8 67x45, 10 f32 rows"));
   std::mt19937_64 rng(seed);
   const std::string limit = std::to_string(10 * 4 * 67);  // K4 four-colour needs 18 rows
-  ScopedEnv env("DAA_OPENCL_MAX_ALLOC_BYTES", limit.c_str());
-  Context ctx = Context::open("opencl");
+  Context ctx = Context::open("opencl,max_alloc_bytes=" + limit);
   const HostImage a = test::random_image(PixelType::u8, 67, 45, rng);
   const Image da = ctx.upload(a);
   std::string msg;
@@ -750,20 +751,20 @@ TEST(OpenCL, SixteenMegapixelMorphTimings) {
 
 TEST(OpenCL, SixteenMegapixelFlowFusedVsPlain) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
+  (void)ctx;  // opened only to skip where OpenCL cannot run
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("opencl", seed, "u8 4096x4096 jacobi"));
   std::mt19937_64 rng(seed);
   const HostImage a = test::spotty_image(PixelType::u8, 4096, 4096, rng),
                   b = test::spotty_image(PixelType::u8, 4096, 4096, rng);
-  const Image da = ctx.upload(a), db = ctx.upload(b);
   for (FlowVariant variant : {FlowVariant::jacobi, FlowVariant::gauss_seidel}) {
     FlowParams p;
     p.variant = variant;
     p.iterations = 8;  // one fused launch for jacobi, four for four-colour: lean for CI
     HostImage pu, fu;
-    const double plain = median_ms([&] { pu = run_flow(ctx, da, db, p, "1", nullptr); }, 1);
+    const double plain = median_ms([&] { pu = run_flow(a, b, p, "1", nullptr); }, 1);
     const double fused =
-        median_ms([&] { fu = run_flow(ctx, da, db, p, variant == FlowVariant::jacobi ? "8" : "2", nullptr); }, 1);
+        median_ms([&] { fu = run_flow(a, b, p, variant == FlowVariant::jacobi ? "8" : "2", nullptr); }, 1);
     const double mpi = 4096.0 * 4096.0 * p.iterations / 1e6;
     std::printf("[ opencl K4 ] %s 4096x4096 x%d: plain %.0f ms (%.0f Mpx-it/s), fused %.0f ms (%.0f Mpx-it/s)\n",
                 to_string(variant), p.iterations, plain, mpi / plain * 1e3, fused, mpi / fused * 1e3);

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <deque>
 #include <future>
+#include <map>
 #include <numbers>
 
 #include "backends/backend.h"
@@ -21,10 +22,10 @@
 namespace daa {
 namespace {
 
-// Before main(): every context of this process runs under VK_LAYER_KHRONOS_validation
-// unless the caller set DAA_VULKAN_VALIDATION explicitly.
+// Before main(): every Vulkan context the harness opens in this process runs under
+// VK_LAYER_KHRONOS_validation (the backend's validation option).
 const bool kValidationOn = [] {
-  setenv("DAA_VULKAN_VALIDATION", "1", 0);
+  test::add_default_options("vulkan", "validation=1");
   return true;
 }();
 
@@ -66,8 +67,6 @@ const auto* const kEnv = ::testing::AddGlobalTestEnvironment(new ValidationSilen
 
 TEST(Vulkan, ProbeListsDevicesAndValidationIsOn) {
   VULKAN_OR_SKIP(ctx);
-  const char* env = std::getenv("DAA_VULKAN_VALIDATION");
-  ASSERT_NE(env, nullptr);
   EXPECT_NE(message_count_fn(), nullptr);
   bool listed = false;
   for (const auto& b : list_backends())
@@ -89,7 +88,7 @@ TEST(Vulkan, NoDriverIsUnsupportedAndSaysWhy) {
     if (b.name == "vulkan") info = b;
   std::string open_error;
   try {
-    Context::open("vulkan");
+    test::open("vulkan");
   } catch (const Error& e) {
     open_error = e.what();
     EXPECT_EQ(e.category(), ErrorCategory::unsupported);
@@ -105,27 +104,20 @@ TEST(Vulkan, NoDriverIsUnsupportedAndSaysWhy) {
 
 // The loader is dlopen()ed (vk_loader.cpp): where it cannot be opened the registry says
 // `unsupported` with the reason, Context::open fails the same way, the reference backend is
-// untouched, and once the loader is back the backend opens again. DAA_VULKAN_LOADER names
-// the file to open; a missing one stands for a machine without libvulkan.so.1.
+// untouched, and without the option the backend opens again. The loader option names the
+// file to open; a missing one stands for a machine without libvulkan.so.1.
 TEST(Vulkan, MissingLoaderIsUnsupported) {
   if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
   const std::string want = "no Vulkan loader: /nonexistent/libvulkan.so.1 not found";
-  setenv("DAA_VULKAN_LOADER", "/nonexistent/libvulkan.so.1", 1);
-  BackendInfo info;
-  for (const auto& b : list_backends())
-    if (b.name == "vulkan") info = b;
   std::string open_error;
   ErrorCategory category = ErrorCategory::device;
   try {
-    Context::open("vulkan");
+    test::open("vulkan,loader=/nonexistent/libvulkan.so.1");
   } catch (const Error& e) {
     open_error = e.what();
     category = e.category();
   }
   Context ref = Context::open("reference");
-  unsetenv("DAA_VULKAN_LOADER");
-  EXPECT_FALSE(info.available);
-  EXPECT_NE(info.reason.find(want), std::string::npos) << info.reason;
   EXPECT_EQ(category, ErrorCategory::unsupported);
   EXPECT_NE(open_error.find(want), std::string::npos) << open_error;
   HostImage in(PixelType::u8, 9, 7);
@@ -143,8 +135,8 @@ TEST(Vulkan, DeviceSelectors) {
   // A substring of the name, in another case, picks the same device.
   std::string part = name.substr(0, std::min<std::size_t>(4, name.size()));
   for (char& c : part) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  EXPECT_EQ(Context::open("vulkan:" + part).device().name, name);
-  EXPECT_FALSE(Context::open("vulkan").device().name.empty());
+  EXPECT_EQ(test::open("vulkan:" + part).device().name, name);
+  EXPECT_FALSE(test::open("vulkan").device().name.empty());
   for (const char* bad : {"vulkan:99", "vulkan:no-such-device-here"}) {
     try {
       Context::open(bad);
@@ -217,10 +209,8 @@ TEST(Vulkan, NoLeakUnderObjectTracker) {
 // bits as the unified path lavapipe takes by default.
 TEST(Vulkan, StagingPathMatchesReference) {
   if (!vulkan_built()) GTEST_SKIP() << "the vulkan backend is not built";
-  setenv("DAA_VULKAN_FORCE_STAGING", "1", 1);
   std::optional<Context> opened;
-  test::open_or_skip("vulkan", opened);
-  unsetenv("DAA_VULKAN_FORCE_STAGING");
+  test::open_or_skip("vulkan,force_staging=1", opened);
   if (!opened) return;
   Context& ctx = *opened;
   const std::uint64_t seed = test::fresh_seed();
@@ -252,11 +242,12 @@ TEST(Vulkan, StagingPathMatchesReference) {
 // iterations per invocation from w = 25 on and was silently cut short; wide windows now take
 // van Herk/Gil-Werman (morph.comp). Covered: both sides of the switch, w = 24/25 (the old
 // break), w = 64 (the API's maximum), windows wider than the image, odd sizes, every type;
-// and the van Herk form forced on w = 24 (DAA_VULKAN_MORPH_DIRECT_MAX=0), where the direct
+// and the van Herk form forced on w = 24 (option k1_direct_max=0), where the direct
 // form is also exact. (Not on w < 9: lavapipe's LLVM then unrolls it into a function that
 // takes minutes to compile, f32 w = 5 over 5 min; the backend never runs it there.)
 TEST(Vulkan, MorphEveryWindowBitExact) {
   VULKAN_OR_SKIP(ctx);
+  Context van_herk = test::open("vulkan,k1_direct_max=0");
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   struct Case {
@@ -277,32 +268,22 @@ TEST(Vulkan, MorphEveryWindowBitExact) {
           spotty ? test::spotty_image(t, c.width, c.height, rng) : test::random_image(t, c.width, c.height, rng);
       HostImage b(t, c.width, c.height), d(t, c.width, c.height);
       reference::morph(in.view(), b.view(), d.view(), c.w);
-      if (c.direct_max) setenv("DAA_VULKAN_MORPH_DIRECT_MAX", c.direct_max, 1);
-      const MorphMaps maps = ctx.morph(ctx.upload(in), MorphParams{c.w});
-      unsetenv("DAA_VULKAN_MORPH_DIRECT_MAX");
-      EXPECT_EQ(test::bit_difference(ctx.download(maps.bright), b), "");
-      EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), d), "");
+      Context& on = c.direct_max ? van_herk : ctx;
+      const MorphMaps maps = on.morph(on.upload(in), MorphParams{c.w});
+      EXPECT_EQ(test::bit_difference(on.download(maps.bright), b), "");
+      EXPECT_EQ(test::bit_difference(on.download(maps.dark), d), "");
     }
   EXPECT_EQ(messages(), 0u);
 }
 
 // Buffers above maxStorageBufferRange (128 MiB on lavapipe): every kernel binds bands of
-// rows. DAA_VULKAN_MAX_RANGE lowers the range so a 301x419 frame splits (96 KiB: u8 maps in
+// rows. The option max_range_bytes lowers the range so a 301x419 frame splits (96 KiB: u8 maps in
 // 2 bands, f32 arrays in 6+, K4's colour tiles with their 16-row halos in 7) and the split
 // path runs in CI. K1, K2 bit-exact against the reference; K3 and K4 against the same
 // backend unbanded, bit for bit (each output is computed by the same operations on the same
 // values, only the bound window moves), and K4 also within flow_tolerance of float64.
-Context open_banded(const char* range) {
-  setenv("DAA_VULKAN_MAX_RANGE", range, 1);
-  std::optional<Context> c;
-  try {
-    c.emplace(Context::open("vulkan"));
-  } catch (...) {
-    unsetenv("DAA_VULKAN_MAX_RANGE");
-    throw;
-  }
-  unsetenv("DAA_VULKAN_MAX_RANGE");
-  return std::move(*c);
+Context open_banded(const char* range, const std::string& more = "") {
+  return test::open(std::string("vulkan,max_range_bytes=") + range + more);
 }
 
 void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std::vector<double>& u,
@@ -371,15 +352,14 @@ TEST(VulkanBands, EveryKernelSplitsBeyondTheDescriptorRange) {
       p.iterations = 7;
       p.want_magnitude = p.want_mask = true;
       p.tau = 1e-4;
-      setenv("DAA_VULKAN_HS_PATH", path, 1);
-      const FlowResult fb = banded.horn_schunck(banded.upload(a), banded.upload(a2), p);
-      const FlowResult fw = whole.horn_schunck(whole.upload(a), whole.upload(a2), p);
-      unsetenv("DAA_VULKAN_HS_PATH");
-      const HostImage ub = banded.download(fb.u), vb = banded.download(fb.v);
-      EXPECT_EQ(test::bit_difference(ub, whole.download(fw.u)), "");
-      EXPECT_EQ(test::bit_difference(vb, whole.download(fw.v)), "");
-      EXPECT_EQ(test::bit_difference(banded.download(fb.magnitude), whole.download(fw.magnitude)), "");
-      EXPECT_EQ(test::bit_difference(banded.download(fb.mask), whole.download(fw.mask)), "");
+      Context bp = open_banded("98304", std::string(",k4=") + path), wp = test::open(std::string("vulkan,k4=") + path);
+      const FlowResult fb = bp.horn_schunck(bp.upload(a), bp.upload(a2), p);
+      const FlowResult fw = wp.horn_schunck(wp.upload(a), wp.upload(a2), p);
+      const HostImage ub = bp.download(fb.u), vb = bp.download(fb.v);
+      EXPECT_EQ(test::bit_difference(ub, wp.download(fw.u)), "");
+      EXPECT_EQ(test::bit_difference(vb, wp.download(fw.v)), "");
+      EXPECT_EQ(test::bit_difference(bp.download(fb.magnitude), wp.download(fw.magnitude)), "");
+      EXPECT_EQ(test::bit_difference(bp.download(fb.mask), wp.download(fw.mask)), "");
       std::vector<double> ru, rv;
       flow_f64(a, a2, p, ru, rv);
       double mag = 0, err = 0;
@@ -956,15 +936,19 @@ void flow_f64(const HostImage& i1, const HostImage& i2, const FlowParams& p, std
   }
 }
 
-HostImage run_flow(Context& ctx, const Image& a, const Image& b, const FlowParams& p, const char* path,
-                   HostImage* v_out, double* ms = nullptr) {
-  setenv("DAA_VULKAN_HS_PATH", path, 1);
+// K4 on the `path` variant (plain, fused), on a context opened once per path.
+HostImage run_flow(const HostImage& a, const HostImage& b, const FlowParams& p, const char* path, HostImage* v_out,
+                   double* ms = nullptr) {
+  static std::map<std::string, Context> contexts;
+  auto it = contexts.find(path);
+  if (it == contexts.end()) it = contexts.emplace(path, test::open(std::string("vulkan,k4=") + path)).first;
+  Context& ctx = it->second;
+  const Image da = ctx.upload(a), db = ctx.upload(b);
   const auto t0 = std::chrono::steady_clock::now();
-  const FlowResult r = ctx.horn_schunck(a, b, p);
+  const FlowResult r = ctx.horn_schunck(da, db, p);
   const HostImage u = ctx.download(r.u);
   if (ms) *ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (v_out) *v_out = ctx.download(r.v);
-  unsetenv("DAA_VULKAN_HS_PATH");
   return u;
 }
 
@@ -989,6 +973,7 @@ double flow_tolerance(int iterations, double magnitude) {
 
 TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
   VULKAN_OR_SKIP(ctx);
+  (void)ctx;  // opened only to skip where Vulkan cannot run
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   std::vector<std::pair<int, int>> sizes = test::odd_sizes();
@@ -1016,10 +1001,9 @@ TEST(VulkanFlow, FusedEqualsPlainEqualsFloat64) {
         p.alpha = 0.05;
         p.omega = 1.6;
         p.iterations = 11;  // not a multiple of any fusion depth
-        const Image da = ctx.upload(a), db = ctx.upload(b);
         HostImage fv, pv;
-        const HostImage fu = run_flow(ctx, da, db, p, "fused", &fv);
-        const HostImage pu = run_flow(ctx, da, db, p, "plain", &pv);
+        const HostImage fu = run_flow(a, b, p, "fused", &fv);
+        const HostImage pu = run_flow(a, b, p, "plain", &pv);
         std::vector<double> ru, rv;
         flow_f64(a, b, p, ru, rv);
         double mag = 0, err = 0;
@@ -1066,6 +1050,7 @@ TEST(VulkanFlow, MagnitudeAndMask) {
 // 16 MP once: fused against plain (the float64 check above covers the arithmetic).
 TEST(VulkanFlow, SixteenMegapixelFusedEqualsPlain) {
   VULKAN_OR_SKIP(ctx);
+  (void)ctx;  // opened only to skip where Vulkan cannot run
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("vulkan", seed, "u8 4096x4096 jacobi"));
   std::mt19937_64 rng(seed);
@@ -1074,10 +1059,9 @@ TEST(VulkanFlow, SixteenMegapixelFusedEqualsPlain) {
   FlowParams p;
   p.variant = FlowVariant::jacobi;
   p.iterations = 4;  // lean: one fused dispatch (halo 4) against four plain sweeps
-  const Image da = ctx.upload(a), db = ctx.upload(b);
   double fms = 0, pms = 0;
-  const HostImage fu = run_flow(ctx, da, db, p, "fused", nullptr, &fms);
-  const HostImage pu = run_flow(ctx, da, db, p, "plain", nullptr, &pms);
+  const HostImage fu = run_flow(a, b, p, "fused", nullptr, &fms);
+  const HostImage pu = run_flow(a, b, p, "plain", nullptr, &pms);
   double mag = 0;
   for (int y = 0; y < 4096; ++y)
     for (int x = 0; x < 4096; ++x) mag = std::max(mag, double(std::abs(pu.at<float>(x, y))));

@@ -196,8 +196,6 @@ void check(int rc, const Call& call, const std::string& what) {
 
 namespace {
 
-std::atomic<bool> g_flow_untiled{false};
-
 // The x86 level Halide's multi-target wrapper picks on this CPU (the same feature tests).
 std::string cpu_level() {
 #if defined(__aarch64__)
@@ -389,7 +387,6 @@ class HalideBackend final : public detail::Backend {
 }  // namespace
 
 namespace testing {
-void set_flow_untiled(bool untiled) { g_flow_untiled = untiled; }
 
 void call_pipeline_with_bad_argument(const std::string& backend) {
   for (const TargetRow& row : kRows) {
@@ -424,13 +421,12 @@ std::vector<detail::BackendEntry> registry_entries() {
       if (const auto* device = device_interface(*pl)) require_device(row, device);
       return std::vector<DeviceInfo>{info(row)};
     };
-    e.open = [&row, pl](const std::string& selector) -> std::unique_ptr<detail::Backend> {
-      const char* one = row.api == Api::cpu ? "cpu" : "gpu";
-      if (!selector.empty() && selector != "0" && selector != one)
-        throw Error(ErrorCategory::invalid_argument, "device = '" + selector + "' is unknown for backend '" + row.name +
-                                                         "' (its one device is 0, '" + one + "')");
+    e.options = {{"k4", "K4", {"fused", "untiled"}, "K4 path: fused tiles (default), or one sweep per call"}};
+    e.open = [&row, pl](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
+      detail::pick_device(row.name, {row.api == Api::cpu ? "cpu" : "gpu"}, 0, selector);
+      const bool untiled = o.choice("k4", {"fused", "untiled"}, "fused") == "untiled";
       if (const auto* device = device_interface(*pl)) require_device(row, device);
-      return std::make_unique<HalideBackend>(row, *pl, g_flow_untiled.load());
+      return std::make_unique<HalideBackend>(row, *pl, untiled);
     };
     out.push_back(std::move(e));
   }

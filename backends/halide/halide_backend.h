@@ -1,5 +1,5 @@
 // backends/halide/halide_backend.h - the Halide AOT backends: registry rows, and the few
-// internals the tests reach (the fused/untiled K4 switch, the error handler).
+// internals the tests reach (the error handler).
 #pragma once
 
 #include <string>
@@ -17,9 +17,6 @@ std::vector<detail::BackendEntry> registry_entries();
 
 /// Test hooks (not for callers of the library).
 namespace testing {
-/// K4 through the untiled libraries only (one sweep per call, every colour a full pass):
-/// the definition the fused tiles must reproduce. Applies to backends opened afterwards.
-void set_flow_untiled(bool untiled);
 /// Calls the generated K1 pipeline of `backend` ("halide", "halide-opencl", ...) with an
 /// argument its own checks reject (w = 0); the installed error handler must turn that into
 /// daa::Error carrying Halide's message.

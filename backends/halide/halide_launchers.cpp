@@ -7,7 +7,6 @@
 #include <cstring>
 #include <utility>
 
-#include "../reference/reference.h"
 #include "halide_launchers.h"
 // Generated into the build folder by backends/halide/CMakeLists.txt: the headers of every
 // pipeline (daa_hl_<api>_<kernel>_<type>), from kernels/<kernel>/*_generator.cpp.
@@ -154,10 +153,7 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
   }
   for (; idx < n; ++idx)
     if (bytes[idx]) found.push_back({int(idx % map.width), int(idx / map.width), value(idx)});
-  std::stable_sort(found.begin(), found.end(), [](const detail::RawCandidate& a, const detail::RawCandidate& b) {
-    return a.response > b.response;
-  });
-  if (found.size() > static_cast<std::size_t>(args.max_count)) found.resize(args.max_count);
+  detail::spec_order(found, args.max_count);
   return found;
 }
 
@@ -174,7 +170,7 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
                             const detail::FitTemplates& t, const FitPlan& plan) {
   std::vector<Fit> fits(at.size());
   if (at.empty()) return fits;
-  constexpr int kCols = 24;  // the generator's output column: descriptor, sse, u0, v0, cell
+  constexpr int kCols = detail::kFitRecordFloats;  // the generator's output column
   const int n = static_cast<int>(at.size());
   const int K = static_cast<int>(plan.sigmas.size());
   // Vulkan: every device allocation a multiple of 64 bytes (WholeAllocation), so the host
@@ -219,24 +215,7 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
   }
   check(pl.fit[type_index(frame.type)](&call, frame.in(), bp, bt, bs, t.params.r, bo), call, what(pl, "fit"));
   check(whole ? wo.to_host(call) : bo.copy_to_host(&call), call, what(pl, "fit (copy of the results)"));
-  for (int k = 0; k < n; ++k) {
-    const float* c = &res[static_cast<std::size_t>(kCols) * k];
-    Fit& f = fits[k];
-    f.x = at[k].x;
-    f.y = at[k].y;
-    for (int d = 0; d < kDescriptorSize; ++d) f.descriptor[d] = c[d];
-    f.sse = c[19];
-    f.u0 = static_cast<int>(c[20]);
-    f.v0 = static_cast<int>(c[21]);
-    f.sigma_x_index = static_cast<int>(c[22]);
-    f.sigma_y_index = static_cast<int>(c[23]);
-  }
-  // Refinement (m > 0) in float64 from the grid cell found here, as on the device backends:
-  // near the optimum LM resolves SSE differences below float32's rounding.
-  if (t.params.refine > 0) {
-    frame.to_host();
-    reference::refine_fits(frame.view(), fits, t);
-  }
+  for (int k = 0; k < n; ++k) fits[k] = detail::decode_fit_record(&res[static_cast<std::size_t>(kCols) * k], at[k]);
   return fits;
 }
 
@@ -265,11 +244,8 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
     case FlowVariant::sor:
       variant = 2, per_call = kFusedColour;
       break;
-    case FlowVariant::gauss_seidel_lex:
-      throw Error(ErrorCategory::unsupported,
-                  "variant = gauss_seidel_lex is not available on backend '" + std::string(pl.backend) +
-                      "' (raster-order Gauss-Seidel is sequential; it is on backend 'reference' only; use jacobi, "
-                      "gauss_seidel or sor)");
+    case FlowVariant::gauss_seidel_lex:  // refused by the host (Backend::runs)
+      break;
   }
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   if (untiled) per_call = 1;

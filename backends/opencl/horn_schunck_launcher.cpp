@@ -32,8 +32,9 @@ std::size_t pow2_at_most(std::size_t cap) {
 
 }  // namespace
 
-int k4_fuse(FlowVariant variant, bool cpu) {
-  if (const char* e = std::getenv("DAA_OPENCL_K4_FUSE"); e && *e) return std::max(1, std::atoi(e));
+int k4_fuse(const Runtime& rt, FlowVariant variant) {
+  if (rt.tuning().k4_fuse > 0) return rt.tuning().k4_fuse;
+  const bool cpu = rt.device().is_cpu();
   // CPU (PoCL): local memory is ordinary cached memory and the work-group loops around the
   // fused tile's barriers vectorise worse than the plain kernels, so the plain path wins there
   // (16 MP u8, 16 sweeps, loaded 2-core machine: jacobi plain 56 vs fused 26 Mpx-it/s).

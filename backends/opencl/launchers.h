@@ -84,8 +84,8 @@ void tiled_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClB
 std::unique_ptr<detail::PipelineImpl> make_frame_pipeline(Runtime& rt, detail::MemoryCounter& memory,
                                                           const PipelineConfig& config);
 
-/// Iterations fused per K4 launch: $DAA_OPENCL_K4_FUSE when set (test knob, 0 or 1 = plain
-/// path), else the default for the variant and device type.
-int k4_fuse(FlowVariant variant, bool cpu);
+/// Iterations fused per K4 launch: the k4_fuse option when given (1 = plain path), else the
+/// default for the variant and device type.
+int k4_fuse(const Runtime& rt, FlowVariant variant);
 
 }  // namespace daa::opencl

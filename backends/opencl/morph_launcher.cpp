@@ -25,17 +25,13 @@ enum class K1Path { local, registers, vector };
 // The K1 schedule per device type. GPUs and accelerators: local-memory tiles with halos
 // (global memory is the bottleneck, local memory is on-chip). CPUs (PoCL): local memory is
 // ordinary cached memory there, so staging through it only adds a copy and barriers; the
-// vector path (16 pixels per work-item as one vector). $DAA_OPENCL_K1_PATH = local | register
-// | vector overrides (test knob, so PoCL checks every kernel).
+// vector path (16 pixels per work-item as one vector). The option k1 = local | register |
+// vector forces one (a declared variant, so PoCL checks every kernel).
 K1Path k1_path(const Runtime& rt) {
-  if (const char* e = std::getenv("DAA_OPENCL_K1_PATH"); e && *e) {
-    const std::string v = e;
-    if (v == "local") return K1Path::local;
-    if (v == "register") return K1Path::registers;
-    if (v == "vector") return K1Path::vector;
-    throw Error(ErrorCategory::invalid_argument,
-                "DAA_OPENCL_K1_PATH = '" + v + "' is not a K1 path (allowed: local, register, vector)");
-  }
+  const std::string& v = rt.tuning().k1;
+  if (v == "local") return K1Path::local;
+  if (v == "register") return K1Path::registers;
+  if (v == "vector") return K1Path::vector;
   return rt.device().is_cpu() ? K1Path::vector : K1Path::local;
 }
 
@@ -56,8 +52,7 @@ const char* vector_type(PixelType t) {
 // rows 4 / 8 / 16 -> 0.27 / 0.23 / 0.27 x OpenCV's time (8 also compiles in a third of 16's
 // time); groups of 4 / 16 / 64 -> 0.18 / 0.18 / 0.39 x.
 void launch_morph_vector(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w) {
-  int rows = 8;
-  if (const char* e = std::getenv("DAA_OPENCL_MORPH_ROWS")) rows = std::max(1, std::atoi(e));
+  const int rows = rt.tuning().k1_rows > 0 ? rt.tuning().k1_rows : 8;
   const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DROWS=" + std::to_string(rows) +
                               " -DVEC_T=" + vector_type(in.type);
   cl_kernel k = rt.kernel(kMorphSource, options, "morph_vec");
@@ -65,7 +60,7 @@ void launch_morph_vector(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBu
   const std::size_t gx = static_cast<std::size_t>((in.width + 15) / 16);
   std::size_t lx = 1;
   std::size_t cap = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 16});
-  if (const char* e = std::getenv("DAA_OPENCL_MORPH_LX")) cap = std::max(1, std::atoi(e));
+  if (rt.tuning().k1_group > 0) cap = static_cast<std::size_t>(rt.tuning().k1_group);
   while (lx * 2 <= cap && lx < gx) lx *= 2;
   const std::size_t global[2] = {gx, static_cast<std::size_t>((in.height + rows - 1) / rows)};
   const std::size_t local[2] = {lx, 1};
@@ -129,7 +124,7 @@ void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& d
   // far fewer cores than work-items. GPU: 4 rows keeps enough work-items in flight for
   // occupancy and the private window small enough to stay in registers.
   int rows = rt.device().is_cpu() ? 16 : 4;
-  if (const char* e = std::getenv("DAA_OPENCL_MORPH_ROWS")) rows = std::atoi(e);
+  if (rt.tuning().k1_rows > 0) rows = rt.tuning().k1_rows;
   const std::string options = pixel_options(in.type) + " -DW=" + std::to_string(w) + " -DROWS=" + std::to_string(rows);
   cl_kernel k = rt.kernel(kMorphSource, options, "morph");
   const int width = in.width, height = in.height;
@@ -138,7 +133,7 @@ void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& d
   // the vectoriser; GPU: a few warps/wavefronts), never more than the device reports.
   std::size_t lx = 1;
   std::size_t cap = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 128});
-  if (const char* e = std::getenv("DAA_OPENCL_MORPH_LX")) cap = std::atoi(e);
+  if (rt.tuning().k1_group > 0) cap = static_cast<std::size_t>(rt.tuning().k1_group);
   while (lx * 2 <= cap && lx < static_cast<std::size_t>(width)) lx *= 2;
   const std::size_t global[2] = {static_cast<std::size_t>(width), static_cast<std::size_t>((height + rows - 1) / rows)};
   const std::size_t local[2] = {lx, 1};

@@ -2,8 +2,6 @@
 // the calls into one launcher per kernel.
 #include "backends/opencl/opencl_backend.h"
 
-#include <cstdlib>
-
 #include "backends/opencl/launchers.h"
 
 namespace daa::opencl {
@@ -13,12 +11,12 @@ DeviceInfo info_of(const DeviceDesc& d) { return {d.name, d.vendor, d.driver, d.
 
 class OpenCLBackend final : public detail::Backend {
  public:
-  explicit OpenCLBackend(DeviceDesc device) : rt_(std::move(device)) {}
+  OpenCLBackend(DeviceDesc device, Tuning tuning) : rt_(std::move(device), std::move(tuning)) {}
 
   std::string name() const override { return "opencl"; }
   DeviceInfo device() const override { return info_of(rt_.device()); }
   // The largest image: device memory. An image above the largest single allocation
-  // (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or DAA_OPENCL_MAX_ALLOC_BYTES) is held as row bands and the
+  // (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the max_alloc_bytes option) is held as row bands and the
   // kernels run on it through the tiler (tiler.cpp).
   detail::Limits limits() const override { return {static_cast<std::size_t>(rt_.device().global_mem)}; }
   bool usable() const override { return !rt_.lost(); }
@@ -64,12 +62,7 @@ class OpenCLBackend final : public detail::Backend {
 
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    if (args.params.variant == FlowVariant::gauss_seidel_lex)
-      throw Error(ErrorCategory::unsupported,
-                  "variant = gauss_seidel_lex is reference-only (raster order is sequential); backend 'opencl' runs "
-                  "jacobi, gauss_seidel (four-colour) and sor");
-    tiled_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(args.params.variant, rt_.device().is_cpu()),
-                       memory_);
+    tiled_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(rt_, args.params.variant), memory_);
     rt_.finish();
   }
 
@@ -89,8 +82,21 @@ detail::BackendEntry registry_entry() {
     for (const auto& d : enumerate_devices()) out.push_back(info_of(d));
     return out;
   };
-  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
-    return std::make_unique<OpenCLBackend>(select_device(enumerate_devices(), selector));
+  e.options = {
+      {"max_alloc_bytes", "", {}, "bytes: lowers the largest allocation (tests of the tiler)"},
+      {"k1", "K1", {"local", "register", "vector"}, "K1 path: local on GPUs, vector on CPUs"},
+      {"k1_rows", "", {}, "K1 rows per work-item (vector 8; register 16 on CPUs, 4 on GPUs)"},
+      {"k1_group", "", {}, "K1 work-group width cap"},
+      {"k4_fuse", "K4", {"1", "4"}, "K4 sweeps per launch: 1 (plain) on CPUs, 8 jacobi / 2 colour on GPUs"},
+  };
+  e.open = [](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
+    Tuning t;
+    t.max_alloc_bytes = static_cast<std::size_t>(o.integer("max_alloc_bytes", 1, 1LL << 50, 0));
+    t.k1 = o.choice("k1", {"local", "register", "vector"}, "");
+    t.k1_rows = static_cast<int>(o.integer("k1_rows", 1, 64, 0));
+    t.k1_group = static_cast<int>(o.integer("k1_group", 1, 1024, 0));
+    t.k4_fuse = static_cast<int>(o.integer("k4_fuse", 1, 64, 0));
+    return std::make_unique<OpenCLBackend>(select_device(enumerate_devices(), selector), std::move(t));
   };
   return e;
 }

@@ -46,17 +46,6 @@ std::uint64_t fnv1a(const std::string& s) {
   return h;
 }
 
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
-std::string device_list(const std::vector<DeviceDesc>& devices) {
-  std::string s;
-  for (std::size_t i = 0; i < devices.size(); ++i)
-    s += (i ? ", " : "") + std::to_string(i) + " '" + devices[i].name + "'";
-  return s;
-}
 }  // namespace
 
 const char* error_name(cl_int err) {
@@ -168,25 +157,13 @@ std::vector<DeviceDesc> enumerate_devices() {
 }
 
 DeviceDesc select_device(const std::vector<DeviceDesc>& devices, const std::string& selector) {
-  if (selector.empty()) {
-    for (const auto& d : devices)
-      if (d.type & CL_DEVICE_TYPE_GPU) return d;
-    return devices.front();
+  std::vector<std::string> names;
+  std::size_t preferred = devices.size();  // the first GPU, else the first device
+  for (std::size_t i = 0; i < devices.size(); ++i) {
+    names.push_back(devices[i].name);
+    if (preferred == devices.size() && (devices[i].type & CL_DEVICE_TYPE_GPU)) preferred = i;
   }
-  if (std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); })) {
-    const long long i = selector.size() > 9 ? -1 : std::stoll(selector);
-    if (i < 0 || i >= static_cast<long long>(devices.size()))
-      throw Error(ErrorCategory::invalid_argument,
-                  "device = " + selector + " is out of range [0, " + std::to_string(devices.size() - 1) +
-                      "] for backend 'opencl' (devices: " + device_list(devices) + ")");
-    return devices[static_cast<std::size_t>(i)];
-  }
-  for (const auto& d : devices)
-    if (lower(d.name).find(lower(selector)) != std::string::npos) return d;
-  throw Error(ErrorCategory::invalid_argument, "device = '" + selector +
-                                                   "' matches no OpenCL device name (an index or a name substring; "
-                                                   "devices: " +
-                                                   device_list(devices) + ")");
+  return devices[detail::pick_device("opencl", names, preferred == devices.size() ? 0 : preferred, selector)];
 }
 
 // ---------------------------------------------------------------- buffers
@@ -225,7 +202,7 @@ void DeviceMemory::reset() {
 
 // ---------------------------------------------------------------- runtime
 
-Runtime::Runtime(DeviceDesc device) : device_(std::move(device)) {
+Runtime::Runtime(DeviceDesc device, Tuning tuning) : device_(std::move(device)), tuning_(std::move(tuning)) {
   cl_int err = CL_SUCCESS;
   const cl_context_properties props[] = {CL_CONTEXT_PLATFORM, reinterpret_cast<cl_context_properties>(device_.platform),
                                          0};
@@ -243,11 +220,8 @@ Runtime::Runtime(DeviceDesc device) : device_(std::move(device)) {
     check(err, "clCreateCommandQueue(transfers) on '" + device_.name + "'");
   }
   max_alloc_ = static_cast<std::size_t>(device_.max_alloc);
-  // Test-only knob: a small artificial allocation limit exercises the host's splitting.
-  if (const char* lim = std::getenv("DAA_OPENCL_MAX_ALLOC_BYTES"); lim && *lim) {
-    const unsigned long long v = std::strtoull(lim, nullptr, 10);
-    if (v > 0 && v < max_alloc_) max_alloc_ = static_cast<std::size_t>(v);
-  }
+  // A small artificial allocation limit (a test's option) exercises the host's splitting.
+  if (tuning_.max_alloc_bytes > 0 && tuning_.max_alloc_bytes < max_alloc_) max_alloc_ = tuning_.max_alloc_bytes;
 }
 
 DeviceMemory Runtime::image_memory(std::size_t bytes, detail::MemoryCounter& counter, const std::string& what,

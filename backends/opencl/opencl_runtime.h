@@ -95,21 +95,32 @@ struct LocalBytes {
   std::size_t bytes;
 };
 
+/// The options of an "opencl" open spec (registry_entry declares them): a smaller allocation
+/// limit for tests, and forced variants; 0 / "" = the device's own choice.
+struct Tuning {
+  std::size_t max_alloc_bytes = 0;  ///< lowers CL_DEVICE_MAX_MEM_ALLOC_SIZE
+  std::string k1;                   ///< K1 path: local, register, vector
+  int k1_rows = 0;                  ///< K1 rows per work-item
+  int k1_group = 0;                 ///< K1 work-group width cap
+  int k4_fuse = 0;                  ///< K4 sweeps fused per launch (1 = plain path)
+};
+
 /// One context and in-order queue on one device, with its program and kernel caches.
 class Runtime {
  public:
-  explicit Runtime(DeviceDesc device);
+  Runtime(DeviceDesc device, Tuning tuning);
   ~Runtime();
   Runtime(const Runtime&) = delete;
   Runtime& operator=(const Runtime&) = delete;
 
   const DeviceDesc& device() const { return device_; }
+  const Tuning& tuning() const { return tuning_; }
   cl_context context() const { return context_; }
   cl_command_queue queue() const { return queue_; }
   /// A second in-order queue on the same device for host<->device transfers that overlap the
   /// compute queue's work (FrameStream); synchronised with it by the host.
   cl_command_queue transfer_queue() const { return transfer_queue_; }
-  /// Largest single buffer (CL_DEVICE_MAX_MEM_ALLOC_SIZE, lowered by DAA_OPENCL_MAX_ALLOC_BYTES).
+  /// Largest single buffer (CL_DEVICE_MAX_MEM_ALLOC_SIZE, lowered by Tuning::max_alloc_bytes).
   std::size_t max_alloc() const { return max_alloc_; }
   /// A buffer that scales with the image size, refused (out_of_memory, naming `what`, the
   /// size and the limit) above max_alloc(), so the test knob behaves like a small device.
@@ -151,6 +162,7 @@ class Runtime {
   cl_program program(const EmbeddedSource& source, const std::string& options);
 
   DeviceDesc device_;
+  Tuning tuning_;
   cl_context context_ = nullptr;
   cl_command_queue queue_ = nullptr;
   cl_command_queue transfer_queue_ = nullptr;

@@ -53,25 +53,16 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
                               nullptr),
           "clEnqueueReadBuffer(candidates)");
 
-  // SPEC order: R descending, then y, then x (= raster index ascending).
   const bool is_float = response.type == PixelType::f32;
-  auto value = [is_float](const cl_uint2& c) {
-    if (!is_float) return static_cast<double>(c.s[1]);
-    float f;
-    std::memcpy(&f, &c.s[1], sizeof f);
-    return static_cast<double>(f);
-  };
-  std::vector<std::pair<double, cl_uint>> keyed(n);
-  for (cl_uint i = 0; i < n; ++i) keyed[i] = {value(raw[i]), raw[i].s[0]};
-  const std::size_t keep = std::min<std::size_t>(n, static_cast<std::size_t>(args.max_count));
-  auto before = [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first > b.first : a.second < b.second;
-  };
-  std::partial_sort(keyed.begin(), keyed.begin() + static_cast<std::ptrdiff_t>(keep), keyed.end(), before);
-  std::vector<detail::RawCandidate> out(keep);
-  for (std::size_t i = 0; i < keep; ++i)
-    out[i] = {static_cast<int>(keyed[i].second % static_cast<cl_uint>(width)),
-              static_cast<int>(keyed[i].second / static_cast<cl_uint>(width)), keyed[i].first};
+  std::vector<detail::RawCandidate> out(n);
+  for (cl_uint i = 0; i < n; ++i) {
+    float f = 0.0f;
+    std::memcpy(&f, &raw[i].s[1], sizeof f);
+    out[i] = {static_cast<int>(raw[i].s[0] % static_cast<cl_uint>(width)),
+              static_cast<int>(raw[i].s[0] / static_cast<cl_uint>(width)),
+              is_float ? static_cast<double>(f) : static_cast<double>(raw[i].s[1])};
+  }
+  detail::spec_order(out, args.max_count);
   return out;
 }
 

@@ -1,5 +1,5 @@
 // backends/opencl/tiler.cpp - the host tiler: images larger than the device's largest
-// allocation (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the test knob DAA_OPENCL_MAX_ALLOC_BYTES).
+// allocation (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the max_alloc_bytes option).
 //
 // Such an image is held on the device as row bands, each its own cl_mem (ClBuffer::bands).
 // A kernel never sees bands: the tiler cuts the frame into core row ranges, gathers each
@@ -254,12 +254,7 @@ std::vector<detail::RawCandidate> tiled_select(Runtime& rt, const ClBuffer& resp
       found.push_back(c);
     }
   }
-  // SPEC order over the frame (R descending, then y, then x), first n.
-  std::stable_sort(found.begin(), found.end(), [](const detail::RawCandidate& a, const detail::RawCandidate& b) {
-    if (a.response != b.response) return a.response > b.response;
-    return a.y != b.y ? a.y < b.y : a.x < b.x;
-  });
-  if (found.size() > static_cast<std::size_t>(args.max_count)) found.resize(static_cast<std::size_t>(args.max_count));
+  detail::spec_order(found, args.max_count);  // over the frame
   // The scratch list was sized for a window; release it so an untiled call sizes its own.
   scratch.list.reset();
   return found;

@@ -47,6 +47,8 @@ class ReferenceBackend final : public detail::Backend {
     return reference::select(host(response).view(), mask ? &m : nullptr, args);
   }
 
+  bool refines_fits() const override { return true; }
+  bool runs(FlowVariant) const override { return true; }
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                        const void*) override {
     std::vector<Fit> out;
@@ -94,10 +96,8 @@ detail::BackendEntry registry_entry() {
   e.name = "reference";
   e.priority = 0;
   e.probe = [] { return std::vector<DeviceInfo>{ReferenceBackend().device()}; };
-  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
-    if (!selector.empty() && selector != "0" && selector != "cpu")
-      throw Error(ErrorCategory::invalid_argument,
-                  "device = '" + selector + "' is unknown for backend 'reference' (its one device is 0, 'cpu')");
+  e.open = [](const std::string& selector, const detail::OpenOptions&) -> std::unique_ptr<detail::Backend> {
+    detail::pick_device("reference", {"cpu"}, 0, selector);
     return std::make_unique<ReferenceBackend>();
   };
   return e;

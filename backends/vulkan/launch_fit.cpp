@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <cstring>
 
-#include "../reference/reference.h"
 #include "bands.h"
 
 namespace daa::vulkan {
 
 namespace {
-constexpr int kFitFloats = 24;  // OUT in fit.comp: 19 descriptor values, sse, u0, v0, kx, ky
+constexpr int kFitFloats = detail::kFitRecordFloats;  // OUT in fit.comp
 struct FitPush {
   std::int32_t width, height, stride, count, first, origin, item_origin;
 };
@@ -95,21 +94,13 @@ std::vector<Fit> VulkanBackend::decode_fits(const float* rec, std::span<const Po
   std::vector<Fit> fits(at.size());
   for (std::size_t i = 0; i < at.size(); ++i) {
     const float* r = rec + i * kFitFloats;
-    Fit& f = fits[order[i]];
-    f.x = at[order[i]].x;
-    f.y = at[order[i]].y;
-    for (int k = 0; k < kDescriptorSize; ++k) f.descriptor[k] = r[k];
-    f.sse = r[19];
-    f.u0 = static_cast<int>(r[20]);
-    f.v0 = static_cast<int>(r[21]);
-    f.sigma_x_index = static_cast<int>(r[22]);
-    f.sigma_y_index = static_cast<int>(r[23]);
+    fits[order[i]] = detail::decode_fit_record(r, at[order[i]]);
   }
   return fits;
 }
 
-std::vector<Fit> VulkanBackend::fit(const detail::Buffer& frame, std::span<const Point> at,
-                                    const detail::FitTemplates& t, const void* plan_ptr) {
+std::vector<Fit> VulkanBackend::fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates&,
+                                    const void* plan_ptr) {
   const auto* plan = static_cast<const FitPlanImpl*>(plan_ptr);
   if (at.empty()) return {};
   const std::uint32_t n = static_cast<std::uint32_t>(at.size());
@@ -120,15 +111,7 @@ std::vector<Fit> VulkanBackend::fit(const detail::Buffer& frame, std::span<const
   batch.submit();
   std::vector<float> rec(static_cast<std::size_t>(kFitFloats) * n);
   read(*out, rec.size() * sizeof(float), rec.data());
-  std::vector<Fit> fits = decode_fits(rec.data(), at, order);
-  if (t.params.refine > 0) {
-    // LM runs on the host in float64 from the device's grid cell (as on OpenCL): near the
-    // optimum it resolves SSE differences below float32's rounding of the residuals.
-    HostImage host(frame.type, frame.width, frame.height);
-    download(frame, host.view());
-    reference::refine_fits(host.view(), fits, t);
-  }
-  return fits;
+  return decode_fits(rec.data(), at, order);
 }
 
 }  // namespace daa::vulkan

@@ -49,13 +49,9 @@ constexpr std::uint32_t kJacobiRows = 4;  // ROWS in horn_schunck_jacobi.comp
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
 // 10.5 s against 3.2 s for Gauss-Seidel: its work-group barriers and halo recomputation
 // cost more there than the memory traffic they save.
-bool fused_path(bool cpu_device) {
-  const char* p = std::getenv("DAA_VULKAN_HS_PATH");
-  if (!p || !*p) return !cpu_device;
-  if (std::strcmp(p, "fused") == 0) return true;
-  if (std::strcmp(p, "plain") == 0) return false;
-  throw Error(ErrorCategory::invalid_argument,
-              std::string("DAA_VULKAN_HS_PATH = '") + p + "' is unknown (plain, fused)");
+bool fused_path(const Device& dev) {
+  if (!dev.tuning().k4.empty()) return dev.tuning().k4 == "fused";
+  return dev.properties().deviceType != VK_PHYSICAL_DEVICE_TYPE_CPU;
 }
 
 // The largest float <= t, so that (float m > it) equals (m > t) compared in double.
@@ -69,10 +65,7 @@ float float_at_or_below(double t) {
 void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer& i2b, detail::Buffer& ub,
                                  detail::Buffer& vb, const detail::FlowArgs& args) {
   const FlowParams& p = args.params;
-  if (p.variant == FlowVariant::gauss_seidel_lex)
-    throw Error(ErrorCategory::unsupported,
-                "variant = gauss_seidel_lex runs on the reference backend only (raster order is sequential)");
-  const bool fused = fused_path(dev_.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU);
+  const bool fused = fused_path(dev_);
   const ImageBuffer &i1 = image(i1b), &i2 = image(i2b);
   ImageBuffer &u = image(ub), &v = image(vb);
   const int W = i1.width, H = i1.height, stride = u.stride;

@@ -17,15 +17,11 @@ static_assert(sizeof(MorphPush) == 28);
 // Windows up to kDirectMax are eroded directly (fastest for small w), wider ones by van
 // Herk/Gil-Werman: the direct form's ~64 w^2 loop iterations per invocation reach llvmpipe's
 // per-invocation limit of 65535 at w = 25, after which lavapipe silently ends the loops
-// (see morph.comp). DAA_VULKAN_MORPH_DIRECT_MAX=N moves the switch (tests run both forms on
-// the same w); it is clamped to 24, the widest the direct form completes on lavapipe.
+// (see morph.comp). The option k1_direct_max = N moves the switch (tests run both forms on
+// the same w); at most 24, the widest the direct form completes on lavapipe.
 constexpr int kDirectMax = 8;
 
-int direct_max() {
-  const char* e = std::getenv("DAA_VULKAN_MORPH_DIRECT_MAX");
-  if (!e || !*e) return kDirectMax;
-  return std::clamp(std::atoi(e), 0, 24);
-}
+int direct_max(const Device& dev) { return dev.tuning().k1_direct_max < 0 ? kDirectMax : dev.tuning().k1_direct_max; }
 }  // namespace
 
 void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w) {
@@ -36,7 +32,7 @@ void VulkanBackend::record_morph(Batch& batch, const ImageBuffer& in, ImageBuffe
     const RowsBinding b = bind_rows(dev_, bright, y0, y1), d = bind_rows(dev_, dark, y0, y1);
     const MorphPush push{in.width, in.height,  in.stride, in.stride / kRun * ((y1 - y0 + kRows - 1) / kRows),
                          y0,       src.origin, b.origin};
-    batch.dispatch(morph_k_, {wg, w, pixel_code(in.type), direct_max()}, {src.binding, b.binding, d.binding}, &push,
+    batch.dispatch(morph_k_, {wg, w, pixel_code(in.type), direct_max(dev_)}, {src.binding, b.binding, d.binding}, &push,
                    static_cast<std::uint32_t>(push.runs));
   }
 }

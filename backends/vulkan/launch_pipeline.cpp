@@ -10,7 +10,6 @@
 #include <deque>
 #include <future>
 
-#include "../reference/reference.h"
 #include "vulkan_internal.h"
 
 namespace daa::vulkan {
@@ -189,9 +188,7 @@ class VulkanPipeline final : public detail::PipelineImpl {
       fit_batch.submit();
       std::vector<float> rec(24 * at.size());
       b_.read(*s.fits, rec.size() * 4, rec.data());
-      out.fits = VulkanBackend::decode_fits(rec.data(), at, order);
-      // Refinement on the host, from the caller's frame (see VulkanBackend::fit).
-      if (config.fit.refine > 0) reference::refine_fits(s.view, out.fits, *templates_);
+      out.fits = VulkanBackend::decode_fits(rec.data(), at, order);  // refined by the host
     }
     out.times.fit_ms = ms_since(t);
     out.times.total_ms = ms_since(s.t0);

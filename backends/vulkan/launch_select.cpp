@@ -82,18 +82,7 @@ std::vector<detail::RawCandidate> VulkanBackend::finish_select(const std::uint32
               static_cast<int>(id / static_cast<std::uint32_t>(width)), static_cast<double>(r)};
   }
   (void)type;  // u8/u16 responses arrive as exact float integers, f32 as themselves
-  // SPEC order: R descending, then y, then x: a total order, so the list is deterministic.
-  auto before = [](const detail::RawCandidate& l, const detail::RawCandidate& r) {
-    if (l.response != r.response) return l.response > r.response;
-    if (l.y != r.y) return l.y < r.y;
-    return l.x < r.x;
-  };
-  if (out.size() > static_cast<std::size_t>(max_count)) {
-    std::partial_sort(out.begin(), out.begin() + max_count, out.end(), before);
-    out.resize(max_count);
-  } else {
-    std::sort(out.begin(), out.end(), before);
-  }
+  detail::spec_order(out, max_count);
   return out;
 }
 

@@ -12,11 +12,6 @@ namespace {
 
 std::atomic<std::size_t> g_total_messages{0};
 
-bool env_on(const char* name) {
-  const char* v = std::getenv(name);
-  return v && *v && std::strcmp(v, "0") != 0;
-}
-
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 
 VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
@@ -54,9 +49,8 @@ std::string icd_note() {
 
 // An instance, with the validation layer and a messenger chained in when asked for, so
 // that messages from vkCreateInstance / vkDestroyInstance are caught too.
-InstanceHandle make_instance(Messages* sink, bool& validation) {
-  load_vulkan();  // unsupported "no Vulkan loader: ..." where libvulkan.so.1 is missing
-  validation = env_on("DAA_VULKAN_VALIDATION");
+InstanceHandle make_instance(Messages* sink, bool validation, const std::string& loader) {
+  load_vulkan(loader);  // unsupported "no Vulkan loader: ..." where libvulkan.so.1 is missing
   std::vector<const char*> layers, extensions;
   VkDebugUtilsMessengerCreateInfoEXT dbg = messenger_info(sink);
   if (validation) {
@@ -69,7 +63,7 @@ InstanceHandle make_instance(Messages* sink, bool& validation) {
     });
     if (!have)
       throw Error(ErrorCategory::unsupported,
-                  "DAA_VULKAN_VALIDATION=1 but the layer VK_LAYER_KHRONOS_validation is not installed "
+                  "vulkan option validation=1 but the layer VK_LAYER_KHRONOS_validation is not installed "
                   "(Debian: vulkan-validationlayers)");
     layers.push_back(kValidationLayer);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
@@ -150,11 +144,6 @@ DeviceInfo info_of(const VkPhysicalDeviceProperties& p) {
           type_name(p.deviceType)};
 }
 
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 }  // namespace
 
 const char* result_name(VkResult r) {
@@ -224,8 +213,7 @@ Messenger::~Messenger() {
 
 std::vector<DeviceInfo> Device::probe() {
   Messages sink;
-  bool validation = false;
-  InstanceHandle inst = make_instance(&sink, validation);
+  InstanceHandle inst = make_instance(&sink, false, "");
   std::string seen;
   const auto devices = usable_devices(inst.get(), seen);
   if (devices.empty())
@@ -237,11 +225,10 @@ std::vector<DeviceInfo> Device::probe() {
   return out;
 }
 
-Device::Device(const std::string& selector, detail::MemoryCounter& counter)
-    : counter_(counter), messages_(std::make_shared<Messages>()) {
-  bool validation = false;
-  instance_ = make_instance(messages_.get(), validation);
-  if (validation) messenger_ = std::make_unique<Messenger>(instance_.get(), messages_.get());
+Device::Device(const std::string& selector, Tuning tuning, detail::MemoryCounter& counter)
+    : tuning_(std::move(tuning)), counter_(counter), messages_(std::make_shared<Messages>()) {
+  instance_ = make_instance(messages_.get(), tuning_.validation, tuning_.loader);
+  if (tuning_.validation) messenger_ = std::make_unique<Messenger>(instance_.get(), messages_.get());
 
   std::string seen;
   const auto devices = usable_devices(instance_.get(), seen);
@@ -249,29 +236,14 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
     throw Error(ErrorCategory::unsupported,
                 "Vulkan loader found but no usable device" +
                     (seen.empty() ? std::string(" (0 physical devices)") : " (found: " + seen + ")") + icd_note());
-  std::string names;
-  for (std::size_t i = 0; i < devices.size(); ++i)
-    names += (i ? ", " : "") + std::to_string(i) + " '" + devices[i].props.deviceName + "'";
-  const Candidate* chosen = nullptr;
-  if (selector.empty()) {
-    for (const auto& d : devices)
-      if (!chosen && std::string(type_name(d.props.deviceType)) == "gpu") chosen = &d;
-    if (!chosen) chosen = &devices[0];
-  } else if (std::all_of(selector.begin(), selector.end(),
-                         [](char c) { return std::isdigit(static_cast<unsigned char>(c)); })) {
-    const std::size_t idx = std::stoul(selector);
-    if (idx >= devices.size())
-      throw Error(ErrorCategory::invalid_argument, "device = " + selector + " is outside [0, " +
-                                                       std::to_string(devices.size() - 1) + "] (devices: " + names +
-                                                       ")");
-    chosen = &devices[idx];
-  } else {
-    for (const auto& d : devices)
-      if (!chosen && lower(d.props.deviceName).find(lower(selector)) != std::string::npos) chosen = &d;
-    if (!chosen)
-      throw Error(ErrorCategory::invalid_argument,
-                  "device = '" + selector + "' matches no Vulkan device name (devices: " + names + ")");
+  std::vector<std::string> names;
+  std::size_t preferred = devices.size();  // the first GPU, else the first device
+  for (std::size_t i = 0; i < devices.size(); ++i) {
+    names.push_back(devices[i].props.deviceName);
+    if (preferred == devices.size() && std::string(type_name(devices[i].props.deviceType)) == "gpu") preferred = i;
   }
+  const Candidate* chosen =
+      &devices[detail::pick_device("vulkan", names, preferred == devices.size() ? 0 : preferred, selector)];
   phys_ = chosen->phys;
   props_ = chosen->props;
   family_ = chosen->family;
@@ -279,7 +251,7 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
 
   // Memory: unified (one device-local, host-visible, coherent type, as on lavapipe and
   // embedded GPUs) is used directly; otherwise device-local buffers with staging copies.
-  // DAA_VULKAN_FORCE_STAGING=1 takes the staging path anyway (the tests cover both).
+  // The option force_staging=1 takes the staging path anyway (the tests cover both).
   const auto find_type = [&](VkMemoryPropertyFlags want, VkMemoryPropertyFlags prefer) -> std::int64_t {
     std::int64_t best = -1;
     for (std::uint32_t i = 0; i < mem_props_.memoryTypeCount; ++i) {
@@ -297,7 +269,7 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
   if (stage < 0)
     throw Error(ErrorCategory::unsupported,
                 std::string("vulkan: device '") + props_.deviceName + "' has no host-visible coherent memory");
-  unified_ = uni >= 0 && !env_on("DAA_VULKAN_FORCE_STAGING");
+  unified_ = uni >= 0 && !tuning_.force_staging;
   device_type_ = static_cast<std::uint32_t>(unified_ ? uni : (dev >= 0 ? dev : stage));
   staging_type_ = static_cast<std::uint32_t>(stage);
 
@@ -328,8 +300,7 @@ Device::Device(const std::string& selector, detail::MemoryCounter& counter)
 
   // Buffers may exceed the descriptor range: kernels bind bands of rows (see bands.h).
   max_range_ = props_.limits.maxStorageBufferRange;
-  if (const char* e = std::getenv("DAA_VULKAN_MAX_RANGE"); e && *e)
-    max_range_ = std::clamp<VkDeviceSize>(std::strtoull(e, nullptr, 10), 4096, max_range_);
+  if (tuning_.max_range > 0) max_range_ = std::clamp<VkDeviceSize>(tuning_.max_range, 4096, max_range_);
   VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
   p2.pNext = &m3;

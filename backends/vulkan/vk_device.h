@@ -190,6 +190,16 @@ class Kernel {
   std::map<std::vector<std::int32_t>, Pipeline> pipelines_;
 };
 
+/// The options of a "vulkan" open spec (registry_entry declares them); 0 / "" = the default.
+struct Tuning {
+  bool validation = false;     ///< the Khronos validation layer, its messages counted
+  bool force_staging = false;  ///< staging copies even on unified memory (tests cover both)
+  VkDeviceSize max_range = 0;  ///< lowers maxStorageBufferRange (tests of the bands)
+  int k1_direct_max = -1;      ///< widest w eroded directly (above: van Herk); -1 = 8
+  std::string k4;              ///< K4 path: plain, fused; "" = fused on GPUs, plain on CPUs
+  std::string loader;          ///< another libvulkan to open (tests of a missing loader)
+};
+
 /// The device a backend runs on.
 class Device {
  public:
@@ -197,18 +207,19 @@ class Device {
   static std::vector<DeviceInfo> probe();
   /// Opens the device `selector` names ("" = first GPU, else first device; "N"; or a
   /// case-insensitive substring of the device name).
-  explicit Device(const std::string& selector, detail::MemoryCounter& counter);
+  Device(const std::string& selector, Tuning tuning, detail::MemoryCounter& counter);
   ~Device();
   Device(const Device&) = delete;
 
   VkDevice get() const { return device_.get(); }
+  const Tuning& tuning() const { return tuning_; }
   const VkPhysicalDeviceProperties& properties() const { return props_; }
   DeviceInfo info() const;
   bool unified() const { return unified_; }
   bool lost() const { return lost_; }
   std::uint32_t work_group_size() const { return wg_size_; }
   /// The most bytes one descriptor may bind: maxStorageBufferRange, or less where the test
-  /// knob DAA_VULKAN_MAX_RANGE=BYTES lowers it (so the tests split modest frames into bands).
+  /// option max_range_bytes lowers it (so the tests split modest frames into bands).
   VkDeviceSize max_range() const { return max_range_; }
   VkDeviceSize offset_alignment() const { return props_.limits.minStorageBufferOffsetAlignment; }
   /// The largest single buffer (maxMemoryAllocationSize, capped so element indices fit int32).
@@ -228,6 +239,7 @@ class Device {
   void mark_lost() { lost_ = true; }
 
  private:
+  Tuning tuning_;
   detail::MemoryCounter& counter_;
   std::shared_ptr<Messages> messages_;
   InstanceHandle instance_;

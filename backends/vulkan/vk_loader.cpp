@@ -25,11 +25,10 @@ void* g_handle = nullptr;  // kept for the process's lifetime: function pointers
 }
 }  // namespace
 
-void load_vulkan() {
-  const char* env = std::getenv("DAA_VULKAN_LOADER");
-  const std::string file = env && *env ? env : kLoader;
+void load_vulkan(const std::string& override_file) {
+  const std::string file = override_file.empty() ? kLoader : override_file;
   std::lock_guard<std::mutex> lock(g_mutex);
-  if (env && *env) {
+  if (!override_file.empty()) {
     // The override is tried every time, so that a test can make it fail after a success.
     void* h = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (!h) {

@@ -6,6 +6,8 @@
 // without the loader gets `unsupported` from the registry; every other backend still runs.
 #pragma once
 
+#include <string>
+
 #ifndef VK_NO_PROTOTYPES
 #define VK_NO_PROTOTYPES
 #endif
@@ -37,8 +39,8 @@ DAA_VK_FUNCTIONS(DAA_VK_DECLARE)
 
 /// Opens the loader (once; every later call returns at once) and fills the pointers above.
 /// Throws daa::Error(unsupported) "no Vulkan loader: libvulkan.so.1 not found (...)" when it
-/// cannot be opened or lacks a function. DAA_VULKAN_LOADER=FILE names another file to open
-/// (the tests point it at a missing one; while it is set and fails, every call fails).
-void load_vulkan();
+/// cannot be opened or lacks a function. `file` (the backend's loader option) names another
+/// file to open, tried on every call (the tests point it at a missing one).
+void load_vulkan(const std::string& file = "");
 
 }  // namespace daa::vulkan

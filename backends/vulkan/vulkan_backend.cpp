@@ -15,8 +15,8 @@
 
 namespace daa::vulkan {
 
-VulkanBackend::VulkanBackend(const std::string& selector)
-    : dev_(selector, memory_),
+VulkanBackend::VulkanBackend(const std::string& selector, Tuning tuning)
+    : dev_(selector, std::move(tuning), memory_),
       morph_k_(dev_, kSpirv_morph, 3, 28, "morph"),
       select_k_(dev_, kSpirv_select, 3, 44, "select"),
       fit_k_(dev_, kSpirv_fit, 4, 28, "fit"),
@@ -129,8 +129,23 @@ detail::BackendEntry registry_entry() {
   e.name = "vulkan";
   e.priority = 5;
   e.probe = [] { return Device::probe(); };
-  e.open = [](const std::string& selector) -> std::unique_ptr<detail::Backend> {
-    return std::make_unique<VulkanBackend>(selector);
+  e.options = {
+      {"validation", "", {}, "1: the Khronos validation layer, its messages counted (the tests turn it on)"},
+      {"force_staging", "", {}, "1: staging copies even on unified memory"},
+      {"max_range_bytes", "", {}, "bytes: lowers maxStorageBufferRange (tests of the bands)"},
+      {"k1_direct_max", "K1", {"0", "24"}, "widest w eroded directly, above it van Herk (default 8)"},
+      {"k4", "K4", {"plain", "fused"}, "K4 path: fused on GPUs, plain on CPUs"},
+      {"loader", "", {}, "path of another libvulkan to open"},
+  };
+  e.open = [](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
+    Tuning t;
+    t.validation = o.flag("validation");
+    t.force_staging = o.flag("force_staging");
+    t.max_range = static_cast<VkDeviceSize>(o.integer("max_range_bytes", 4096, 1LL << 40, 0));
+    t.k1_direct_max = static_cast<int>(o.integer("k1_direct_max", 0, 24, -1));
+    t.k4 = o.choice("k4", {"plain", "fused"}, "");
+    t.loader = o.text("loader");
+    return std::make_unique<VulkanBackend>(selector, std::move(t));
   };
   return e;
 }

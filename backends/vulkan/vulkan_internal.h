@@ -36,7 +36,7 @@ inline ImageBuffer& image(detail::Buffer& b) { return static_cast<ImageBuffer&>(
 
 class VulkanBackend final : public detail::Backend {
  public:
-  explicit VulkanBackend(const std::string& selector);
+  VulkanBackend(const std::string& selector, Tuning tuning);
   ~VulkanBackend() override;
 
   std::string name() const override { return "vulkan"; }

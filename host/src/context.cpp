@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <new>
 
+#include "../../backends/reference/reference.h"
 #include "context_state.h"
 #include "validate.h"
 
@@ -25,6 +26,7 @@ std::vector<BackendInfo> list_backends() {
   for (const auto& entry : detail::registry()) {
     BackendInfo info;
     info.name = entry.name;
+    for (const auto& o : entry.options) info.options.push_back(o.key + ": " + o.help);
     try {
       info.devices = entry.probe();
       info.available = !info.devices.empty();
@@ -48,14 +50,18 @@ Context Context::open(std::string_view spec_in) {
     const char* env = std::getenv("DAA_BACKEND");
     spec = (env && *env) ? env : "auto";
   }
-  const std::string name = spec.substr(0, spec.find(':'));
-  const std::string selector = spec.find(':') == std::string::npos ? "" : spec.substr(spec.find(':') + 1);
+  // "name[:device][,key=value]...": the options after the first comma.
+  const std::string head = spec.substr(0, spec.find(','));
+  const std::string tail = spec.find(',') == std::string::npos ? "" : spec.substr(spec.find(',') + 1);
+  const std::string name = head.substr(0, head.find(':'));
+  const std::string selector = head.find(':') == std::string::npos ? "" : head.substr(head.find(':') + 1);
   const auto& reg = detail::registry();
   std::string known;
   for (const auto& e : reg) known += (known.empty() ? "" : ", ") + e.name;
 
   const detail::BackendEntry* chosen = nullptr;
   if (name == "auto") {
+    if (!tail.empty()) fail("backend 'auto' takes no options ('" + tail + "'); name the backend");
     for (const auto& e : reg) {
       try {
         if (e.probe().empty()) continue;
@@ -69,6 +75,28 @@ Context Context::open(std::string_view spec_in) {
     for (const auto& e : reg)
       if (e.name == name) chosen = &e;
     if (!chosen) fail("backend = '" + name + "' is unknown (auto, " + known + ")");
+  }
+  detail::OpenOptions options(chosen->name);
+  for (std::size_t at = 0; !tail.empty() && at != std::string::npos;) {
+    const std::size_t next = tail.find(',', at);
+    const std::string item = tail.substr(at, next == std::string::npos ? std::string::npos : next - at);
+    at = next == std::string::npos ? next : next + 1;
+    const std::size_t eq = item.find('=');
+    const std::string key = item.substr(0, eq);
+    std::string declared;
+    bool found = false;
+    for (const auto& o : chosen->options) {
+      declared += (declared.empty() ? "" : ", ") + o.key;
+      found = found || o.key == key;
+    }
+    if (eq == std::string::npos || key.empty())
+      fail("option '" + item + "' of backend '" + chosen->name + "' is not key=value");
+    if (!found)
+      fail("option '" + key + "' is unknown for backend '" + chosen->name + "' (" +
+           (declared.empty() ? std::string("it takes none") : "it takes " + declared) + ")");
+    options.set(key, item.substr(eq + 1));
+  }
+  if (name != "auto") {
     std::vector<DeviceInfo> devices;
     try {
       devices = chosen->probe();
@@ -79,7 +107,7 @@ Context Context::open(std::string_view spec_in) {
   }
   Context ctx;
   ctx.state_ = std::make_shared<detail::ContextState>();
-  ctx.state_->backend = chosen->open(selector);
+  ctx.state_->backend = chosen->open(selector, options);
   ctx.state_->name = chosen->name;
   return ctx;
 }
@@ -232,7 +260,15 @@ std::vector<Fit> Context::fit(const Image& frame, std::span<const Point> at, con
   const auto& pair =
       *static_cast<const std::pair<std::shared_ptr<const detail::FitTemplates>, std::shared_ptr<const void>>*>(
           plan.impl_.get());
-  return state_->backend->fit(*frame.buffer_, at, *pair.first, pair.second.get());
+  std::vector<Fit> fits = state_->backend->fit(*frame.buffer_, at, *pair.first, pair.second.get());
+  // The float64 end of K3 (refine > 0) is the host's, for every backend: from the grid cell
+  // in a host copy of the frame (near the optimum LM resolves SSE differences below float32's
+  // rounding, where a float32 LM stalls).
+  if (pair.first->params.refine > 0 && !state_->backend->refines_fits()) {
+    const HostImage host = download(frame);
+    reference::refine_fits(host.view(), fits, *pair.first);
+  }
+  return fits;
 }
 
 std::vector<Fit> Context::fit(const Image& frame, std::span<const Point> at, const FitParams& params) {
@@ -252,6 +288,17 @@ FlowResult Context::horn_schunck(const Image& i1, const Image& i2, const FlowPar
   check_owner(i2, "i2");
   check_same_shape(i1, "i1", i2, "i2");
   detail::check_params(params);
+  if (!state_->backend->runs(params.variant)) {
+    std::string runs;
+    for (FlowVariant v :
+         {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor, FlowVariant::gauss_seidel_lex})
+      if (state_->backend->runs(v)) runs += (runs.empty() ? "" : ", ") + std::string(to_string(v));
+    throw Error(ErrorCategory::unsupported, "variant = " + std::string(to_string(params.variant)) +
+                                                " is not run by backend '" + state_->name + "' (it runs " + runs +
+                                                (params.variant == FlowVariant::gauss_seidel_lex
+                                                     ? "; raster order is sequential: the reference runs it)"
+                                                     : ")"));
+  }
   if ((init_u == nullptr) != (init_v == nullptr)) fail("init_u and init_v must be given together");
   FlowResult r;
   r.u = create_image(PixelType::f32, i1.width(), i1.height());

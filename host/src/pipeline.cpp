@@ -1,6 +1,7 @@
 // host/src/pipeline.cpp - the K1 -> K2 -> K3 frame pipeline and the frame stream.
 #include <chrono>
 
+#include "../../backends/reference/reference.h"
 #include "context_state.h"
 #include "daa/context.h"
 #include "validate.h"
@@ -104,9 +105,24 @@ const detail::Buffer* FramePipeline::check_frame(ConstImageView frame, const Ima
   return mask ? mask->buffer_.get() : nullptr;
 }
 
+namespace {
+// The float64 end of K3 (refine > 0), the host's for every backend that does not refine:
+// from the grid cells, on the caller's frame. Its time is part of the fit stage.
+void finish_fits(const detail::PipelineImpl& impl, ConstImageView frame, FrameResult& r) {
+  if (!impl.refine_templates || r.fits.empty()) return;
+  const auto t = std::chrono::steady_clock::now();
+  reference::refine_fits(frame, r.fits, *impl.refine_templates);
+  const double ms = ms_since(t);
+  r.times.fit_ms += ms;
+  r.times.total_ms += ms;
+}
+}  // namespace
+
 FrameResult FramePipeline::run(ConstImageView frame, const Image* mask) {
   const detail::Buffer* m = check_frame(frame, mask);
-  return impl_->run(frame, m);
+  FrameResult r = impl_->run(frame, m);
+  finish_fits(*impl_, frame, r);
+  return r;
 }
 
 std::size_t FramePipeline::device_bytes_beyond_input() const {
@@ -124,6 +140,8 @@ FramePipeline Context::make_pipeline(const PipelineConfig& config) {
   if (!config.bright && !config.dark) detail::fail("config: at least one of bright and dark must be selected");
   FramePipeline p;
   p.impl_ = state_->backend->make_pipeline(config);
+  if (config.fit.refine > 0 && !state_->backend->refines_fits())
+    p.impl_->refine_templates = detail::make_fit_templates(config.fit);
   p.owner_ = state_;
   return p;
 }
@@ -144,7 +162,15 @@ std::future<FrameResult> FrameStream::submit(ConstImageView frame) {
   // Bad input is reported at once; what the device does with the frame arrives through
   // the future, in submission order.
   const detail::Buffer* m = pipeline_.check_frame(frame, mask_);
-  return pipeline_.impl_->submit(frame, m);
+  std::future<FrameResult> f = pipeline_.impl_->submit(frame, m);
+  if (!pipeline_.impl_->refine_templates) return f;
+  // Finished where the result is taken (the caller keeps the frame until then).
+  const detail::PipelineImpl* impl = pipeline_.impl_.get();
+  return std::async(std::launch::deferred, [impl, frame, f = std::move(f)]() mutable {
+    FrameResult r = f.get();
+    finish_fits(*impl, frame, r);
+    return r;
+  });
 }
 
 void FrameStream::finish() { pipeline_.impl_->finish(); }

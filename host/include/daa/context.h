@@ -39,6 +39,8 @@ struct BackendInfo {
   bool available = false;
   std::string reason;  ///< why it cannot run here (empty when available)
   std::vector<DeviceInfo> devices;
+  /// Options its open spec takes ("opencl,k1=vector"): "key: values and default", one each.
+  std::vector<std::string> options;
 };
 
 /// Device memory held by a context's images and plans, in bytes.
@@ -174,8 +176,10 @@ class FitPlan {
 /// per camera or device to run in parallel.
 class Context {
  public:
-  /// Opens a backend by name: "reference", "opencl", "opencl:1", "vulkan:llvmpipe", ...
-  /// "auto" (or "") picks $DAA_BACKEND when set, else the fastest available backend.
+  /// Opens a backend by name: "reference", "opencl", "opencl:1", "vulkan:llvmpipe", ...,
+  /// optionally with options after commas ("opencl,max_alloc_bytes=4096,k1=vector"; `daa info`
+  /// lists each backend's). "auto" (or "") picks $DAA_BACKEND when set, else the fastest
+  /// available backend.
   static Context open(std::string_view spec = "auto");
 
   Context(Context&&) noexcept;
