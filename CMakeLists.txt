@@ -44,6 +44,7 @@ add_library(daa_core SHARED
   host/src/pipeline.cpp
   host/src/registry.cpp
   host/src/backend_support.cpp
+  host/src/bands.cpp
   host/src/synth.cpp
   backends/reference/reference_backend.cpp
   backends/reference/morph.cpp

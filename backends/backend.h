@@ -28,6 +28,9 @@ struct Buffer {
   int width = 0;
   int height = 0;
   virtual ~Buffer() = default;
+  /// True when the backend holds the image as row bands (above Limits::max_window_bytes):
+  /// kernels then run on windows the host gathers (host/src/bands.cpp).
+  virtual bool banded() const { return false; }
   std::size_t bytes() const {
     return pixel_size(type) * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   }
@@ -71,10 +74,11 @@ struct Limits {
   /// The largest image the backend holds (a single buffer, or device memory where the
   /// backend splits images into bands itself).
   std::size_t max_buffer_bytes = SIZE_MAX;
+  /// The largest buffer a kernel takes whole; larger images are banded (Buffer::banded()).
+  std::size_t max_window_bytes = SIZE_MAX;
 };
 
-/// A frame pipeline's backend state. The default one (make_default_pipeline) composes the
-/// backend's kernels; device backends override it to keep everything on the device.
+/// A frame pipeline (host/src/pipeline.cpp: one for every backend, on the calls below).
 class PipelineImpl {
  public:
   virtual ~PipelineImpl() = default;
@@ -128,11 +132,31 @@ class Backend {
   virtual std::unique_ptr<Buffer> allocate(PixelType type, int width, int height) = 0;
   virtual void upload(ConstImageView src, Buffer& dst) = 0;
   virtual void download(const Buffer& src, ImageView dst) = 0;
+  /// Queues a copy of rows [y0, y1) of src to rows [dst_y, ...) of dst (same type and width;
+  /// either may be banded). Only backends that band images (max_window_bytes) are asked.
+  virtual void copy_rows(const Buffer& src, int y0, int y1, Buffer& dst, int dst_y);
+  /// Waits for queued work (before the host releases the windows it used).
+  virtual void finish() {}
+  /// True where upload_concurrently may run on another thread while kernels run on other
+  /// buffers (a second queue): a FrameStream then overlaps frame N+1's upload with frame N.
+  virtual bool uploads_concurrently() const { return false; }
+  virtual void upload_concurrently(ConstImageView src, Buffer& dst) { upload(src, dst); }
+
+  // Kernel calls. Every image they get is a single buffer (never banded: the host gathers
+  // windows, host/src/bands.cpp, from the halos each kernel declares in docs/SPEC.md).
 
   /// K1: bright/dark have in's type and size.
   virtual void morph(const Buffer& in, Buffer& bright, Buffer& dark, const MorphParams& p) = 0;
   /// K2: SPEC order, at most max_count. mask is u8 of R's size or null.
   virtual std::vector<RawCandidate> select(const Buffer& response, const Buffer* mask, const SelectArgs& args) = 0;
+  /// The most map rows one K2 call takes at this width and radius (its candidate list must
+  /// fit a buffer too); the host bands taller maps.
+  virtual long long select_max_rows(int /*width*/, int /*radius*/) const { return INT64_MAX; }
+  /// Gives back K2 scratch sized for the last call (after banded calls on small windows).
+  virtual void release_scratch() {}
+  /// Makes K2's scratch for width x rows maps at its bound now (a pipeline's budget is known
+  /// before its first frame, and nothing is allocated per frame).
+  virtual void reserve_select(int /*width*/, int /*rows*/, int /*radius*/) {}
   /// K3 plan: backends may upload the templates here; the default keeps them on the host.
   virtual std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const FitTemplates> t) { return t; }
   /// K3: one fit per point, points inside the frame: the grid search and its descriptor.
@@ -148,16 +172,12 @@ class Backend {
   /// K4: u, v (f32) hold the initial flow on entry and the result on return.
   virtual void horn_schunck(const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v, const FlowArgs& args) = 0;
 
-  /// A pipeline for `config`; the default composes the kernels above.
-  virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);
-
  protected:
   MemoryCounter memory_;
 };
 
-/// The pipeline every backend gets unless it overrides make_pipeline: K1 into two maps,
-/// K2 on each, K3 on the frame, all through the backend's own calls and buffers.
-std::unique_ptr<PipelineImpl> make_default_pipeline(Backend& backend, const PipelineConfig& config);
+/// The K1 -> K2 -> K3 pipeline for `config` on `backend` (host/src/pipeline.cpp).
+std::unique_ptr<PipelineImpl> make_pipeline(Backend& backend, const PipelineConfig& config);
 
 /// Builds the templates of a (valid) parameter set.
 std::shared_ptr<const FitTemplates> make_fit_templates(const FitParams& params);

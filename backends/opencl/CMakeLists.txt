@@ -15,9 +15,8 @@ target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/morph_launcher.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/select_launcher.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/fit_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/frame_pipeline.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/horn_schunck_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/tiler.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/buffers.cpp)
 daa_embed_opencl(daa_core kMorphSource ${CMAKE_SOURCE_DIR}/kernels/morph/morph.cl)
 daa_embed_opencl(daa_core kSelectSource ${CMAKE_SOURCE_DIR}/kernels/select/select.cl)
 daa_embed_opencl(daa_core kFitSource ${CMAKE_SOURCE_DIR}/kernels/fit/fit.cl)

@@ -11,14 +11,14 @@
 namespace daa::opencl {
 
 /// A device image: contiguous rows (stride == width) in one cl_mem, or, when the image is
-/// larger than the device's largest allocation, in row bands (tiler.cpp): rows
+/// larger than the device's largest allocation, in row bands (buffers.cpp): rows
 /// [k * band_rows, (k + 1) * band_rows) in bands[k]. Kernels only ever see single-buffer
-/// images; the tiler runs them on windows gathered from the bands.
+/// images; the host runs them on windows gathered from the bands (host/src/bands.cpp).
 struct ClBuffer final : detail::Buffer {
   DeviceMemory mem;
   std::vector<DeviceMemory> bands;
   int band_rows = 0;
-  bool banded() const { return !bands.empty(); }
+  bool banded() const override { return !bands.empty(); }
 };
 
 inline const ClBuffer& cl(const detail::Buffer& b) { return static_cast<const ClBuffer&>(b); }
@@ -35,6 +35,9 @@ struct SelectScratch {
   DeviceMemory count, list;
 };
 
+/// K2's scratch at its bound for width x rows maps with radius q (select_launcher.cpp).
+void reserve_select_scratch(Runtime& rt, int width, int rows, int radius, SelectScratch& scratch,
+                            detail::MemoryCounter& memory);
 /// K2 (select_launcher.cpp): SPEC order, at most args.max_count (allocations counted in `memory`).
 std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
                                                 const detail::SelectArgs& args, SelectScratch& scratch,
@@ -57,32 +60,18 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
 void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
                          const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
 
-// ---- the host tiler (tiler.cpp): every call below takes single-buffer or banded images and
-// gives the untiled result (K1/K2/K3 bit-exact, K4 the same float operations per pixel).
+// ---- device images (buffers.cpp): single buffers, or row bands above max_alloc().
 
 /// A device image of the given size: one buffer when it fits Runtime::max_alloc(), else
 /// row bands. Throws out_of_memory naming the sizes when even one row does not fit.
 std::unique_ptr<ClBuffer> allocate_image(Runtime& rt, PixelType type, int width, int height,
                                          detail::MemoryCounter& memory);
-void upload_image(Runtime& rt, ConstImageView src, ClBuffer& dst);
+/// Blocking upload on `queue` (default: the compute queue).
+void upload_image(Runtime& rt, ConstImageView src, ClBuffer& dst, cl_command_queue queue = nullptr);
 void download_image(Runtime& rt, const ClBuffer& src, ImageView dst);
 /// Enqueues copies of rows [y0, y1) of src to rows [dst_y, dst_y + y1 - y0) of dst (same
 /// type and width; either may be banded).
 void copy_rows(Runtime& rt, const ClBuffer& src, int y0, int y1, ClBuffer& dst, int dst_y);
-
-void tiled_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w,
-                 detail::MemoryCounter& memory);
-std::vector<detail::RawCandidate> tiled_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
-                                               const detail::SelectArgs& args, SelectScratch& scratch,
-                                               detail::MemoryCounter& memory);
-std::vector<Fit> tiled_fit(Runtime& rt, const ClBuffer& frame, std::span<const Point> at, const ClFitPlan& plan,
-                           detail::MemoryCounter& memory);
-void tiled_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
-                        const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);
-
-/// The device-resident K1 -> K2 -> K3 pipeline (frame_pipeline.cpp).
-std::unique_ptr<detail::PipelineImpl> make_frame_pipeline(Runtime& rt, detail::MemoryCounter& memory,
-                                                          const PipelineConfig& config);
 
 /// Iterations fused per K4 launch: the k4_fuse option when given (1 = plain path), else the
 /// default for the variant and device type.

@@ -16,9 +16,11 @@ class OpenCLBackend final : public detail::Backend {
   std::string name() const override { return "opencl"; }
   DeviceInfo device() const override { return info_of(rt_.device()); }
   // The largest image: device memory. An image above the largest single allocation
-  // (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the max_alloc_bytes option) is held as row bands and the
-  // kernels run on it through the tiler (tiler.cpp).
-  detail::Limits limits() const override { return {static_cast<std::size_t>(rt_.device().global_mem)}; }
+  // (CL_DEVICE_MAX_MEM_ALLOC_SIZE, or the max_alloc_bytes option) is held as row bands, and
+  // the host runs the kernels on windows of it (host/src/bands.cpp).
+  detail::Limits limits() const override {
+    return {static_cast<std::size_t>(rt_.device().global_mem), rt_.max_alloc()};
+  }
   bool usable() const override { return !rt_.lost(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
@@ -29,40 +31,47 @@ class OpenCLBackend final : public detail::Backend {
                       std::to_string(limits().max_buffer_bytes) + " bytes on '" + rt_.device().name + "'");
     return allocate_image(rt_, type, width, height, memory_);
   }
-
   void upload(ConstImageView src, detail::Buffer& dst) override { upload_image(rt_, src, cl(dst)); }
-
   void download(const detail::Buffer& src, ImageView dst) override { download_image(rt_, cl(src), dst); }
-
-  void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
-    tiled_morph(rt_, cl(in), cl(bright), cl(dark), p.w, memory_);
-    rt_.finish();
+  void copy_rows(const detail::Buffer& src, int y0, int y1, detail::Buffer& dst, int dst_y) override {
+    opencl::copy_rows(rt_, cl(src), y0, y1, cl(dst), dst_y);
+  }
+  void finish() override { rt_.finish(); }
+  // The second in-order queue: frame N+1's upload overlaps frame N's kernels (FrameStream).
+  bool uploads_concurrently() const override { return true; }
+  void upload_concurrently(ConstImageView src, detail::Buffer& dst) override {
+    upload_image(rt_, src, cl(dst), rt_.transfer_queue());
   }
 
+  void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
+    launch_morph(rt_, cl(in), cl(bright), cl(dark), p.w);
+    rt_.finish();
+  }
   std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
                                            const detail::SelectArgs& args) override {
-    return tiled_select(rt_, cl(response), mask ? &cl(*mask) : nullptr, args, select_scratch_, memory_);
+    return launch_select(rt_, cl(response), mask ? &cl(*mask) : nullptr, args, select_scratch_, memory_);
+  }
+  // The candidate list holds one 8-byte slot per (q+1)^2 pixels and must fit one allocation.
+  long long select_max_rows(int width, int radius) const override {
+    const std::size_t cols = static_cast<std::size_t>((width + radius) / (radius + 1));
+    return static_cast<long long>(rt_.max_alloc() / (cols * 8)) * (radius + 1);
+  }
+  void release_scratch() override { select_scratch_.list.reset(); }
+  void reserve_select(int width, int rows, int radius) override {
+    reserve_select_scratch(rt_, width, rows, radius, select_scratch_, memory_);
   }
 
   std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override {
     return opencl::make_fit_plan(rt_, std::move(t), memory_);
   }
-
-  std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
+  std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates&,
                        const void* plan) override {
-    // The host always passes the plan this backend made; without one, make it for this call.
-    if (plan) return tiled_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(plan), memory_);
-    auto own = opencl::make_fit_plan(rt_, std::make_shared<detail::FitTemplates>(t), memory_);
-    return tiled_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(own.get()), memory_);
-  }
-
-  std::unique_ptr<detail::PipelineImpl> make_pipeline(const PipelineConfig& config) override {
-    return make_frame_pipeline(rt_, memory_, config);
+    return launch_fit(rt_, cl(frame), at, *static_cast<const ClFitPlan*>(plan), memory_);
   }
 
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    tiled_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(rt_, args.params.variant), memory_);
+    launch_horn_schunck(rt_, cl(i1), cl(i2), cl(u), cl(v), args, k4_fuse(rt_, args.params.variant), memory_);
     rt_.finish();
   }
 

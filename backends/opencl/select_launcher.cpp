@@ -6,17 +6,29 @@
 
 namespace daa::opencl {
 
-std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
-                                                const detail::SelectArgs& args, SelectScratch& scratch,
-                                                detail::MemoryCounter& memory) {
-  const int width = response.width, height = response.height, q = args.radius;
-  // Candidates are pairwise more than q apart (Chebyshev), so this many slots always suffice.
-  const std::size_t capacity = static_cast<std::size_t>((width + q) / (q + 1)) * ((height + q) / (q + 1));
+namespace {
+// Candidates are pairwise more than q apart (Chebyshev), so this many slots always suffice.
+std::size_t list_capacity(int width, int height, int q) {
+  return static_cast<std::size_t>((width + q) / (q + 1)) * ((height + q) / (q + 1));
+}
+}  // namespace
+
+void reserve_select_scratch(Runtime& rt, int width, int rows, int q, SelectScratch& scratch,
+                            detail::MemoryCounter& memory) {
+  const std::size_t capacity = list_capacity(width, rows, q);
   if (!scratch.count.get()) scratch.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory);
   if (scratch.list.bytes() < capacity * sizeof(cl_uint2)) {
     scratch.list.reset();
     scratch.list = rt.image_memory(capacity * sizeof(cl_uint2), memory, "the K2 candidate list");
   }
+}
+
+std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
+                                                const detail::SelectArgs& args, SelectScratch& scratch,
+                                                detail::MemoryCounter& memory) {
+  const int width = response.width, height = response.height, q = args.radius;
+  const std::size_t capacity = list_capacity(width, height, q);
+  reserve_select_scratch(rt, width, height, q, scratch, memory);
   const cl_uint zero = 0;
   check(clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr),
         "clEnqueueWriteBuffer(count)");

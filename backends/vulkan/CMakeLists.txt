@@ -54,7 +54,6 @@ target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_morph.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_select.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_fit.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_pipeline.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_horn_schunck.cpp
   ${_daa_vk_headers})
 target_include_directories(daa_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

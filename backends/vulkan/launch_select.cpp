@@ -86,15 +86,19 @@ std::vector<detail::RawCandidate> VulkanBackend::finish_select(const std::uint32
   return out;
 }
 
-std::vector<detail::RawCandidate> VulkanBackend::select(const detail::Buffer& response, const detail::Buffer* mask,
-                                                        const detail::SelectArgs& args) {
-  const ImageBuffer& r = image(response);
-  const std::uint32_t capacity = select_capacity(r.width, r.height, args.radius);
-  const std::size_t bytes = 8 + 8 * static_cast<std::size_t>(capacity);
+void VulkanBackend::reserve_select(int width, int rows, int radius) {
+  const std::size_t bytes = 8 + 8 * static_cast<std::size_t>(select_capacity(width, rows, radius));
   if (!select_out_ || select_out_->size < bytes) {
     select_out_.reset();
     select_out_ = dev_.allocate(bytes);
   }
+}
+
+std::vector<detail::RawCandidate> VulkanBackend::select(const detail::Buffer& response, const detail::Buffer* mask,
+                                                        const detail::SelectArgs& args) {
+  const ImageBuffer& r = image(response);
+  const std::uint32_t capacity = select_capacity(r.width, r.height, args.radius);
+  reserve_select(r.width, r.height, args.radius);
   Batch batch(dev_);
   record_select(batch, r, mask ? &image(*mask) : nullptr, args, *select_out_, capacity);
   batch.submit();

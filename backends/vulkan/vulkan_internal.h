@@ -57,7 +57,7 @@ class VulkanBackend final : public detail::Backend {
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override;
 
-  std::unique_ptr<detail::PipelineImpl> make_pipeline(const PipelineConfig& config) override;
+  void reserve_select(int width, int rows, int radius) override;
 
   Device& dev() { return dev_; }
 

@@ -8,6 +8,7 @@
 #include <new>
 
 #include "../../backends/reference/reference.h"
+#include "bands.h"
 #include "context_state.h"
 #include "validate.h"
 
@@ -193,7 +194,7 @@ MorphMaps Context::morph(const Image& in, const MorphParams& params) {
   check_owner(in, "in");
   detail::check_params(params);
   MorphMaps maps{create_image(in.type(), in.width(), in.height()), create_image(in.type(), in.width(), in.height())};
-  state_->backend->morph(*in.buffer_, *maps.bright.buffer_, *maps.dark.buffer_, params);
+  detail::banded_morph(*state_->backend, *in.buffer_, *maps.bright.buffer_, *maps.dark.buffer_, params);
   return maps;
 }
 
@@ -206,7 +207,7 @@ void Context::morph(const Image& in, Image& bright, Image& dark, const MorphPara
   if (bright.buffer_ == in.buffer_ || dark.buffer_ == in.buffer_ || bright.buffer_ == dark.buffer_)
     fail("morph: in, bright and dark must be three different images");
   detail::check_params(params);
-  state_->backend->morph(*in.buffer_, *bright.buffer_, *dark.buffer_, params);
+  detail::banded_morph(*state_->backend, *in.buffer_, *bright.buffer_, *dark.buffer_, params);
 }
 
 static void check_mask(const Image* mask, const Image& like) {
@@ -225,8 +226,8 @@ std::vector<Candidate> Context::select(const Image& response, Polarity polarity,
   detail::check_params(params);
   if (polarity != Polarity::bright && polarity != Polarity::dark)
     fail("polarity = " + std::to_string(static_cast<int>(polarity)) + " is unknown (bright, dark)");
-  const auto raw = state_->backend->select(*response.buffer_, mask ? mask->buffer_.get() : nullptr,
-                                           detail::make_select_args(response.type(), params));
+  const auto raw = detail::banded_select(*state_->backend, *response.buffer_, mask ? mask->buffer_.get() : nullptr,
+                                         detail::make_select_args(response.type(), params));
   std::vector<Candidate> out;
   out.reserve(raw.size());
   const double scale = pixel_scale(response.type());
@@ -260,7 +261,7 @@ std::vector<Fit> Context::fit(const Image& frame, std::span<const Point> at, con
   const auto& pair =
       *static_cast<const std::pair<std::shared_ptr<const detail::FitTemplates>, std::shared_ptr<const void>>*>(
           plan.impl_.get());
-  std::vector<Fit> fits = state_->backend->fit(*frame.buffer_, at, *pair.first, pair.second.get());
+  std::vector<Fit> fits = detail::banded_fit(*state_->backend, *frame.buffer_, at, *pair.first, pair.second.get());
   // The float64 end of K3 (refine > 0) is the host's, for every backend: from the grid cell
   // in a host copy of the frame (near the optimum LM resolves SSE differences below float32's
   // rounding, where a float32 LM stalls).
@@ -326,7 +327,7 @@ FlowResult Context::horn_schunck(const Image& i1, const Image& i2, const FlowPar
     r.mask = create_image(PixelType::u8, i1.width(), i1.height());
     args.mask = r.mask.buffer_.get();
   }
-  state_->backend->horn_schunck(*i1.buffer_, *i2.buffer_, *r.u.buffer_, *r.v.buffer_, args);
+  detail::banded_horn_schunck(*state_->backend, *i1.buffer_, *i2.buffer_, *r.u.buffer_, *r.v.buffer_, args);
   return r;
 }
 
