@@ -30,3 +30,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake ${CMAKE_CURRENT_BINARY
 file(RELATIVE_PATH DAA_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
 configure_file(${CMAKE_CURRENT_LIST_DIR}/daa.pc.in ${CMAKE_CURRENT_BINARY_DIR}/daa.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daa.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+# The shipped stage 2 models: the installed `daa detect --method cascade` finds
+# share/daa/models/default.json relative to its own executable (cmd_detect.cpp).
+if(TARGET daa_tool)
+  install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/daa/models FILES_MATCHING PATTERN "*.json"
+          PATTERN "*.svm.yml" PATTERN "README.md")
+endif()

@@ -82,7 +82,8 @@ std::string default_model_path() {
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (ec) return "";
-  for (const auto& rel : {"../models/default.json", "../share/daa/models/default.json", "models/default.json"}) {
+  // Installed: PREFIX/bin/daa -> PREFIX/share/daa/models; build tree: build/daa -> models/.
+  for (const auto& rel : {"../share/daa/models/default.json", "../models/default.json", "models/default.json"}) {
     const auto p = exe.parent_path() / rel;
     if (std::filesystem::exists(p)) return p.lexically_normal().string();
   }
@@ -190,7 +191,9 @@ int cmd_detect(const std::vector<std::string>& argv) {
     std::string model_path = args.str("model", default_model_path());
     CascadeModel model;
     if (model_path.empty())
-      throw Error(ErrorCategory::io, "no default model found (models/default.json); pass --model M or --model none");
+      throw Error(ErrorCategory::io,
+                  "no default model found ($DAA_MODEL unset, no share/daa/models/default.json or "
+                  "models/default.json beside the tool); pass --model M or --model none");
     if (model_path != "none") model = CascadeModel::load(model_path);
     cascade = std::make_unique<CascadeDetector>(ctx, std::move(model), cascade_params(args));
   } else {

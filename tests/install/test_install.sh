@@ -15,6 +15,24 @@ if [ -e "$prefix/include/daa/../backend.h" ] || ls "$prefix/include" | grep -qv 
   echo "install leaked internal headers: $(ls "$prefix/include")"; exit 1
 fi
 "$prefix/bin/daa" info | grep -q reference
+[ -f "$prefix/share/daa/models/default.json" ] && [ -f "$prefix/share/daa/models/default.svm.yml" ] ||
+  { echo "missing after install: share/daa/models/default.json and its SVM"; exit 1; }
+
+# The installed tool's defaults (the shipped model) from a folder outside the source and
+# build trees, with no DAA_MODEL: the model is found beside the installed executable.
+outside="$(mktemp -d)"; trap 'rm -rf "$outside"' EXIT
+(cd "$outside" && env -u DAA_MODEL "$prefix/bin/daa" detect --method cascade --quiet \
+   "synth:frames=6,seed=3,width=160,height=120,targets=2" -o det.jsonl >detect.txt 2>&1) ||
+  { echo "installed daa detect --method cascade failed from $outside:"; cat "$outside/detect.txt"; exit 1; }
+[ "$(wc -l < "$outside/det.jsonl")" -eq 6 ] || { echo "installed daa detect wrote $(wc -l < "$outside/det.jsonl") lines, expected 6"; exit 1; }
+# The copy in the prefix, not the source tree's models/, was used: without it the defaults fail.
+mv "$prefix/share/daa/models" "$prefix/share/daa/models.off"
+if (cd "$outside" && env -u DAA_MODEL "$prefix/bin/daa" detect --method cascade --quiet \
+      "synth:frames=2,width=160,height=120" -o none.jsonl >none.txt 2>&1); then
+  echo "installed daa detect found a model outside the prefix"; exit 1
+fi
+grep -q "no default model found" "$outside/none.txt" || { echo "unexpected error: $(cat "$outside/none.txt")"; exit 1; }
+mv "$prefix/share/daa/models.off" "$prefix/share/daa/models"
 
 cmake -S "$here/consumer" -B "$work/cmake-build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
 cmake --build "$work/cmake-build" >/dev/null
