@@ -1,4 +1,5 @@
 // daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl [--annotate OUT]
+// daa detect --method M --manifest LIST.txt [--shard i/n] -o OUTDIR (corpus runs, resumable)
 // One JSON line per frame, written and flushed as each frame completes, so an error
 // mid-stream keeps every line already written.
 #include <unistd.h>
@@ -153,65 +154,32 @@ class Annotator {
   std::map<int, std::vector<cv::Point>> trails_;
 };
 
-}  // namespace
+// One detector run over one input: one JSON line per frame to `out`, as each frame completes.
+struct DetectRun {
+  int frames = 0;
+  long stage3 = 0;
+  int width = 0, height = 0;
+  double seconds = 0;
+};
 
-int cmd_detect(const std::vector<std::string>& argv) {
-  std::map<std::string, bool> spec = {{"backend", true}, {"method", true},      {"output", true}, {"annotate", true},
-                                      {"frames", true},  {"write-truth", true}, {"quiet", false}};
-  add_detector_options(spec);
-  Args args(expand_short_output(argv), spec,
-            std::string("usage: daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl\n"
-                        "                  [--annotate OUT] [--frames N] [--write-truth T.json] [options]\n\n"
-                        "Runs a detector frame by frame and writes one JSON line per frame: each detection\n"
-                        "with centre, box, score, polarity, track id, track length and the stage that kept\n"
-                        "it (1, 2 or 3). INPUT is a video file, an image sequence (frame_%04d.png or\n"
-                        "'dir/*.png') or a generated scene:\n") +
-                kSynthSpecHelp +
-                "--annotate OUT writes OUT as a video (.avi, .mp4) or a folder of PNGs with boxes (green:\n"
-                "stage 3, orange: stage 2) and track trails. --write-truth writes a synth: scene's truth.\n\n" +
-                kDetectorOptionsHelp);
-  args.expect_positional(1, "one INPUT");
-  if (!args.has("output")) throw UsageError("-o detections.jsonl is required");
-  const std::string method = args.str("method", "cascade");
-  if (method != "cascade" && method != "flow")
-    throw UsageError("--method = '" + method + "' is not one of cascade, flow");
-  const std::string input = args.positional()[0], output = args.str("output", "");
-  const int max_frames = args.integer("frames", 0);
-  if (max_frames < 0) throw UsageError("--frames must be >= 0");
-
-  Context ctx = open_context(args);
-  auto source = FrameSource::open(input);
-  if (args.has("write-truth")) {
-    if (!source->scene()) throw UsageError("--write-truth needs a synth: INPUT");
-    write_truth_json(args.str("write-truth", ""), *source->scene());
-  }
+DetectRun detect_input(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
+                       const std::string& input, FrameSource& source, std::ostream& out, const std::string& output,
+                       int max_frames, Annotator* annotate, bool quiet) {
+  // A fresh detector per input: tracks and the horizon never carry over between inputs.
   std::unique_ptr<CascadeDetector> cascade;
   std::unique_ptr<FlowDetector> flow;
   if (method == "cascade") {
-    std::string model_path = args.str("model", default_model_path());
-    CascadeModel model;
-    if (model_path.empty())
-      throw Error(ErrorCategory::io,
-                  "no default model found ($DAA_MODEL unset, no share/daa/models/default.json or "
-                  "models/default.json beside the tool); pass --model M or --model none");
+    CascadeModel model;  // "none": stage 2 keeps every candidate
     if (model_path != "none") model = CascadeModel::load(model_path);
     cascade = std::make_unique<CascadeDetector>(ctx, std::move(model), cascade_params(args));
-  } else {
+  } else
     flow = std::make_unique<FlowDetector>(ctx, flow_params(args));
-  }
-  std::ofstream out(output, std::ios::trunc);
-  if (!out) throw Error(ErrorCategory::io, "cannot write '" + output + "'");
-  std::unique_ptr<Annotator> annotate;
-  if (args.has("annotate")) annotate = std::make_unique<Annotator>(args.str("annotate", ""));
-
-  const bool quiet = args.has("quiet");
   const auto t0 = std::chrono::steady_clock::now();
   HostImage frame;
-  int n = 0;
-  long stage3 = 0;
-  const int total = max_frames ? (source->frame_count() ? std::min(max_frames, source->frame_count()) : max_frames)
-                               : source->frame_count();
-  while ((max_frames == 0 || n < max_frames) && source->next(frame)) {
+  DetectRun run;
+  const int total = max_frames ? (source.frame_count() ? std::min(max_frames, source.frame_count()) : max_frames)
+                               : source.frame_count();
+  while ((max_frames == 0 || run.frames < max_frames) && source.next(frame)) {
     FrameDetections f;
     try {
       f = cascade ? cascade->process(frame) : flow->process(frame);
@@ -221,20 +189,143 @@ int cmd_detect(const std::vector<std::string>& argv) {
     out << detections_json_line(f) << '\n';
     out.flush();
     if (!out) throw Error(ErrorCategory::io, "writing '" + output + "' failed at frame " + std::to_string(f.frame));
-    for (const auto& d : f.detections) stage3 += d.stage >= 3;
+    for (const auto& d : f.detections) run.stage3 += d.stage >= 3;
     if (annotate) annotate->add(frame, f, cascade ? cascade->horizon() : flow->horizon());
-    ++n;
-    if (!quiet && (n % 25 == 0 || n == total)) {
+    ++run.frames;
+    if (!quiet && (run.frames % 25 == 0 || run.frames == total)) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::cerr << "daa detect: frame " << n << (total ? "/" + std::to_string(total) : std::string()) << ", "
-                << (s > 0 ? n / s : 0.0) << " fps, " << stage3 << " stage 3 detections\n";
+      std::cerr << "daa detect: frame " << run.frames << (total ? "/" + std::to_string(total) : std::string()) << ", "
+                << (s > 0 ? run.frames / s : 0.0) << " fps, " << run.stage3 << " stage 3 detections\n";
     }
   }
-  if (n == 0) throw Error(ErrorCategory::io, "'" + input + "' holds no frame");
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "daa detect: " << method << " on " << ctx.backend_name() << ", " << n << " frames of " << frame.width()
-            << "x" << frame.height() << " in " << s << " s (" << n / s << " fps), " << stage3
-            << " stage 3 detections -> " << output << "\n";
+  if (run.frames == 0) throw Error(ErrorCategory::io, "'" + input + "' holds no frame");
+  run.width = frame.width();
+  run.height = frame.height();
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+// --manifest: the inputs of this shard, each to OUTDIR/<output_stem>.jsonl, written under a
+// temporary name and renamed when complete; an existing output is skipped (a rerun resumes).
+int detect_manifest(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
+                    int max_frames, bool quiet) {
+  const auto all = read_manifest(args.str("manifest", ""));
+  const Shard shard = parse_shard(args);
+  const std::string dir = args.str("output", "");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw Error(ErrorCategory::io, "cannot create the output folder -o '" + dir + "'");
+  int done = 0, skipped = 0;
+  long stage3 = 0;
+  const auto mine = entries_of_shard(all, shard);
+  for (const ManifestEntry& e : mine) {
+    const std::string path = (std::filesystem::path(dir) / (output_stem(e.input) + ".jsonl")).string();
+    if (std::filesystem::exists(path)) {
+      ++skipped;
+      if (!quiet) std::cerr << "daa detect: skip '" << e.input << "': " << path << " exists\n";
+      continue;
+    }
+    auto source = FrameSource::open(e.input);
+    const std::string tmp = temporary_path(path);
+    DetectRun run;
+    {
+      std::ofstream out(tmp, std::ios::trunc);
+      if (!out) throw Error(ErrorCategory::io, "cannot write '" + tmp + "'");
+      try {
+        run = detect_input(ctx, method, model_path, args, e.input, *source, out, path, max_frames, nullptr, true);
+      } catch (...) {
+        out.close();
+        std::remove(tmp.c_str());
+        throw;
+      }
+      out.close();
+      if (!out) throw Error(ErrorCategory::io, "writing '" + tmp + "' failed");
+    }
+    commit_file(tmp, path);
+    ++done;
+    stage3 += run.stage3;
+    if (!quiet)
+      std::cerr << "daa detect: '" << e.input << "' -> " << path << " (" << run.frames << " frames, " << run.stage3
+                << " stage 3 detections, " << run.seconds << " s)\n";
+  }
+  std::cout << "daa detect: shard " << shard.index << "/" << shard.count << " of '" << args.str("manifest", "")
+            << "': " << mine.size() << " of " << all.size() << " inputs, " << done << " run, " << skipped
+            << " skipped (output exists), " << stage3 << " stage 3 detections -> " << dir << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int cmd_detect(const std::vector<std::string>& argv) {
+  std::map<std::string, bool> spec = {{"backend", true},  {"method", true},   {"output", true},
+                                      {"annotate", true}, {"frames", true},   {"write-truth", true},
+                                      {"quiet", false},   {"manifest", true}, {"shard", true}};
+  add_detector_options(spec);
+  Args args(
+      expand_short_output(argv), spec,
+      std::string("usage: daa detect --method cascade|flow [--backend B] INPUT -o detections.jsonl\n"
+                  "                  [--annotate OUT] [--frames N] [--write-truth T.json] [options]\n"
+                  "       daa detect --method cascade|flow --manifest LIST.txt [--shard i/n] -o OUTDIR [options]\n\n"
+                  "Runs a detector frame by frame and writes one JSON line per frame: each detection\n"
+                  "with centre, box, score, polarity, track id, track length and the stage that kept\n"
+                  "it (1, 2 or 3). INPUT is a video file, an image sequence (frame_%04d.png or\n"
+                  "'dir/*.png') or a generated scene:\n") +
+          kSynthSpecHelp +
+          "--annotate OUT writes OUT as a video (.avi, .mp4) or a folder of PNGs with boxes (green:\n"
+          "stage 3, orange: stage 2) and track trails. --write-truth writes a synth: scene's truth.\n\n"
+          "--manifest LIST.txt: one INPUT per line (a tab and its truth file may follow; '#' starts a\n"
+          "comment). Each input of this shard is written to OUTDIR/<name>.jsonl, the name derived from\n"
+          "the input; the file appears complete or not at all, and an input whose file exists is\n"
+          "skipped, so rerunning a killed shard resumes it. --shard i/n runs the inputs k with\n"
+          "k % n == i; --shard n takes i from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX.\n\n" +
+          kDetectorOptionsHelp);
+  const bool manifest = args.has("manifest");
+  if (manifest) {
+    args.expect_positional(0, "no INPUT with --manifest (the manifest lists them)");
+    if (args.has("annotate") || args.has("write-truth"))
+      throw UsageError("--annotate and --write-truth take one INPUT, not --manifest");
+  } else {
+    args.expect_positional(1, "one INPUT");
+    if (args.has("shard")) throw UsageError("--shard needs --manifest LIST.txt");
+  }
+  if (!args.has("output")) throw UsageError(manifest ? "-o OUTDIR is required" : "-o detections.jsonl is required");
+  const std::string method = args.str("method", "cascade");
+  if (method != "cascade" && method != "flow")
+    throw UsageError("--method = '" + method + "' is not one of cascade, flow");
+  const std::string output = args.str("output", "");
+  const int max_frames = args.integer("frames", 0);
+  if (max_frames < 0) throw UsageError("--frames must be >= 0");
+  if (manifest) parse_shard(args);  // bad --shard values before any work
+
+  Context ctx = open_context(args);
+  std::string model_path;
+  if (method == "cascade") {
+    model_path = args.str("model", default_model_path());
+    if (model_path.empty())
+      throw Error(ErrorCategory::io,
+                  "no default model found ($DAA_MODEL unset, no share/daa/models/default.json or "
+                  "models/default.json beside the tool); pass --model M or --model none");
+    if (model_path != "none") CascadeModel::load(model_path);  // an unreadable model fails before any work
+  }
+  const bool quiet = args.has("quiet");
+  if (manifest) return detect_manifest(ctx, method, model_path, args, max_frames, quiet);
+
+  const std::string input = args.positional()[0];
+  auto source = FrameSource::open(input);
+  if (args.has("write-truth")) {
+    if (!source->scene()) throw UsageError("--write-truth needs a synth: INPUT");
+    write_truth_json(args.str("write-truth", ""), *source->scene());
+  }
+  std::ofstream out(output, std::ios::trunc);
+  if (!out) throw Error(ErrorCategory::io, "cannot write '" + output + "'");
+  std::unique_ptr<Annotator> annotate;
+  if (args.has("annotate")) annotate = std::make_unique<Annotator>(args.str("annotate", ""));
+  const DetectRun run =
+      detect_input(ctx, method, model_path, args, input, *source, out, output, max_frames, annotate.get(), quiet);
+  std::cout << "daa detect: " << method << " on " << ctx.backend_name() << ", " << run.frames << " frames of "
+            << run.width << "x" << run.height << " in " << run.seconds << " s (" << run.frames / run.seconds
+            << " fps), " << run.stage3 << " stage 3 detections -> " << output << "\n";
   return 0;
 }
 
