@@ -37,3 +37,6 @@ if(TARGET daa_tool)
   install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/daa/models FILES_MATCHING PATTERN "*.json"
           PATTERN "*.svm.yml" PATTERN "README.md")
 endif()
+
+# Packages (cpack in this build folder; scripts/package).
+include(${CMAKE_CURRENT_LIST_DIR}/package.cmake)
