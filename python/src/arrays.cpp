@@ -11,9 +11,16 @@
 namespace daa::py {
 namespace {
 
+/// str(obj), as Python prints it.
+std::string str_of(nb::handle obj) {
+  PyObject* s = PyObject_Str(obj.ptr());
+  if (!s) throw nb::python_error();
+  return nb::cast<std::string>(nb::steal<nb::str>(s));
+}
+
 std::string type_name_of(nb::handle obj) {
-  if (nb::hasattr(obj, "dtype")) return nb::cast<std::string>(nb::str(obj.attr("dtype")));
-  return nb::cast<std::string>(nb::str(nb::handle(reinterpret_cast<PyObject*>(Py_TYPE(obj.ptr()))).attr("__name__")));
+  if (nb::hasattr(obj, "dtype")) return str_of(obj.attr("dtype"));
+  return str_of(nb::handle(reinterpret_cast<PyObject*>(Py_TYPE(obj.ptr()))).attr("__name__"));
 }
 
 [[noreturn]] void wrong_dtype(const char* argument, const std::string& got) {
@@ -204,19 +211,19 @@ std::vector<Point> points_of(nb::handle obj) {
   if (!names.is_none()) {
     auto has = [&](const char* f) { return nb::cast<bool>(names.attr("__contains__")(f)); };
     if (!has("x") || !has("y"))
-      invalid("at is a structured array without fields x and y (has " + nb::cast<std::string>(nb::str(names)) + ")");
+      invalid("at is a structured array without fields x and y (has " + str_of(names) + ")");
     xs = a["x"], ys = a["y"];
   } else {
     const nb::tuple shape = nb::borrow<nb::tuple>(a.attr("shape"));
     if (shape.size() != 2 || nb::cast<std::size_t>(shape[1]) != 2)
-      invalid("at has shape " + nb::cast<std::string>(nb::str(shape)) +
+      invalid("at has shape " + str_of(shape) +
               "; positions are an (n, 2) array of (x, y) or a structured array with fields x and y");
     const nb::object t = a.attr("T");
     xs = t[0], ys = t[1];
   }
   const std::string kind = nb::cast<std::string>(xs.attr("dtype").attr("kind"));
   if ((kind != "i" && kind != "u") || nb::cast<std::string>(ys.attr("dtype").attr("kind")) != kind)
-    throw nb::type_error(("at holds positions of dtype " + nb::cast<std::string>(nb::str(xs.attr("dtype"))) +
+    throw nb::type_error(("at holds positions of dtype " + str_of(xs.attr("dtype")) +
                           "; integer pixel positions are required")
                              .c_str());
   using Column = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig>;
