@@ -154,7 +154,7 @@ def plot_roc(docs: Sequence[Dict[str, Any]], path: str, titles: Optional[Sequenc
         for k, pts in enumerate(doc["roc"]):
             if not pts:
                 continue
-            pts = sorted(pts, key=lambda p: p[2])
+            pts = sorted(pts, key=lambda p: (p[2], p[1]))  # a staircase: FP, then TP ascending
             fp = [max(p[2], 1e-3) for p in pts]
             ax.plot(fp, [p[1] for p in pts], color=plt.get_cmap("tab10")(k), linestyle=styles[i % 4],
                     label=(label + ": " if label else "") + STAGE_NAMES[k])
@@ -188,6 +188,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         out_dir = args.out or os.path.dirname(os.path.abspath(p))
         os.makedirs(out_dir, exist_ok=True)
         stem = os.path.splitext(os.path.basename(p))[0]
+        if stem == "results":  # bench/results/<run>/results.json: name it after the run
+            stem = os.path.basename(os.path.dirname(os.path.abspath(p))) or stem
         if kind_of(doc) == "bench":
             written.append(plot_throughput(doc, os.path.join(out_dir, stem + "_throughput.png"), args.type))
         else:
