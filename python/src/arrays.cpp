@@ -50,9 +50,9 @@ InputImage input_image(nb::handle obj, const char* argument) {
   using Array = nb::ndarray<nb::ro, nb::device::cpu>;
   Array a;
   if (!nb::try_cast(obj, a, false))
-    throw nb::type_error((std::string(argument) + " must be a 2-D numpy array of uint8, uint16 or float32, got " +
-                          type_name_of(obj))
-                             .c_str());
+    throw nb::type_error(
+        (std::string(argument) + " must be a 2-D numpy array of uint8, uint16 or float32, got " + type_name_of(obj))
+            .c_str());
   PixelType type;
   if (a.dtype() == nb::dtype<std::uint8_t>())
     type = PixelType::u8;
@@ -70,14 +70,16 @@ InputImage input_image(nb::handle obj, const char* argument) {
   }
   const std::size_t h = a.shape(0), w = a.shape(1);
   constexpr std::size_t kMax = std::numeric_limits<int>::max();
-  if (h > kMax || w > kMax) invalid(std::string(argument) + " is too large: " + std::to_string(h) + " x " + std::to_string(w));
+  if (h > kMax || w > kMax)
+    invalid(std::string(argument) + " is too large: " + std::to_string(h) + " x " + std::to_string(w));
   InputImage in;
   in.keep = nb::borrow(obj);
   const std::size_t size = pixel_size(type);
   const bool aligned = reinterpret_cast<std::uintptr_t>(a.data()) % size == 0;
   // ConstImageView: unit column stride, non-negative row stride of at least a row.
   if (aligned && (w <= 1 || a.stride(1) == 1) && a.stride(0) >= static_cast<std::int64_t>(w)) {
-    in.view = ConstImageView(a.data(), type, static_cast<int>(w), static_cast<int>(h), static_cast<std::size_t>(a.stride(0)));
+    in.view =
+        ConstImageView(a.data(), type, static_cast<int>(w), static_cast<int>(h), static_cast<std::size_t>(a.stride(0)));
     return in;
   }
   if (h == 0 || w == 0) {  // nothing to copy; the library names the bad size
@@ -89,7 +91,10 @@ InputImage input_image(nb::handle obj, const char* argument) {
   auto* dst = static_cast<unsigned char*>(in.copy.data());
   for (std::size_t y = 0; y < h; ++y)
     for (std::size_t x = 0; x < w; ++x)
-      std::memcpy(dst + (y * w + x) * size, src + (static_cast<std::int64_t>(y) * a.stride(0) + static_cast<std::int64_t>(x) * a.stride(1)) * static_cast<std::int64_t>(size), size);
+      std::memcpy(dst + (y * w + x) * size,
+                  src + (static_cast<std::int64_t>(y) * a.stride(0) + static_cast<std::int64_t>(x) * a.stride(1)) *
+                            static_cast<std::int64_t>(size),
+                  size);
   in.view = in.copy.view();
   return in;
 }
@@ -210,8 +215,7 @@ std::vector<Point> points_of(nb::handle obj) {
   nb::object xs, ys;
   if (!names.is_none()) {
     auto has = [&](const char* f) { return nb::cast<bool>(names.attr("__contains__")(f)); };
-    if (!has("x") || !has("y"))
-      invalid("at is a structured array without fields x and y (has " + str_of(names) + ")");
+    if (!has("x") || !has("y")) invalid("at is a structured array without fields x and y (has " + str_of(names) + ")");
     xs = a["x"], ys = a["y"];
   } else {
     const nb::tuple shape = nb::borrow<nb::tuple>(a.attr("shape"));
@@ -223,9 +227,8 @@ std::vector<Point> points_of(nb::handle obj) {
   }
   const std::string kind = nb::cast<std::string>(xs.attr("dtype").attr("kind"));
   if ((kind != "i" && kind != "u") || nb::cast<std::string>(ys.attr("dtype").attr("kind")) != kind)
-    throw nb::type_error(("at holds positions of dtype " + str_of(xs.attr("dtype")) +
-                          "; integer pixel positions are required")
-                             .c_str());
+    throw nb::type_error(
+        ("at holds positions of dtype " + str_of(xs.attr("dtype")) + "; integer pixel positions are required").c_str());
   using Column = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig>;
   const nb::object x64 = np.attr("ascontiguousarray")(xs, "dtype"_a = "int64");
   const nb::object y64 = np.attr("ascontiguousarray")(ys, "dtype"_a = "int64");

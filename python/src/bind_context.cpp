@@ -84,7 +84,8 @@ void bind_context(nb::module_& m) {
       .def_prop_ro(
           "backend", [](PyContext& self) { return self.ctx.backend_name(); }, "The backend's registry name.")
       .def_prop_ro(
-          "device", [](PyContext& self) { return self.ctx.device().name; }, "The device's name, as `daa info` shows it.")
+          "device", [](PyContext& self) { return self.ctx.device().name; },
+          "The device's name, as `daa info` shows it.")
       .def_prop_ro(
           "device_info", [](PyContext& self) { return device_dict(self.ctx.device()); },
           "The device as a dict: name, vendor, driver, type.")
@@ -92,7 +93,8 @@ void bind_context(nb::module_& m) {
           "usable", [](PyContext& self) { return self.ctx.usable(); },
           "False once the device has been lost (every later call raises daa.DeviceError).")
       .def_prop_ro(
-          "memory", [](PyContext& self) {
+          "memory",
+          [](PyContext& self) {
             const MemoryStats s = self.ctx.memory_stats();
             nb::dict d;
             d["current"] = s.current, d["peak"] = s.peak;
@@ -100,7 +102,9 @@ void bind_context(nb::module_& m) {
           },
           "Device bytes held now and at peak: {'current', 'peak'}.")
       .def("__repr__",
-           [](PyContext& self) { return "daa.Context('" + self.ctx.backend_name() + "', device='" + self.ctx.device().name + "')"; })
+           [](PyContext& self) {
+             return "daa.Context('" + self.ctx.backend_name() + "', device='" + self.ctx.device().name + "')";
+           })
       .def(
           "morph",
           [](PyContext& self, nb::handle img, int w) {
@@ -223,7 +227,8 @@ void bind_context(nb::module_& m) {
   nb::class_<PyFrameResult>(m, "PipelineResult", "What Pipeline.run returns.")
       .def_ro("candidates", &PyFrameResult::candidates,
               "Structured array x, y, response, polarity (0 bright, 1 dark): bright ones first, each in K2 order.")
-      .def_ro("fits", &PyFrameResult::fits, "Structured array as Context.fit returns; fits[i] belongs to candidates[i].")
+      .def_ro("fits", &PyFrameResult::fits,
+              "Structured array as Context.fit returns; fits[i] belongs to candidates[i].")
       .def_ro("times", &PyFrameResult::times, "Per-stage wall-clock times, ms: upload, morph, select, fit, total.")
       .def("__len__", [](PyFrameResult& r) { return nb::len(r.candidates); })
       .def("__repr__", [](PyFrameResult& r) {

@@ -41,9 +41,21 @@ nb::object detections_array(const std::vector<Detection>& dets) {
   std::vector<DetectionRecord> r(dets.size());
   for (std::size_t i = 0; i < r.size(); ++i) {
     const Detection& d = dets[i];
-    r[i] = {d.x,        d.y,          d.box.x, d.box.y, d.box.w,
-            d.box.h,    d.score,      d.response, d.llr, d.track_id,
-            d.track_length, d.stage,  static_cast<std::uint8_t>(d.kind), d.moving, d.above_horizon};
+    r[i] = {d.x,
+            d.y,
+            d.box.x,
+            d.box.y,
+            d.box.w,
+            d.box.h,
+            d.score,
+            d.response,
+            d.llr,
+            d.track_id,
+            d.track_length,
+            d.stage,
+            static_cast<std::uint8_t>(d.kind),
+            d.moving,
+            d.above_horizon};
   }
   return records_array(r.data(), r.size(), sizeof(DetectionRecord), dtype);
 }
@@ -123,9 +135,8 @@ void bind_detect(nb::module_& m) {
             new (self) PyCascade{nb::borrow(ctx), &c, std::move(det)};
           },
           "ctx"_a, "model"_a = nb::none(), "threshold"_a = cd.select.threshold, "radius"_a = cd.select.radius,
-          "max_count"_a = cd.select.max_count, "w"_a = cd.morph.w, "r"_a = cd.fit.r,
-          "use_horizon"_a = cd.use_horizon, "p_min"_a = cd.p_min,
-          "min_track_length"_a = cd.tracker.min_track_length,
+          "max_count"_a = cd.select.max_count, "w"_a = cd.morph.w, "r"_a = cd.fit.r, "use_horizon"_a = cd.use_horizon,
+          "p_min"_a = cd.p_min, "min_track_length"_a = cd.tracker.min_track_length,
           "model: path of a trained stage 2 model (daa train; e.g. models/default.json), or None: stage 2 "
           "keeps every candidate (llr = 0).")
       .def("process", &process<PyCascade>, "frame"_a,

@@ -102,8 +102,7 @@ void bind_synth_io(nb::module_& m) {
           },
           "Stuck pixels, a list of (x, y).")
       .def(
-          "write_truth",
-          [](PyScene& s, nb::handle path) { write_truth_json(path_of(path), s.scene); }, "path"_a,
+          "write_truth", [](PyScene& s, nb::handle path) { write_truth_json(path_of(path), s.scene); }, "path"_a,
           "Writes the ground truth JSON `daa synth` writes (what daa.evaluate reads).")
       .def(
           "sky_mask", [](PyScene& s, int frame) { return to_numpy(s.scene.sky_mask(frame)); }, "frame"_a = 0,
@@ -142,13 +141,14 @@ void bind_synth_io(nb::module_& m) {
       },
       "width"_a = d.width, "height"_a = d.height, "dtype"_a = "uint8", "seed"_a = d.seed, "frames"_a = d.frames,
       "targets"_a = d.targets, "horizon"_a = d.horizon, "horizon_tilt"_a = d.horizon_tilt, "clouds"_a = d.clouds,
-      "noise"_a = d.noise, "dead_pixels"_a = d.dead_pixels, "camera_dx"_a = d.camera_dx,
-      "camera_dy"_a = d.camera_dy, "camera_rotation"_a = d.camera_rotation, nb::rv_policy::take_ownership,
+      "noise"_a = d.noise, "dead_pixels"_a = d.dead_pixels, "camera_dx"_a = d.camera_dx, "camera_dy"_a = d.camera_dy,
+      "camera_rotation"_a = d.camera_rotation, nb::rv_policy::take_ownership,
       "A deterministic synthetic sky sequence with small aircraft and ground truth (daa/synth.h; "
       "same as `daa synth`).");
 
   m.def(
-      "read_flo", [](nb::handle path) {
+      "read_flo",
+      [](nb::handle path) {
         FlowField f = read_flo(path_of(path));
         return nb::make_tuple(to_numpy(std::move(f.u)), to_numpy(std::move(f.v)));
       },

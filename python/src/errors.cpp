@@ -46,8 +46,8 @@ void bind_errors(nb::module_& m) {
   g_error = new_type("daa.Error", "Every failure the C++ library reports (daa::Error); str() is its message.",
                      PyExc_RuntimeError);
   g_invalid = new_type("daa.InvalidArgument",
-                       "An argument outside its allowed range; the message names it, its value and the range.",
-                       g_error, PyExc_ValueError);
+                       "An argument outside its allowed range; the message names it, its value and the range.", g_error,
+                       PyExc_ValueError);
   g_unsupported = new_type("daa.Unsupported", "The backend, device or build cannot do this.", g_error);
   g_device = new_type("daa.DeviceError", "The device failed (build log, lost device, runtime error).", g_error);
   g_out_of_memory =

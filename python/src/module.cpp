@@ -29,7 +29,8 @@ NB_MODULE(_daa, m) {
   using namespace daa::py;
   m.doc() = "daa-kernels: detect-and-avoid image kernels (K1-K4) and detectors over numpy.";
   bind_errors(m);
-  m.def("version", [] { return std::string(daa::version()); }, "The library version, 'MAJOR.MINOR.PATCH'.");
+  m.def(
+      "version", [] { return std::string(daa::version()); }, "The library version, 'MAJOR.MINOR.PATCH'.");
   m.def("backends", &backends,
         "Every backend this build knows: [{'name', 'available', 'reason', 'devices': [{'name', 'vendor', "
         "'driver', 'type'}]}].");
