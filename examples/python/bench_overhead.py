@@ -31,9 +31,11 @@ ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
 def cpp_round_trip(tool, backend, type_, reps):
     """Median round trip of `daa bench` for 4 MP K1, and the frame size it used."""
     with tempfile.TemporaryDirectory() as out:
-        subprocess.run([tool, "bench", "--kernels", "morph", "--backends", backend, "--sizes", "4", "--types", type_,
-                        "--peers", "none", "--repetitions", str(reps), "--stream-frames", "0", "--out", out],
-                       check=True, stdout=subprocess.DEVNULL)
+        p = subprocess.run([tool, "bench", "--kernels", "morph", "--backends", backend, "--sizes", "4", "--types",
+                            type_, "--peers", "none", "--repetitions", str(reps), "--stream-frames", "0", "--out", out],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            raise SystemExit(f"{tool} bench failed:\n{p.stderr}")
         with open(os.path.join(out, "results.json")) as f:
             doc = json.load(f)
     r = next(r for r in doc["records"] if r["kernel"] == "morph" and r["backend"] == backend and r["status"] == "ok")

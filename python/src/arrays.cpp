@@ -1,6 +1,7 @@
 // python/src/arrays.cpp - numpy arrays in and out: inputs viewed in place where a
 // ConstImageView can describe them (contiguous rows, any row stride), else copied once;
 // never a dtype conversion. Outputs own the C++ image they came from.
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -112,6 +113,22 @@ nb::object to_numpy(HostImage&& image) {
       break;
   }
   return nb::ndarray<nb::numpy, float, nb::ndim<2>>(owned->data(), {h, w}, owner).cast();
+}
+
+nb::object new_array(PixelType type, int width, int height, ImageView& view) {
+  const std::size_t h = height > 0 ? height : 0, w = width > 0 ? width : 0;
+  auto* buf = new unsigned char[std::max<std::size_t>(1, pixel_size(type) * w * h)];  // the download fills it
+  nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<unsigned char*>(p); });
+  view = ImageView(buf, type, width, height, std::max<std::size_t>(1, w));
+  switch (type) {
+    case PixelType::u8:
+      return nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>>(buf, {h, w}, owner).cast();
+    case PixelType::u16:
+      return nb::ndarray<nb::numpy, std::uint16_t, nb::ndim<2>>(buf, {h, w}, owner).cast();
+    case PixelType::f32:
+      break;
+  }
+  return nb::ndarray<nb::numpy, float, nb::ndim<2>>(buf, {h, w}, owner).cast();
 }
 
 nb::object struct_dtype(nb::list names, nb::list formats, nb::list offsets, std::size_t itemsize) {

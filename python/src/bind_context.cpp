@@ -101,6 +101,15 @@ void bind_context(nb::module_& m) {
             return d;
           },
           "Device bytes held now and at peak: {'current', 'peak'}.")
+      .def(
+          "free_scratch",
+          [](PyContext& self) {
+            nb::gil_scoped_release unlocked;
+            const std::lock_guard<std::mutex> lock(self.mutex);
+            self.free_scratch();
+          },
+          "Releases the device images the context keeps between calls (the inputs and K1 outputs of "
+          "the last shape used; a repeated call then allocates no device memory).")
       .def("__repr__",
            [](PyContext& self) {
              return "daa.Context('" + self.ctx.backend_name() + "', device='" + self.ctx.device().name + "')";
@@ -109,15 +118,19 @@ void bind_context(nb::module_& m) {
           "morph",
           [](PyContext& self, nb::handle img, int w) {
             const InputImage in = input_image(img, "img");
-            HostImage bright, dark;
+            ImageView bv, dv;
+            nb::object bright = new_array(in.view.type, in.view.width, in.view.height, bv);
+            nb::object dark = new_array(in.view.type, in.view.width, in.view.height, dv);
             {
               nb::gil_scoped_release unlocked;
               const std::lock_guard<std::mutex> lock(self.mutex);
-              const Image dev = self.ctx.upload(in.view);
-              const MorphMaps maps = self.ctx.morph(dev, MorphParams{w});
-              bright = self.ctx.download(maps.bright), dark = self.ctx.download(maps.dark);
+              const Image& dev = self.upload_scratch(0, in.view);
+              Image& b = self.scratch(1, in.view.type, in.view.width, in.view.height);
+              Image& d = self.scratch(2, in.view.type, in.view.width, in.view.height);
+              self.ctx.morph(dev, b, d, MorphParams{w});
+              self.ctx.download(b, bv), self.ctx.download(d, dv);
             }
-            return nb::make_tuple(to_numpy(std::move(bright)), to_numpy(std::move(dark)));
+            return nb::make_tuple(bright, dark);
           },
           "img"_a, "w"_a = MorphParams{}.w,
           "K1: the bright-on-dark map M+ and the dark-on-bright map M- of img (window 2w+1), "
@@ -134,7 +147,7 @@ void bind_context(nb::module_& m) {
             {
               nb::gil_scoped_release unlocked;
               const std::lock_guard<std::mutex> lock(self.mutex);
-              const Image dev = self.ctx.upload(in.view);
+              const Image& dev = self.upload_scratch(0, in.view);
               Image mask_image;
               if (mk) mask_image = self.ctx.upload(mk->view);
               c = self.ctx.select(dev, pol, SelectParams{threshold, radius, max_count}, mk ? &mask_image : nullptr);
@@ -157,7 +170,7 @@ void bind_context(nb::module_& m) {
             {
               nb::gil_scoped_release unlocked;
               const std::lock_guard<std::mutex> lock(self.mutex);
-              const Image dev = self.ctx.upload(in.view);
+              const Image& dev = self.upload_scratch(0, in.view);
               fits = self.ctx.fit(dev, pts, p);
             }
             return fits_array(fits);
@@ -183,7 +196,8 @@ void bind_context(nb::module_& m) {
             {
               nb::gil_scoped_release unlocked;
               const std::lock_guard<std::mutex> lock(self.mutex);
-              const Image d1 = self.ctx.upload(a.view), d2 = self.ctx.upload(b.view);
+              const Image& d1 = self.upload_scratch(0, a.view);
+              const Image& d2 = self.upload_scratch(1, b.view);
               Image du, dv;
               if (iu) du = self.ctx.upload(iu->view), dv = self.ctx.upload(iv->view);
               const FlowResult f = self.ctx.horn_schunck(d1, d2, p, iu ? &du : nullptr, iv ? &dv : nullptr);

@@ -7,6 +7,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <array>
 #include <cstddef>
 #include <mutex>
 #include <vector>
@@ -50,12 +51,38 @@ nb::object struct_dtype(nb::list names, nb::list formats, nb::list offsets, std:
 /// daa::Error(invalid_argument) with `message`.
 [[noreturn]] void invalid(const std::string& message);
 
+/// A new, uninitialised numpy array of one image's size, and a view of its memory for a
+/// download to fill (made with the GIL held, filled without it).
+nb::object new_array(PixelType type, int width, int height, ImageView& view);
+
 /// A context as Python holds it: kernels run with the GIL released, so the mutex keeps one
 /// Python thread at a time on it (the C++ contract: one thread per context).
 struct PyContext {
   explicit PyContext(Context c) : ctx(std::move(c)) {}
   Context ctx;
   std::mutex mutex;
+
+  /// A device image kept for one argument slot and reused while calls repeat its type and
+  /// size, so a repeated call allocates no device memory (as a C++ caller keeps its images).
+  /// Call with the mutex held.
+  Image& scratch(std::size_t slot, PixelType type, int width, int height) {
+    Image& im = scratch_.at(slot);
+    if (!im.valid() || im.type() != type || im.width() != width || im.height() != height) {
+      im = Image();  // release the old one first: peak memory is one image, not two
+      im = ctx.create_image(type, width, height);
+    }
+    return im;
+  }
+  /// Uploads `src` into slot's image.
+  Image& upload_scratch(std::size_t slot, ConstImageView src) {
+    Image& im = scratch(slot, src.type, src.width, src.height);
+    ctx.upload(src, im);
+    return im;
+  }
+  void free_scratch() { scratch_ = {}; }
+
+ private:
+  std::array<Image, 4> scratch_;
 };
 
 void bind_errors(nb::module_& m);
