@@ -39,7 +39,7 @@ def cpp_round_trip(tool, backend, type_, reps):
         with open(os.path.join(out, "results.json")) as f:
             doc = json.load(f)
     r = next(r for r in doc["records"] if r["kernel"] == "morph" and r["backend"] == backend and r["status"] == "ok")
-    return r["round_trip_ms"]["median"], r["width"], r["height"]
+    return (r["round_trip_ms"]["median"], r["round_trip_ms"]["min"]), r["width"], r["height"]
 
 
 def python_round_trip(ctx, img, reps):
@@ -50,7 +50,7 @@ def python_round_trip(ctx, img, reps):
         t0 = time.perf_counter()
         ctx.morph(img, w=2)
         times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times)
+    return statistics.median(times), min(times)
 
 
 def main():
@@ -61,15 +61,18 @@ def main():
     ap.add_argument("--repetitions", type=int, default=15)
     args = ap.parse_args()
     dtypes = {"u8": np.uint8, "u16": np.uint16, "f32": np.float32}
-    print(f"| backend | type | size | C++ round trip ms | Python ctx.morph ms | overhead |")
-    print(f"|---|---|---|---:|---:|---:|")
+    # median and best of the repetitions: on a loaded machine the best is the cleaner reading
+    print("| backend | type | size | C++ round trip ms (median / best) | Python ctx.morph ms (median / best) |"
+          " overhead (median / best) |")
+    print("|---|---|---|---:|---:|---:|")
     for backend in args.backends.split(","):
         for t in args.types.split(","):
             cpp_ms, w, h = cpp_round_trip(args.daa, backend, t, args.repetitions)
             scene = daa.synthesize(w, h, dtype=dtypes[t], seed=1, frames=1)
             py_ms = python_round_trip(daa.Context(backend), scene.frames[0], args.repetitions)
-            print(f"| {backend} | {t} | {w}x{h} | {cpp_ms:.2f} | {py_ms:.2f} | {100 * (py_ms / cpp_ms - 1):+.1f} % |",
-                  flush=True)
+            over = [100 * (p / c - 1) for p, c in zip(py_ms, cpp_ms)]
+            print(f"| {backend} | {t} | {w}x{h} | {cpp_ms[0]:.2f} / {cpp_ms[1]:.2f} | {py_ms[0]:.2f} / {py_ms[1]:.2f} |"
+                  f" {over[0]:+.1f} % / {over[1]:+.1f} % |", flush=True)
 
 
 if __name__ == "__main__":
