@@ -11,26 +11,29 @@ from conftest import random_image
 
 
 def test_gil_is_released_during_a_kernel(rng):
+    """The main thread keeps running Python throughout a kernel call on another thread. With
+    the GIL held, it could run only at the call's two ends (a switch interval, 5 ms, each):
+    ticks in at most the first and last of ten time bins of the call."""
     ctx = daa.Context("reference")
     i1, i2 = random_image(rng, np.float32, 256, 256), random_image(rng, np.float32, 256, 256)
-    inside, done = threading.Event(), threading.Event()
+    span = []
 
     def work():
-        inside.set()
-        ctx.horn_schunck(i1, i2, iterations=300, variant="jacobi")
-        done.set()
+        t0 = time.perf_counter()
+        ctx.horn_schunck(i1, i2, iterations=400, variant="jacobi")
+        span.extend([t0, time.perf_counter()])
 
     t = threading.Thread(target=work)
+    ticks = []
     t.start()
-    inside.wait()
-    ticks = 0
-    while not done.is_set():  # counts only while the worker is inside the call (or about to be)
-        ticks += 1
+    while t.is_alive():
+        ticks.append(time.perf_counter())
         time.sleep(0)
     t.join()
-    # With the GIL held for the whole call this loop would run a handful of times (switch
-    # interval 5 ms); released, it spins through the call (> 0.1 s on any machine).
-    assert ticks > 1000, f"main thread ran {ticks} iterations while the kernel ran"
+    t0, t1 = span
+    assert t1 - t0 > 0.05, f"the call took {t1 - t0:.3f} s, too short to tell"
+    bins = {int(10 * (x - t0) / (t1 - t0)) for x in ticks if t0 < x < t1}
+    assert len(bins) >= 5, f"main thread ran in {sorted(bins)} of 10 bins of a {t1 - t0:.3f} s call"
 
 
 def test_two_contexts_on_two_threads(backend, rng):
