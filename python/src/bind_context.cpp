@@ -27,8 +27,15 @@ FitParams fit_params(int r, int refine, double sigma_min, double sigma_step, int
   return p;
 }
 
-/// A frame plan and the context it belongs to (kept alive by the Python reference).
+/// A frame plan and the context it belongs to (kept alive by the Python reference). It is
+/// released under the context's mutex: another thread may be running on that context.
 struct PyPipeline {
+  PyPipeline(nb::object o, PyContext* c, FramePipeline p) : owner(std::move(o)), context(c), pipeline(std::move(p)) {}
+  PyPipeline(PyPipeline&&) = default;
+  ~PyPipeline() {
+    const std::lock_guard<std::mutex> lock(context->mutex);
+    pipeline = FramePipeline();
+  }
   nb::object owner;
   PyContext* context;
   FramePipeline pipeline;

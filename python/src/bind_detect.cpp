@@ -69,8 +69,13 @@ nb::dict horizon_dict(const Horizon& h) {
 std::string path_of(nb::handle p) { return nb::cast<std::string>(nb::module_::import_("os").attr("fspath")(p)); }
 
 /// A detector and the context it runs on (kept alive by the Python reference).
+/// Released under the context's mutex: another thread may be running on that context.
 template <class Detector>
 struct PyDetector {
+  ~PyDetector() {
+    const std::lock_guard<std::mutex> lock(context->mutex);
+    detector.reset();
+  }
   nb::object owner;
   PyContext* context;
   std::unique_ptr<Detector> detector;
