@@ -15,6 +15,7 @@
 #if DAA_HAS_OPENCL_BACKEND
 #include "backends/opencl/launchers.h"
 #include "backends/opencl/opencl_runtime.h"
+#include "host/src/bands.h"
 
 namespace daa {
 namespace {
@@ -666,8 +667,8 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
         args.params.want_magnitude = args.params.want_mask = true;
         args.magnitude = &detail::buffer_of(mag);
         args.mask = &detail::buffer_of(mask);
-        ctx.backend().horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
-                                   detail::buffer_of(v), args);
+        detail::banded_horn_schunck(ctx.backend(), detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
+                                    detail::buffer_of(v), args);
         EXPECT_EQ(is_banded(u), &ctx == &tiled);
         return Out{ctx.download(u), ctx.download(v), ctx.download(mag), ctx.download(mask)};
       };

@@ -244,8 +244,8 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
     case FlowVariant::sor:
       variant = 2, per_call = kFusedColour;
       break;
-    case FlowVariant::gauss_seidel_lex:  // refused by the host (Backend::runs)
-      break;
+    case FlowVariant::gauss_seidel_lex:  // the host refuses it first (Backend::runs)
+      throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run gauss_seidel_lex");
   }
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   if (untiled) per_call = 1;

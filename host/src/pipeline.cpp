@@ -51,6 +51,8 @@ class HostPipeline final : public detail::PipelineImpl {
  public:
   HostPipeline(detail::Backend& backend, const PipelineConfig& cfg) : be_(backend) {
     config = cfg;
+    templates_ = detail::make_fit_templates(cfg.fit);
+    plan_ = be_.make_fit_plan(templates_);  // a few KB, not per pixel: outside the budget
     const std::size_t before = be_.memory().current;
     const std::size_t row = pixel_size(cfg.type) * static_cast<std::size_t>(cfg.width);
     const int q = cfg.select.radius;
@@ -72,8 +74,6 @@ class HostPipeline final : public detail::PipelineImpl {
     bright_ = be_.allocate(cfg.type, cfg.width, alloc_rows_);
     dark_ = be_.allocate(cfg.type, cfg.width, alloc_rows_);
     if (banded()) band_mask_ = be_.allocate(PixelType::u8, cfg.width, alloc_rows_);
-    templates_ = detail::make_fit_templates(cfg.fit);
-    plan_ = be_.make_fit_plan(templates_);
     args_ = detail::make_select_args(cfg.type, cfg.select);
     be_.reserve_select(cfg.width, alloc_rows_, q);
     beyond_ = be_.memory().current - before - slots_[0]->bytes();
