@@ -94,20 +94,22 @@ class SequenceSource : public FrameSource {
   int pos_ = 0;
 };
 
+// Renders each frame when it is asked for: holding the scene's frames would keep one frame's
+// bytes per frame read (1.3 GB of RSS for 1,000 frames of 1280x1024).
 class SynthSource : public FrameSource {
  public:
-  explicit SynthSource(const std::string& spec) : scene_(synthesize(parse_synth_spec(spec))) { name_ = spec; }
+  explicit SynthSource(const std::string& spec) : scene_(plan_synth(parse_synth_spec(spec))) { name_ = spec; }
   bool next(HostImage& frame) override {
-    if (pos_ >= static_cast<int>(scene_.frames.size())) return false;
-    frame = scene_.frames[pos_++];
+    if (pos_ >= scene_.config.frames) return false;
+    frame = scene_.render_frame(pos_++);
     return true;
   }
-  int frame_count() const override { return static_cast<int>(scene_.frames.size()); }
+  int frame_count() const override { return scene_.config.frames; }
   int position() const override { return pos_; }
   const SynthScene* scene() const override { return &scene_; }
 
  private:
-  SynthScene scene_;
+  SynthScene scene_;  // planned only: targets, truth, dead pixels; no frames
   int pos_ = 0;
 };
 
