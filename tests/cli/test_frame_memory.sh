@@ -36,7 +36,7 @@ check() {
 check synth "$(peak_kib "synth:frames=10,$size")" "$(peak_kib "synth:frames=110,$size")"
 
 # An image sequence of the same scene, and a video of it (MJPG, written by --annotate).
-"$daa" synth --width 1024 --height 768 --frames 110 --targets 3 -o seq >/dev/null
+"$daa" synth --width 1024 --height 768 --frames 110 --targets 3 -o seq >/dev/null 2>&1
 check sequence "$(peak_kib --frames 10 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
 "$daa" detect --method cascade --model none --quiet -o a.jsonl --annotate clip.avi 'seq/frame_%04d.png' >/dev/null
 [ -s clip.avi ] || fail "no video written by --annotate clip.avi"
