@@ -2,6 +2,8 @@
 
 #include <glob.h>
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -171,10 +173,18 @@ SynthConfig parse_synth_spec(const std::string& spec) {
     const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
     auto num = [&]() { return parse_double("synth " + k, v); };
     auto integer = [&]() { return parse_int("synth " + k, v); };
+    auto seed = [&]() {  // strict: std::stoull would take "-1", "7x" and throw its own errors
+      errno = 0;
+      char* end = nullptr;
+      const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || !std::isdigit(static_cast<unsigned char>(v[0])) || *end != '\0' || errno == ERANGE)
+        bad("seed = '" + v + "' is not an unsigned 64-bit integer [0, 18446744073709551615]");
+      return static_cast<std::uint64_t>(s);
+    };
     if (k == "frames")
       c.frames = integer();
     else if (k == "seed")
-      c.seed = static_cast<std::uint64_t>(std::stoull(v));
+      c.seed = seed();
     else if (k == "width")
       c.width = integer();
     else if (k == "height")

@@ -278,6 +278,14 @@ void CascadeModel::save(const std::string& path) const {
   if (!trained())
     throw Error(ErrorCategory::invalid_argument, "CascadeModel::save('" + path + "'): the model is not trained");
   const std::string svm_path = svm_path_of(path);
+  // The JSON records the SVM's file name, and JSON text is UTF-8: refuse other names before
+  // writing anything (found by fuzz/fuzz_cli_args: a json type_error escaped, an empty .tmp stayed).
+  try {
+    (void)nlohmann::json(basename_of(svm_path)).dump();
+  } catch (const nlohmann::json::exception&) {
+    throw Error(ErrorCategory::invalid_argument,
+                "CascadeModel::save('" + path + "'): the file name is not valid UTF-8 (the model records it in JSON)");
+  }
   try {
     impl_->svm->save(svm_path);
   } catch (const cv::Exception& e) {

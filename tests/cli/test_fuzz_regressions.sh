@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Inputs the fuzzers of fuzz/ found mishandled (docs/RELIABILITY.md), each now a clear error
+# naming the argument and its allowed range, exit status 2 (bad usage) or 1 (bad file).
+set -euo pipefail
+daa="$1"
+. "$(dirname "$0")/lib.sh"
+cd "$work"
+
+# fuzz_synth_spec: "seed=-" escaped std::stoull's std::invalid_argument ("daa detect: stoull");
+# "seed=-1" was taken as 18446744073709551615.
+for s in - -1 7x ""; do
+  expect_code 2 "seed = '$s' is not an unsigned 64-bit integer" -- \
+    "$daa" detect --method cascade --model none -o d.jsonl "synth:frames=2,width=32,height=24,seed=$s"
+done
+expect_code 0 "" -- "$daa" detect --method cascade --model none --quiet -o d.jsonl \
+  "synth:frames=2,width=32,height=24,seed=18446744073709551615"
+
+# fuzz_cli_args: `daa train ... -o` a name that is not UTF-8 escaped nlohmann's type_error
+# from CascadeModel::save ("daa train: [json.exception.type_error.316] ...") and left an
+# empty model .tmp file.
+bad_name="$(printf 'm\377.json')"
+expect_code 2 "is not valid UTF-8" -- "$daa" train synth:frames=4,width=48,height=32 -o "$bad_name"
+[ -z "$(ls -A | grep -v -e '^out.txt$' -e '^err.txt$' -e '^d.jsonl$')" ] || fail "daa train left files behind: $(ls -A)"
+echo "PASS"
