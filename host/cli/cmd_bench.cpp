@@ -3,7 +3,9 @@
 #include <sstream>
 
 #include "cli_util.h"
+#include "frame_source.h"
 #include "harness.h"
+#include "soak.h"
 
 namespace daa::cli {
 
@@ -46,29 +48,48 @@ const char* kBenchUsage =
     "  --stream-frames N   frames of the memory-growth stream check (default 50, 0 = skip)\n"
     "  --python PATH       interpreter for the pyoptflow peer (default: the project's .venv)\n"
     "  --out DIR           output folder (default bench/results/<date>-<host>/)\n"
-    "  --append            merge into DIR/results.json (same measurement and backend: replaced)\n";
+    "  --append            merge into DIR/results.json (same measurement and backend: replaced)\n"
+    "\n"
+    "usage: daa bench --soak [--frames N] [--input INPUT] [--backends LIST] [--model M] [--out DIR]\n"
+    "\n"
+    "The soak: N frames (default 1000) of INPUT (default synth:frames=N,width=320,height=240;\n"
+    "any detect INPUT) through FrameStream and through both detectors on every available\n"
+    "backend. Checks each stream result against a single-frame run and each detector against\n"
+    "a fresh one over the first 50 frames, and fits the slope per frame (from frame 10) of\n"
+    "process RSS and device memory (target < 1 KiB/frame); open files and threads must not\n"
+    "grow. Writes DIR/results.json (default bench/results/<date>-soak/); exit 1 on a failed check.\n";
+
+int soak(const Args& args, const std::vector<std::string>& argv) {
+  bench::SoakOptions opt;
+  opt.frames = args.integer("frames", 1000);
+  if (opt.frames < 20 || opt.frames > 1000000) throw UsageError("--frames must be in [20, 1000000]");
+  opt.input = args.str("input", "synth:frames=" + std::to_string(opt.frames) + ",width=320,height=240");
+  if (args.has("backends")) opt.backends = split(args.str("backends", ""));
+  opt.model_path = args.str("model", default_model_path());
+  std::string command = "daa bench";
+  for (const auto& a : argv) command += " " + a;
+  opt.command = command;
+  opt.out_dir = args.str("out", bench::default_soak_dir());
+  FrameSource::open(opt.input);  // a bad INPUT fails here, before any pass
+  opt.open_frames = [input = opt.input]() -> bench::FrameReader {
+    std::shared_ptr<FrameSource> source = FrameSource::open(input);
+    return [source](HostImage& frame) { return source->next(frame); };
+  };
+  return bench::run_soak(opt) == 0 ? 0 : 1;
+}
 }  // namespace
 
 int cmd_bench(const std::vector<std::string>& argv) {
-  Args args(argv,
-            {{"kernels", true},
-             {"backends", true},
-             {"sizes", true},
-             {"types", true},
-             {"iterations", true},
-             {"variants", true},
-             {"peers", true},
-             {"repetitions", true},
-             {"budget", true},
-             {"min-repetitions", true},
-             {"warmup", true},
-             {"fits", true},
-             {"stream-frames", true},
-             {"python", true},
-             {"out", true},
-             {"append", false}},
+  Args args(argv, {{"kernels", true},       {"backends", true},        {"sizes", true},  {"types", true},
+                   {"iterations", true},    {"variants", true},        {"peers", true},  {"repetitions", true},
+                   {"budget", true},        {"min-repetitions", true}, {"warmup", true}, {"fits", true},
+                   {"stream-frames", true}, {"python", true},          {"out", true},    {"append", false},
+                   {"soak", false},         {"frames", true},          {"input", true},  {"model", true}},
             kBenchUsage);
   args.expect_positional(0, "no positional arguments");
+  if (args.has("soak")) return soak(args, argv);
+  for (const char* o : {"frames", "input", "model"})
+    if (args.has(o)) throw UsageError(std::string("--") + o + " belongs to --soak");
   bench::Options opt;
   if (args.has("kernels")) {
     opt.kernels = split(args.str("kernels", ""));
