@@ -33,6 +33,20 @@ set(_k ${PROJECT_SOURCE_DIR}/kernels)
 set(_out ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${_out})
 
+# A second build of the same sources (scripts/test-sanitizers) links the pipelines another
+# build generated instead of running the generators again (~7 CPU-minutes each):
+# -DDAA_HALIDE_PREBUILT_DIR=<that build>/backends/halide. Only the generated archives and
+# headers are read from there; nothing is written into it.
+set(DAA_HALIDE_PREBUILT_DIR "" CACHE PATH "backends/halide folder of a build whose generated pipelines to link")
+set(_gen ${_out})  # where the generated archives and headers are
+if(DAA_HALIDE_PREBUILT_DIR)
+  set(_gen ${DAA_HALIDE_PREBUILT_DIR}/generated)
+  if(NOT EXISTS ${_gen}/daa_halide_runtime.a)
+    message(FATAL_ERROR "DAA_HALIDE_PREBUILT_DIR: ${_gen}/daa_halide_runtime.a not found (build that folder first)")
+  endif()
+  message(STATUS "Halide: linking the pipelines generated in ${_gen}")
+endif()
+
 # ---------------------------------------------------------------- generators (build host)
 # A cross build cannot run generators it compiles: it runs those of a host build instead,
 # -DDAA_HALIDE_GENERATOR_DIR=<host build>/backends/halide (scripts/cross-aarch64).
@@ -42,6 +56,9 @@ if(CMAKE_CROSSCOMPILING AND NOT DAA_HALIDE_GENERATOR_DIR)
                       "(see scripts/cross-aarch64) or DAA_WITH_HALIDE=OFF")
 endif()
 foreach(gen morph select fit horn_schunck)
+  if(DAA_HALIDE_PREBUILT_DIR)
+    break()  # no generator runs
+  endif()
   if(DAA_HALIDE_GENERATOR_DIR)
     add_executable(daa_${gen}.generator IMPORTED)
     set_target_properties(daa_${gen}.generator PROPERTIES IMPORTED_LOCATION ${DAA_HALIDE_GENERATOR_DIR}/daa_${gen}.generator)
@@ -84,6 +101,14 @@ function(daa_halide_library name kernel gen)
     string(TOLOWER ${A_AUTOSCHEDULER} lower)
     set(plugin -p ${_hl_lib}/libautoschedule_${lower}.so autoscheduler=${A_AUTOSCHEDULER})
   endif()
+  if(DAA_HALIDE_PREBUILT_DIR)
+    if(NOT EXISTS ${_gen}/${name}.a OR NOT EXISTS ${_gen}/${name}.h)
+      message(FATAL_ERROR "DAA_HALIDE_PREBUILT_DIR: ${_gen}/${name}.a or .h not found (built with other options?)")
+    endif()
+    set(DAA_HALIDE_ARCHIVES ${DAA_HALIDE_ARCHIVES} ${_gen}/${name}.a PARENT_SCOPE)
+    set(DAA_HALIDE_HEADERS ${DAA_HALIDE_HEADERS} ${name}.h PARENT_SCOPE)
+    return()
+  endif()
   add_custom_command(
     OUTPUT ${_out}/${name}.a ${_out}/${name}.h
     COMMAND daa_${kernel}.generator -g ${gen} -f ${name} -o ${_out} -e static_library,c_header
@@ -96,9 +121,11 @@ endfunction()
 
 # The one runtime (thread pool, allocator, error reporting) every CPU pipeline links.
 list(GET DAA_HALIDE_CPU_TARGETS -1 _base)
-add_custom_command(OUTPUT ${_out}/daa_halide_runtime.a
-                   COMMAND daa_morph.generator -r daa_halide_runtime -o ${_out} -e static_library target=${_base}-user_context
-                   DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_base})" VERBATIM)
+if(NOT DAA_HALIDE_PREBUILT_DIR)
+  add_custom_command(OUTPUT ${_out}/daa_halide_runtime.a
+                     COMMAND daa_morph.generator -r daa_halide_runtime -o ${_out} -e static_library target=${_base}-user_context
+                     DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_base})" VERBATIM)
+endif()
 
 # Every library the launchers use, for one target set: daa_hl_<prefix><kernel>_<type>.
 # K4 sweeps: `fused` sweeps per call (on the CPU in tiles with a halo of fused (jacobi) or
@@ -125,7 +152,7 @@ macro(daa_halide_kernel_set prefix targets)
 endmacro()
 daa_halide_kernel_set("" "${DAA_HALIDE_CPU_TARGETS}")
 set(_cpu_archives ${DAA_HALIDE_ARCHIVES})
-set(_runtimes ${_out}/daa_halide_runtime.a)
+set(_runtimes ${_gen}/daa_halide_runtime.a)
 
 # ---------------------------------------------------------------- GPU targets
 # The halide-<api> backends: the same generators with their GPU schedule branch, host code
@@ -162,11 +189,13 @@ foreach(api IN LISTS DAA_HALIDE_GPU_APIS)
   endif()
   set(_tg ${_gpu_target_${api}})
   daa_halide_kernel_set(${api}_ "${_tg}" gpu_tile_x=${_tile_x} gpu_tile_y=${_tile_y})
-  add_custom_command(OUTPUT ${_out}/daa_halide_runtime_${api}.a
-                     COMMAND daa_morph.generator -r daa_halide_runtime_${api} -o ${_out} -e static_library
-                             target=${_tg}-user_context
-                     DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_tg})" VERBATIM)
-  list(APPEND _runtimes ${_out}/daa_halide_runtime_${api}.a)
+  if(NOT DAA_HALIDE_PREBUILT_DIR)
+    add_custom_command(OUTPUT ${_out}/daa_halide_runtime_${api}.a
+                       COMMAND daa_morph.generator -r daa_halide_runtime_${api} -o ${_out} -e static_library
+                               target=${_tg}-user_context
+                       DEPENDS daa_morph.generator COMMENT "Halide: runtime (${_tg})" VERBATIM)
+  endif()
+  list(APPEND _runtimes ${_gen}/daa_halide_runtime_${api}.a)
   string(TOUPPER ${api} _API)
   target_compile_definitions(daa_core PRIVATE DAA_HALIDE_${_API}=1)
 endforeach()
@@ -183,10 +212,14 @@ add_dependencies(daa_core daa_halide_kernels)
 target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/halide_backend.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/halide_launchers.cpp)
-target_include_directories(daa_core SYSTEM PRIVATE ${_out} ${DAA_HALIDE_ROOT}/include)
+target_include_directories(daa_core SYSTEM PRIVATE ${_out} ${_gen} ${DAA_HALIDE_ROOT}/include)
 target_compile_definitions(daa_core PRIVATE DAA_WITH_HALIDE=1
                            INTERFACE $<BUILD_INTERFACE:DAA_HALIDE_TEST_HOOKS=1>)  # tests/test_halide.cpp
 target_link_libraries(daa_core PRIVATE ${DAA_HALIDE_ARCHIVES} ${_runtimes} ${CMAKE_DL_LIBS} Threads::Threads)
+
+if(DAA_HALIDE_PREBUILT_DIR)
+  return()  # the autoscheduled baselines need the generators
+endif()
 
 # ---------------------------------------------------------------- autoscheduled baselines
 # The same generators scheduled by the autoschedulers shipped in the wheel (Mullapudi2016,
