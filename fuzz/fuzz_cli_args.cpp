@@ -4,8 +4,9 @@
 // is fixed and long). Arguments run in the scratch folder on its small files.
 //
 // Skipped inputs: an argument with '/' or ".." (a command may write or replace what it is
-// told to), and numbers of more than two digits or with an exponent (a valid 16 MP scene or
-// 100,000 frames is slow, not wrong).
+// told to), numbers of more than two digits or with an exponent, a synth: input without its
+// own frames, width and height, and `synth` without --width and --height (the defaults,
+// 640x480x30 and 4096x3000, and a valid 16 MP scene or 100,000 frames are slow, not wrong).
 #include <algorithm>
 #include <cctype>
 #include <functional>
@@ -45,11 +46,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       {"detect", daa::cli::cmd_detect},  {"eval", daa::cli::cmd_eval},   {"train", daa::cli::cmd_train},
       {"horizon", daa::cli::cmd_horizon}};
   const std::string text(reinterpret_cast<const char*>(data), size);
-  if (!sandboxed(text)) return -1;  // not added to the corpus
+  // A command-line argument cannot hold a NUL byte.
+  if (!sandboxed(text) || text.find('\0') != std::string::npos) return -1;  // not added to the corpus
   std::vector<std::string> argv;
   std::stringstream lines(text);
   for (std::string line; std::getline(lines, line);) argv.push_back(line);
   if (argv.empty()) return 0;
+  bool width = false, height = false;
+  for (const std::string& a : argv) {
+    if (a.rfind("synth:", 0) == 0 && (a.find("frames=") == std::string::npos || a.find("width=") == std::string::npos ||
+                                      a.find("height=") == std::string::npos))
+      return -1;
+    width = width || a == "--width";
+    height = height || a == "--height";
+  }
+  if (argv.front() == "synth" && !(width && height)) return -1;
   const auto command = commands.find(argv.front());
   if (command == commands.end()) return 0;
   argv.erase(argv.begin());

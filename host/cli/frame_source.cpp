@@ -45,8 +45,12 @@ class VideoSource : public FrameSource {
  public:
   explicit VideoSource(const std::string& path) {
     name_ = path;
-    if (!std::filesystem::exists(path))
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
       throw Error(ErrorCategory::io, "cannot open video '" + path + "': no such file");
+    // OpenCV would probe every capture backend on a folder (GStreamer, then camera drivers).
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw Error(ErrorCategory::io, "cannot open video '" + path + "': not a file");
     cap_.open(path);
     if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
     const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);

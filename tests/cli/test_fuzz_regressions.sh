@@ -21,4 +21,9 @@ expect_code 0 "" -- "$daa" detect --method cascade --model none --quiet -o d.jso
 bad_name="$(printf 'm\377.json')"
 expect_code 2 "is not valid UTF-8" -- "$daa" train synth:frames=4,width=48,height=32 -o "$bad_name"
 [ -z "$(ls -A | grep -v -e '^out.txt$' -e '^err.txt$' -e '^d.jsonl$')" ] || fail "daa train left files behind: $(ls -A)"
+
+# fuzz_cli_args: a folder as the detect INPUT went to OpenCV's VideoCapture, which probed
+# GStreamer and the camera drivers (libusb leaked under LeakSanitizer); now a clear error.
+mkdir folder
+expect_code 1 "cannot open video 'folder': not a file" -- "$daa" detect --method cascade --model none -o d.jsonl folder
 echo "PASS"
