@@ -2,6 +2,8 @@
 
 #include <glob.h>
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -43,8 +45,12 @@ class VideoSource : public FrameSource {
  public:
   explicit VideoSource(const std::string& path) {
     name_ = path;
-    if (!std::filesystem::exists(path))
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
       throw Error(ErrorCategory::io, "cannot open video '" + path + "': no such file");
+    // OpenCV would probe every capture backend on a folder (GStreamer, then camera drivers).
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw Error(ErrorCategory::io, "cannot open video '" + path + "': not a file");
     cap_.open(path);
     if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
     const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
@@ -94,20 +100,22 @@ class SequenceSource : public FrameSource {
   int pos_ = 0;
 };
 
+// Renders each frame when it is asked for: holding the scene's frames would keep one frame's
+// bytes per frame read (1.3 GB of RSS for 1,000 frames of 1280x1024).
 class SynthSource : public FrameSource {
  public:
-  explicit SynthSource(const std::string& spec) : scene_(synthesize(parse_synth_spec(spec))) { name_ = spec; }
+  explicit SynthSource(const std::string& spec) : scene_(plan_synth(parse_synth_spec(spec))) { name_ = spec; }
   bool next(HostImage& frame) override {
-    if (pos_ >= static_cast<int>(scene_.frames.size())) return false;
-    frame = scene_.frames[pos_++];
+    if (pos_ >= scene_.config.frames) return false;
+    frame = scene_.render_frame(pos_++);
     return true;
   }
-  int frame_count() const override { return static_cast<int>(scene_.frames.size()); }
+  int frame_count() const override { return scene_.config.frames; }
   int position() const override { return pos_; }
   const SynthScene* scene() const override { return &scene_; }
 
  private:
-  SynthScene scene_;
+  SynthScene scene_;  // planned only: targets, truth, dead pixels; no frames
   int pos_ = 0;
 };
 
@@ -169,10 +177,18 @@ SynthConfig parse_synth_spec(const std::string& spec) {
     const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
     auto num = [&]() { return parse_double("synth " + k, v); };
     auto integer = [&]() { return parse_int("synth " + k, v); };
+    auto seed = [&]() {  // strict: std::stoull would take "-1", "7x" and throw its own errors
+      errno = 0;
+      char* end = nullptr;
+      const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || !std::isdigit(static_cast<unsigned char>(v[0])) || *end != '\0' || errno == ERANGE)
+        bad("seed = '" + v + "' is not an unsigned 64-bit integer [0, 18446744073709551615]");
+      return static_cast<std::uint64_t>(s);
+    };
     if (k == "frames")
       c.frames = integer();
     else if (k == "seed")
-      c.seed = static_cast<std::uint64_t>(std::stoull(v));
+      c.seed = seed();
     else if (k == "width")
       c.width = integer();
     else if (k == "height")
