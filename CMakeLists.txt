@@ -49,6 +49,10 @@ add_library(daa_core SHARED
   backends/reference/select.cpp
   backends/reference/fit.cpp
   backends/reference/horn_schunck.cpp
+  backends/reference/pyramid_flow.cpp
+  backends/reference/pyramid_primitives.cpp
+  host/src/pyramid_flow.cpp
+  host/src/context_pyramid_flow.cpp
 )
 if(NOT DAA_KERNELS_ONLY)
   target_sources(daa_core PRIVATE

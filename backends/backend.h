@@ -11,6 +11,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "daa/context.h"
@@ -139,6 +140,36 @@ class Backend {
 
   /// A pipeline for `config`; the default composes the kernels above.
   virtual std::unique_ptr<PipelineImpl> make_pipeline(const PipelineConfig& config);
+
+  // ---- K5 primitives (SPEC K5). The host runs K5 once for every backend on these
+  // (host/src/pyramid_flow.cpp); a backend implements only the device steps. All buffers are
+  // f32 except the frames of pyramid_range / pyramid_normalise. A backend without them keeps
+  // these defaults, which throw ErrorCategory::unsupported naming the primitive: K5 is never
+  // run on the host behind a backend's back.
+
+  /// min and max of f(I) over both frames (same type and size).
+  virtual std::pair<double, double> pyramid_range(const Buffer& i1, const Buffer& i2);
+  /// out = (f(in) - lo) / (hi - lo), hi > lo.
+  virtual void pyramid_normalise(const Buffer& in, Buffer& out, double lo, double hi);
+  /// Separable blur: rows of `in` into `tmp`, columns of `tmp` into `out` (out may be in),
+  /// replicate border; `weights` has an odd count, its centre in the middle.
+  virtual void pyramid_blur(const Buffer& in, Buffer& tmp, Buffer& out, std::span<const double> weights);
+  /// out (ceil(W/2) x ceil(H/2)) = the 2x2 mean of in, replicate.
+  virtual void pyramid_reduce(const Buffer& in, Buffer& out);
+  /// fine = 2 * bilinear(coarse, (x - 1/2) / 2, (y - 1/2) / 2), replicate.
+  virtual void pyramid_prolong(const Buffer& coarse, Buffer& fine);
+  /// Central differences of b (replicate).
+  virtual void pyramid_gradient(const Buffer& b, Buffer& bx, Buffer& by);
+  /// One warp's linearisation at (u, v): bicubic B, Bx, By at (x + u, y + v) into Ix, Iy and
+  /// It = B(x + u, y + v) - A - Ix u - Iy v.
+  virtual void pyramid_warp(const Buffer& a, const Buffer& b, const Buffer& bx, const Buffer& by, const Buffer& u,
+                            const Buffer& v, Buffer& ix, Buffer& iy, Buffer& it);
+  /// params.iterations K4 sweeps (alpha, variant, omega) on the given Ix, Iy, It, u and v in
+  /// place; next_u, next_v are scratch of the same size for jacobi (null for the others).
+  virtual void pyramid_sweeps(const Buffer& ix, const Buffer& iy, const Buffer& it, Buffer& u, Buffer& v,
+                              Buffer* next_u, Buffer* next_v, const FlowParams& params);
+  /// |w|^2 = u^2 + v^2 into magnitude and (|w|^2 > tau) * 255 into the u8 mask, each if given.
+  virtual void pyramid_magnitude(const Buffer& u, const Buffer& v, Buffer* magnitude, Buffer* mask, double tau);
 
  protected:
   MemoryCounter memory_;

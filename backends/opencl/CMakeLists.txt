@@ -22,6 +22,9 @@ daa_embed_opencl(daa_core kMorphSource ${CMAKE_SOURCE_DIR}/kernels/morph/morph.c
 daa_embed_opencl(daa_core kSelectSource ${CMAKE_SOURCE_DIR}/kernels/select/select.cl)
 daa_embed_opencl(daa_core kFitSource ${CMAKE_SOURCE_DIR}/kernels/fit/fit.cl)
 daa_embed_opencl(daa_core kHornSchunckSource ${CMAKE_SOURCE_DIR}/kernels/horn_schunck/horn_schunck.cl)
+# K5 (pyramid_flow_launcher.cpp)
+target_sources(daa_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/pyramid_flow_launcher.cpp)
+daa_embed_opencl(daa_core kPyramidFlowSource ${CMAKE_SOURCE_DIR}/kernels/pyramid_flow/pyramid_flow.cl)
 target_include_directories(daa_core PRIVATE ${CMAKE_SOURCE_DIR})
 # OpenCL 1.2 API only, so the host runs on every 1.2 driver (Mali, Adreno, PowerVR).
 target_compile_definitions(daa_core PRIVATE DAA_WITH_OPENCL=1 CL_TARGET_OPENCL_VERSION=120)

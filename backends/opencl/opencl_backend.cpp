@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "backends/opencl/launchers.h"
+#include "backends/opencl/pyramid_flow_launcher.h"
 
 namespace daa::opencl {
 namespace {
@@ -73,9 +74,43 @@ class OpenCLBackend final : public detail::Backend {
     rt_.finish();
   }
 
+  // ---- K5 primitives (backend.h), launched by pyramid_flow_launcher.cpp
+  std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override {
+    return pyramid_.range(cl(i1), cl(i2));
+  }
+  void pyramid_normalise(const detail::Buffer& in, detail::Buffer& out, double lo, double hi) override {
+    pyramid_.normalise(cl(in), cl(out), lo, hi);
+  }
+  void pyramid_blur(const detail::Buffer& in, detail::Buffer& tmp, detail::Buffer& out,
+                    std::span<const double> weights) override {
+    pyramid_.blur(cl(in), cl(tmp), cl(out), weights);
+  }
+  void pyramid_reduce(const detail::Buffer& in, detail::Buffer& out) override { pyramid_.reduce(cl(in), cl(out)); }
+  void pyramid_prolong(const detail::Buffer& coarse, detail::Buffer& fine) override {
+    pyramid_.prolong(cl(coarse), cl(fine));
+  }
+  void pyramid_gradient(const detail::Buffer& b, detail::Buffer& bx, detail::Buffer& by) override {
+    pyramid_.gradient(cl(b), cl(bx), cl(by));
+  }
+  void pyramid_warp(const detail::Buffer& a, const detail::Buffer& b, const detail::Buffer& bx,
+                    const detail::Buffer& by, const detail::Buffer& u, const detail::Buffer& v, detail::Buffer& ix,
+                    detail::Buffer& iy, detail::Buffer& it) override {
+    pyramid_.warp(cl(a), cl(b), cl(bx), cl(by), cl(u), cl(v), cl(ix), cl(iy), cl(it));
+  }
+  void pyramid_sweeps(const detail::Buffer& ix, const detail::Buffer& iy, const detail::Buffer& it, detail::Buffer& u,
+                      detail::Buffer& v, detail::Buffer* next_u, detail::Buffer* next_v, const FlowParams& p) override {
+    pyramid_.sweeps(cl(ix), cl(iy), cl(it), cl(u), cl(v), next_u ? &cl(*next_u) : nullptr,
+                    next_v ? &cl(*next_v) : nullptr, p);
+  }
+  void pyramid_magnitude(const detail::Buffer& u, const detail::Buffer& v, detail::Buffer* magnitude,
+                         detail::Buffer* mask, double tau) override {
+    pyramid_.magnitude(cl(u), cl(v), magnitude ? &cl(*magnitude) : nullptr, mask ? &cl(*mask) : nullptr, tau);
+  }
+
  private:
   Runtime rt_;
   SelectScratch select_scratch_;
+  PyramidLauncher pyramid_{rt_, memory_};  // K5
 };
 
 }  // namespace

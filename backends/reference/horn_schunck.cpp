@@ -10,22 +10,11 @@
 #include <cstddef>
 #include <vector>
 
+#include "flow_field.h"
 #include "reference.h"
 
 namespace daa::reference {
 namespace {
-
-/// A W x H field of doubles; `clamped` reads through the replicate boundary.
-struct Field {
-  int width = 0;
-  int height = 0;
-  std::vector<double> values;
-
-  Field(int w, int h) : width(w), height(h), values(static_cast<std::size_t>(w) * h, 0.0) {}
-  double& at(int x, int y) { return values[static_cast<std::size_t>(y) * width + x]; }
-  double at(int x, int y) const { return values[static_cast<std::size_t>(y) * width + x]; }
-  double clamped(int x, int y) const { return at(std::clamp(x, 0, width - 1), std::clamp(y, 0, height - 1)); }
-};
 
 /// ū(x,y) = 1/6 [u(x±1,y) + u(x,y±1)] + 1/12 [u(x±1,y±1)], replicate at the border.
 double neighbour_mean(const Field& f, int x, int y) {
@@ -56,18 +45,21 @@ Derivatives derivatives(ConstImageView i1, ConstImageView i2) {
 
 /// The state of one solve: derivatives, alpha^2, and the flow being iterated.
 struct Solver {
-  Derivatives d;
+  const Field& ix;
+  const Field& iy;
+  const Field& it;
   double alpha2;
-  Field u, v;
+  Field& u;
+  Field& v;
 
   /// Eq. 11 at (x, y) from the current neighbourhood means: the Gauss-Seidel value u_GS.
   void update(const Field& from_u, const Field& from_v, int x, int y, double& u_new, double& v_new) const {
     const double ubar = neighbour_mean(from_u, x, y);
     const double vbar = neighbour_mean(from_v, x, y);
-    const double ix = d.ix.at(x, y), iy = d.iy.at(x, y), it = d.it.at(x, y);
-    const double t = (ix * ubar + iy * vbar + it) / (alpha2 + ix * ix + iy * iy);
-    u_new = ubar - ix * t;
-    v_new = vbar - iy * t;
+    const double gx = ix.at(x, y), gy = iy.at(x, y), gt = it.at(x, y);
+    const double t = (gx * ubar + gy * vbar + gt) / (alpha2 + gx * gx + gy * gy);
+    u_new = ubar - gx * t;
+    v_new = vbar - gy * t;
   }
 
   /// In-place update of one pixel, over-relaxed by omega (omega = 1: plain Gauss-Seidel).
@@ -116,8 +108,9 @@ void store(const Field& f, ImageView out) {
 
 }  // namespace
 
-void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v, const FlowParams& params) {
-  Solver s{derivatives(i1, i2), params.alpha * params.alpha, load(u), load(v)};
+void horn_schunck_sweeps(const Field& ix, const Field& iy, const Field& it, Field& u, Field& v,
+                         const FlowParams& params) {
+  Solver s{ix, iy, it, params.alpha * params.alpha, u, v};
   // Jacobi's second buffer (the in-place variants need none).
   const bool jacobi = params.variant == FlowVariant::jacobi;
   Field next_u(jacobi ? u.width : 0, jacobi ? u.height : 0), next_v(next_u.width, next_u.height);
@@ -137,8 +130,14 @@ void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v
         break;
     }
   }
-  store(s.u, u);
-  store(s.v, v);
+}
+
+void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v, const FlowParams& params) {
+  const Derivatives d = derivatives(i1, i2);
+  Field fu = load(u), fv = load(v);
+  horn_schunck_sweeps(d.ix, d.iy, d.it, fu, fv, params);
+  store(fu, u);
+  store(fv, v);
 }
 
 }  // namespace daa::reference

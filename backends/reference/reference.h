@@ -34,6 +34,11 @@ void refine_fits(ConstImageView frame, std::span<Fit> fits, const detail::FitTem
 /// Computes in float64 (see the function's comment).
 void horn_schunck(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v, const FlowParams& params);
 
+/// K5 (pyramid_flow.cpp): coarse-to-fine Horn-Schunck with warping, float64 throughout;
+/// u, v (f32, the frames' size) receive the level-0 flow.
+void horn_schunck_pyramid(ConstImageView i1, ConstImageView i2, ImageView u, ImageView v,
+                          const PyramidFlowParams& params);
+
 /// f(I) of one pixel: u8 / 255, u16 / 65535, f32 as given.
 double intensity(ConstImageView image, int x, int y);
 /// Ĩ: f(I) read through the replicate boundary.

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pyramid_flow.h"
 #include "reference.h"
 
 namespace daa::reference {
@@ -67,6 +68,48 @@ class ReferenceBackend final : public detail::Backend {
       const float m2 = pu[i] * pu[i] + pv[i] * pv[i];
       if (args.magnitude) reinterpret_cast<float*>(host(*args.magnitude).bytes.data())[i] = m2;
       if (args.mask) host(*args.mask).bytes[i] = m2 > args.params.tau ? 255 : 0;
+    }
+  }
+
+  // ---- K5 primitives (backend.h; pyramid_primitives.cpp)
+  std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override {
+    return pyramid::range(host(i1).view(), host(i2).view());
+  }
+  void pyramid_normalise(const detail::Buffer& in, detail::Buffer& out, double lo, double hi) override {
+    pyramid::normalise(host(in).view(), host(out).view(), lo, hi);
+  }
+  void pyramid_blur(const detail::Buffer& in, detail::Buffer&, detail::Buffer& out,
+                    std::span<const double> weights) override {
+    pyramid::blur(host(in).view(), host(out).view(), weights);
+  }
+  void pyramid_reduce(const detail::Buffer& in, detail::Buffer& out) override {
+    pyramid::reduce(host(in).view(), host(out).view());
+  }
+  void pyramid_prolong(const detail::Buffer& coarse, detail::Buffer& fine) override {
+    pyramid::prolong(host(coarse).view(), host(fine).view());
+  }
+  void pyramid_gradient(const detail::Buffer& b, detail::Buffer& bx, detail::Buffer& by) override {
+    pyramid::gradient(host(b).view(), host(bx).view(), host(by).view());
+  }
+  void pyramid_warp(const detail::Buffer& a, const detail::Buffer& b, const detail::Buffer& bx,
+                    const detail::Buffer& by, const detail::Buffer& u, const detail::Buffer& v, detail::Buffer& ix,
+                    detail::Buffer& iy, detail::Buffer& it) override {
+    pyramid::warp(host(a).view(), host(b).view(), host(bx).view(), host(by).view(), host(u).view(), host(v).view(),
+                  host(ix).view(), host(iy).view(), host(it).view());
+  }
+  void pyramid_sweeps(const detail::Buffer& ix, const detail::Buffer& iy, const detail::Buffer& it, detail::Buffer& u,
+                      detail::Buffer& v, detail::Buffer*, detail::Buffer*, const FlowParams& p) override {
+    pyramid::sweeps(host(ix).view(), host(iy).view(), host(it).view(), host(u).view(), host(v).view(), p);
+  }
+  void pyramid_magnitude(const detail::Buffer& u, const detail::Buffer& v, detail::Buffer* magnitude,
+                         detail::Buffer* mask, double tau) override {
+    const std::size_t n = static_cast<std::size_t>(u.width) * u.height;
+    const float* pu = reinterpret_cast<const float*>(host(u).bytes.data());
+    const float* pv = reinterpret_cast<const float*>(host(v).bytes.data());
+    for (std::size_t i = 0; i < n; ++i) {
+      const float m2 = pu[i] * pu[i] + pv[i] * pv[i];
+      if (magnitude) reinterpret_cast<float*>(host(*magnitude).bytes.data())[i] = m2;
+      if (mask) host(*mask).bytes[i] = m2 > tau ? 255 : 0;
     }
   }
 };

@@ -82,11 +82,36 @@ class VulkanBackend final : public detail::Backend {
   static std::vector<detail::RawCandidate> finish_select(const std::uint32_t* items, std::uint32_t count, int width,
                                                          PixelType type, int max_count);
 
+  // ---- K5 primitives (backend.h; launch_pyramid_flow.cpp)
+  std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override;
+  void pyramid_normalise(const detail::Buffer& in, detail::Buffer& out, double lo, double hi) override;
+  void pyramid_blur(const detail::Buffer& in, detail::Buffer& tmp, detail::Buffer& out,
+                    std::span<const double> weights) override;
+  void pyramid_reduce(const detail::Buffer& in, detail::Buffer& out) override;
+  void pyramid_prolong(const detail::Buffer& coarse, detail::Buffer& fine) override;
+  void pyramid_gradient(const detail::Buffer& b, detail::Buffer& bx, detail::Buffer& by) override;
+  void pyramid_warp(const detail::Buffer& a, const detail::Buffer& b, const detail::Buffer& bx,
+                    const detail::Buffer& by, const detail::Buffer& u, const detail::Buffer& v, detail::Buffer& ix,
+                    detail::Buffer& iy, detail::Buffer& it) override;
+  void pyramid_sweeps(const detail::Buffer& ix, const detail::Buffer& iy, const detail::Buffer& it, detail::Buffer& u,
+                      detail::Buffer& v, detail::Buffer* next_u, detail::Buffer* next_v, const FlowParams& p) override;
+  void pyramid_magnitude(const detail::Buffer& u, const detail::Buffer& v, detail::Buffer* magnitude,
+                         detail::Buffer* mask, double tau) override;
+
  private:
   Device dev_;  // first: destroyed last
   Kernel morph_k_, select_k_, fit_k_;
   Kernel hs_derivatives_k_, hs_step_k_, hs_jacobi_k_, hs_fused_k_, hs_finish_k_;
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
+  // K5 (launch_pyramid_flow.cpp): its shader, made on first use; the range result and the
+  // blur weights of the last few sigmas, kept between calls.
+  Kernel& pyramid_kernel();
+  void pyramid_whole(const detail::Buffer& b) const;
+  void pyramid_dispatch(std::int32_t op, std::int32_t pixel, std::initializer_list<Binding> buffers, const void* push,
+                        std::uint32_t invocations);
+  std::unique_ptr<Kernel> pf_k_;
+  std::unique_ptr<Allocation> pf_range_;
+  std::vector<std::pair<std::vector<double>, std::unique_ptr<Allocation>>> pf_weights_;
 };
 
 }  // namespace daa::vulkan

@@ -1,5 +1,6 @@
 // daa flow [--backend B] [--alpha A] [--iterations N] [--variant jacobi|gauss_seidel|sor]
-//          [--omega W] I1 I2 -o OUT.flo [--vis OUT.png]
+//          [--omega W] [--multiscale [--levels L] [--warps W] [--presmooth S]]
+//          I1 I2 -o OUT.flo [--vis OUT.png]
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -37,8 +38,10 @@ std::string fmt(double v) {
 
 std::string usage() {
   const FlowParams d;
+  const PyramidFlowParams m;
   return "usage: daa flow [--backend B] [--alpha A] [--iterations N] [--variant jacobi|gauss_seidel|sor]\n"
-         "                [--omega W] I1 I2 -o OUT.flo [--vis OUT.png]\n\n"
+         "                [--omega W] [--multiscale [--levels L] [--warps W] [--presmooth S]]\n"
+         "                I1 I2 -o OUT.flo [--vis OUT.png]\n\n"
          "K4: Horn-Schunck optical flow from frame I1 to frame I2 (same size and pixel type),\n"
          "written as a Middlebury .flo file (u right, v down, in pixels).\n\n"
          "  --alpha A       smoothness, in f(I) units (intensities in [0, 1]); finite, > 0 (default " +
@@ -52,6 +55,19 @@ std::string usage() {
          ")\n"
          "  --omega W       SOR relaxation, in (0, 2), only with --variant sor (default " +
          fmt(d.omega) +
+         ")\n"
+         "  --multiscale    K5: coarse-to-fine with warping, for motion beyond ~2 px; then --alpha\n"
+         "                  defaults to " +
+         fmt(m.alpha) + " and --iterations (sweeps per warp) to " + std::to_string(m.iterations) +
+         "\n"
+         "  --levels L      K5 pyramid levels, in [0, 32], 0 = as many as fit (default " +
+         std::to_string(m.levels) +
+         ")\n"
+         "  --warps W       K5 warps per level, in [1, 100] (default " +
+         std::to_string(m.warps) +
+         ")\n"
+         "  --presmooth S   K5 Gaussian sigma on both frames in px, in [0, 10] (default " +
+         fmt(m.presmooth) +
          ")\n"
          "  -o OUT.flo      output flow file (required)\n"
          "  --vis OUT.png   also write a colour-coded picture (Middlebury colour wheel)\n"
@@ -69,7 +85,11 @@ int cmd_flow(const std::vector<std::string>& argv) {
              {"variant", true},
              {"omega", true},
              {"o", true},
-             {"vis", true}},
+             {"vis", true},
+             {"multiscale", false},
+             {"levels", true},
+             {"warps", true},
+             {"presmooth", true}},
             text);
   args.expect_positional(2, "two input frames I1 I2");
   if (!args.has("o")) throw UsageError("-o OUT.flo is required");
@@ -91,6 +111,27 @@ int cmd_flow(const std::vector<std::string>& argv) {
     throw UsageError("--iterations = " + std::to_string(p.iterations) + " is outside [0, 100000]");
   if (p.variant == FlowVariant::sor && !(p.omega > 0.0 && p.omega < 2.0))
     throw UsageError("--omega = " + args.str("omega", "") + " is outside (0, 2)");
+  // K5 (--multiscale): its own defaults for alpha and the sweeps per warp.
+  const bool multiscale = args.has("multiscale");
+  for (const char* k5_only : {"levels", "warps", "presmooth"})
+    if (!multiscale && args.has(k5_only))
+      throw UsageError(std::string("--") + k5_only + " is only used with --multiscale");
+  PyramidFlowParams m;
+  if (multiscale) {
+    m.alpha = args.number("alpha", m.alpha);
+    m.iterations = args.integer("iterations", m.iterations);
+    m.variant = p.variant;
+    m.omega = p.omega;
+    m.levels = args.integer("levels", m.levels);
+    m.warps = args.integer("warps", m.warps);
+    m.presmooth = args.number("presmooth", m.presmooth);
+    if (!(m.alpha > 0.0)) throw UsageError("--alpha = " + args.str("alpha", "") + " must be > 0");
+    if (m.levels < 0 || m.levels > 32)
+      throw UsageError("--levels = " + std::to_string(m.levels) + " is outside [0, 32]");
+    if (m.warps < 1 || m.warps > 100) throw UsageError("--warps = " + std::to_string(m.warps) + " is outside [1, 100]");
+    if (!(m.presmooth >= 0.0 && m.presmooth <= 10.0))
+      throw UsageError("--presmooth = " + args.str("presmooth", "") + " is outside [0, 10]");
+  }
   const std::string out = args.str("o", ""), vis = args.str("vis", "");
   if (out.empty()) throw UsageError("-o needs a file name");
   if (args.has("vis") && vis.empty()) throw UsageError("--vis needs a file name");
@@ -104,7 +145,8 @@ int cmd_flow(const std::vector<std::string>& argv) {
                      std::to_string(i1.height()) + ", '" + p2 + "' is " + to_string(i2.type()) + " " +
                      std::to_string(i2.width()) + "x" + std::to_string(i2.height()) +
                      " (both frames must have one size and pixel type)");
-  const FlowResult r = ctx.horn_schunck(ctx.upload(i1), ctx.upload(i2), p);
+  const FlowResult r = multiscale ? ctx.horn_schunck_pyramid(ctx.upload(i1), ctx.upload(i2), m)
+                                  : ctx.horn_schunck(ctx.upload(i1), ctx.upload(i2), p);
   const FlowField flow{ctx.download(r.u), ctx.download(r.v)};
   // The picture first: if it fails, no .flo is left behind either.
   if (!vis.empty()) write_flow_png(vis, flow);

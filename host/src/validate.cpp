@@ -90,4 +90,18 @@ void check_params(const FlowParams& p) {
   if (!(p.tau >= 0.0) || !std::isfinite(p.tau)) fail("tau = " + num(p.tau) + " must be finite and >= 0");
 }
 
+void check_params(const PyramidFlowParams& p) {
+  check_positive_finite("alpha", p.alpha);
+  check_range("warps", p.warps, 1, 100);
+  check_range("iterations", p.iterations, 0, 100000);
+  if (p.variant != FlowVariant::jacobi && p.variant != FlowVariant::gauss_seidel && p.variant != FlowVariant::sor)
+    fail("variant = " + std::string(to_string(p.variant)) + " is not a K5 variant (jacobi, gauss_seidel, sor)");
+  if (p.variant == FlowVariant::sor && (!(p.omega > 0.0 && p.omega < 2.0)))
+    fail("omega = " + num(p.omega) + " is outside (0, 2)");
+  check_range("levels", p.levels, 0, 32);
+  if (!(p.presmooth >= 0.0 && p.presmooth <= 10.0))
+    fail("presmooth = " + num(p.presmooth) + " is outside [0, 10] (px; 0 = no presmoothing)");
+  if (!(p.tau >= 0.0) || !std::isfinite(p.tau)) fail("tau = " + num(p.tau) + " must be finite and >= 0");
+}
+
 }  // namespace daa::detail

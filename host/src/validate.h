@@ -31,5 +31,6 @@ void check_params(const MorphParams& p);
 void check_params(const SelectParams& p);
 void check_params(const FitParams& p);
 void check_params(const FlowParams& p);
+void check_params(const PyramidFlowParams& p);
 
 }  // namespace daa::detail

@@ -118,4 +118,67 @@ expect_code 1 "" -- "$daa" flow a8.pgm b8.pgm -o no/such/dir/bad.flo --vis bad.p
 expect_code 1 "" -- "$daa" flow a8.pgm b8.pgm -o bad.flo --vis no/such/dir/bad.png
 no_outputs
 
+# K5 (--multiscale): --help states its defaults; RubberWhale at the K5 defaults with a
+# picture (EPE < 0.28 px; the float64 reference measures 0.25 px); a 6 px shift that K4
+# cannot follow; usage errors exit 2.
+expect_code 0 "" -- "$daa" flow --help
+for s in "--multiscale" "defaults to 0.0275" "--levels L" "--warps W" "[1, 100]" "--presmooth S"; do
+  grep -qF -- "$s" out.txt || fail "flow --help lacks '$s'"
+done
+expect_code 0 "" -- "$daa" flow --multiscale --backend reference "$rw/frame10.png" "$rw/frame11.png" -o rw.flo --vis rw.png
+[ "$(png_info rw.png)" = "584 388 8 2" ] || fail "multiscale rw.png: $(png_info rw.png)"
+python3 - rw.flo "$rw/flow10.flo" <<'PY'
+import math, struct, sys
+def flo(p):
+    d = open(p, "rb").read()
+    m, w, h = struct.unpack("<fii", d[:12])
+    return w, h, struct.unpack("<%df" % (2 * w * h), d[12:])
+w, h, f = flo(sys.argv[1])
+_, _, g = flo(sys.argv[2])
+s = n = 0
+for i in range(w * h):
+    gu, gv = g[2 * i], g[2 * i + 1]
+    if abs(gu) > 1e9 or abs(gv) > 1e9:
+        continue
+    s += math.hypot(f[2 * i] - gu, f[2 * i + 1] - gv); n += 1
+epe = s / n
+print("RubberWhale EPE via daa flow --multiscale: %.4f px" % epe)
+assert epe < 0.28, epe
+PY
+python3 - <<'PY'
+import math
+w, h = 96, 80
+def pat(x, y):
+    return 0.5 + 0.2 * math.sin(2 * math.pi * (x / 29 + y / 37)) + 0.2 * math.cos(2 * math.pi * (x / 31 - y / 23))
+for name, dx in (("big_a.pgm", 0), ("big_b.pgm", 6)):
+    with open(name, "wb") as o:
+        o.write(b"P5 %d %d 255\n" % (w, h))
+        o.write(bytes(round(pat(x - dx, y) * 255) for y in range(h) for x in range(w)))
+PY
+mean_u() {
+  python3 - "$1" <<'PY'
+import struct, sys
+d = open(sys.argv[1], "rb").read()
+m, w, h = struct.unpack("<fii", d[:12])
+f = struct.unpack("<%df" % (2 * w * h), d[12:])
+us = [f[2 * (y * w + x)] for y in range(10, h - 10) for x in range(10, w - 10)]
+vs = [f[2 * (y * w + x) + 1] for y in range(10, h - 10) for x in range(10, w - 10)]
+print("%.3f %.3f" % (sum(us) / len(us), sum(vs) / len(vs)))
+PY
+}
+expect_code 0 "" -- "$daa" flow --multiscale --backend reference --levels 0 --warps 5 big_a.pgm big_b.pgm -o shift.flo --vis shift.png
+read -r mu mv <<<"$(mean_u shift.flo)"
+python3 -c "import sys; mu, mv = $mu, $mv; assert 5.7 < mu < 6.3 and abs(mv) < 0.3, (mu, mv)" || fail "multiscale 6 px shift: mean flow $mu $mv"
+expect_code 0 "" -- "$daa" flow --backend reference big_a.pgm big_b.pgm -o shift.flo
+read -r mu mv <<<"$(mean_u shift.flo)"
+python3 -c "assert $mu < 4.0, $mu" || fail "K4 followed a 6 px shift ($mu): the multiscale check proves nothing"
+rm -f shift.flo shift.png big_a.pgm big_b.pgm
+expect_code 2 "only used with --multiscale" -- "$daa" flow --levels 3 a8.pgm b8.pgm -o bad.flo
+expect_code 2 "only used with --multiscale" -- "$daa" flow --warps 3 a8.pgm b8.pgm -o bad.flo
+expect_code 2 "warps" -- "$daa" flow --multiscale --warps 0 a8.pgm b8.pgm -o bad.flo
+expect_code 2 "levels" -- "$daa" flow --multiscale --levels 33 a8.pgm b8.pgm -o bad.flo
+expect_code 2 "presmooth" -- "$daa" flow --multiscale --presmooth -1 a8.pgm b8.pgm -o bad.flo
+expect_code 2 "alpha" -- "$daa" flow --multiscale --alpha 0 a8.pgm b8.pgm -o bad.flo
+no_outputs
+
 echo "test_flow.sh: all checks passed"

@@ -21,6 +21,7 @@ class Backend;
 struct Buffer;
 struct ContextState;
 class PipelineImpl;
+struct PyramidFlowState;
 /// Internal: the backend buffer behind an image (for backends, tests and tools).
 Buffer& buffer_of(const Image& image);
 }  // namespace detail
@@ -170,6 +171,32 @@ class FitPlan {
   std::shared_ptr<const void> impl_;
 };
 
+/// A K5 plan for one frame size and type: the pyramid's buffers (every level's A, B, Bx,
+/// By, Ix, Iy, It and coarse flow) are made once and reused by every call, so a video
+/// holds the same device memory from frame to frame. Move-only; belongs to the context that
+/// made it. Run it with Context::horn_schunck_pyramid(i1, i2, plan).
+class PyramidFlowPlan {
+ public:
+  PyramidFlowPlan();
+  PyramidFlowPlan(PyramidFlowPlan&&) noexcept;
+  PyramidFlowPlan& operator=(PyramidFlowPlan&&) noexcept;
+  ~PyramidFlowPlan();
+
+  const PyramidFlowParams& params() const;
+  PixelType type() const;
+  int width() const;
+  int height() const;
+  /// Pyramid levels used (SPEC K5 step 3), 1 = K4's single scale with warps.
+  int levels() const;
+  /// Device bytes the plan holds (the result images not included).
+  std::size_t device_bytes() const;
+
+ private:
+  friend class Context;
+  std::shared_ptr<detail::ContextState> owner_;  // first: outlives impl_ (see Image)
+  std::unique_ptr<detail::PyramidFlowState> impl_;
+};
+
 /// A context: one backend on one device. Use from one thread at a time; open one context
 /// per camera or device to run in parallel.
 class Context {
@@ -230,6 +257,15 @@ class Context {
   /// f32 images of that size holding the initial flow (default zero).
   FlowResult horn_schunck(const Image& i1, const Image& i2, const FlowParams& params = {},
                           const Image* init_u = nullptr, const Image* init_v = nullptr);
+
+  // ---- K5
+  /// Coarse-to-fine Horn-Schunck with warping (SPEC K5) from i1 to i2 (same size and type);
+  /// u, v in level-0 pixels per frame. Makes a plan for this one call.
+  FlowResult horn_schunck_pyramid(const Image& i1, const Image& i2, const PyramidFlowParams& params = {});
+  /// The same on a plan made for i1's size and type (the frames of a video).
+  FlowResult horn_schunck_pyramid(const Image& i1, const Image& i2, PyramidFlowPlan& plan);
+  /// A K5 plan for frames of one type and size.
+  PyramidFlowPlan make_pyramid_flow_plan(PixelType type, int width, int height, const PyramidFlowParams& params = {});
 
   // ---- plans
   /// A K1 -> K2 -> K3 pipeline for one frame size.

@@ -1,4 +1,4 @@
-// daa/kernels.h - parameters and results of the four kernels (SPEC.md K1-K4).
+// daa/kernels.h - parameters and results of the kernels (SPEC.md K1-K5).
 #pragma once
 
 #include <array>
@@ -95,5 +95,27 @@ struct FlowParams {
   bool want_mask = false;       ///< also return the u8 mask |w|^2 > tau (0 or 255)
   double tau = 1.0;             ///< mask threshold on |w|^2 in px^2, >= 0
 };
+
+// ---------------------------------------------------------------- K5 coarse-to-fine Horn-Schunck
+
+/// K5 parameters (SPEC K5): a Gaussian pyramid, and at each level `warps` bicubic warps of
+/// the second frame, each followed by `iterations` K4 sweeps on the linearised equations.
+/// Intensities are normalised to [0, 1] over both frames, so alpha is in those units.
+struct PyramidFlowParams {
+  double alpha = 0.0275;                            ///< smoothness at every level, > 0 and finite (IPOL's 7 on 0-255)
+  int warps = 5;                                    ///< warps per level, allowed range [1, 100]
+  int iterations = 40;                              ///< K4 sweeps per warp, allowed range [0, 100000]
+  FlowVariant variant = FlowVariant::gauss_seidel;  ///< jacobi, gauss_seidel or sor
+  double omega = 1.9;                               ///< SOR relaxation, only for variant sor, in (0, 2)
+  int levels = 0;               ///< 0 = as many as fit (SPEC K5 step 3), else at most this many, [0, 32]
+  double presmooth = 0.8;       ///< sigma0 of the Gaussian on both frames in px, [0, 10]; 0 = none
+  bool want_magnitude = false;  ///< also return |w|^2 = u^2 + v^2
+  bool want_mask = false;       ///< also return the u8 mask |w|^2 > tau (0 or 255)
+  double tau = 1.0;             ///< mask threshold on |w|^2 in px^2, >= 0
+};
+
+/// The number of pyramid levels K5 uses for a W x H frame: 1 + floor(log2(min(W, H) / 16))
+/// (1 when min(W, H) < 16), capped by `levels` when that is > 0.
+int pyramid_level_count(int width, int height, int levels);
 
 }  // namespace daa
