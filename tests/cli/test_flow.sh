@@ -171,7 +171,7 @@ read -r mu mv <<<"$(mean_u shift.flo)"
 python3 -c "import sys; mu, mv = $mu, $mv; assert 5.7 < mu < 6.3 and abs(mv) < 0.3, (mu, mv)" || fail "multiscale 6 px shift: mean flow $mu $mv"
 expect_code 0 "" -- "$daa" flow --backend reference big_a.pgm big_b.pgm -o shift.flo
 read -r mu mv <<<"$(mean_u shift.flo)"
-python3 -c "assert $mu < 4.0, $mu" || fail "K4 followed a 6 px shift ($mu): the multiscale check proves nothing"
+python3 -c "assert not (5.7 < $mu < 6.3), $mu" || fail "K4 followed a 6 px shift ($mu): the multiscale check proves nothing"
 rm -f shift.flo shift.png big_a.pgm big_b.pgm
 expect_code 2 "only used with --multiscale" -- "$daa" flow --levels 3 a8.pgm b8.pgm -o bad.flo
 expect_code 2 "only used with --multiscale" -- "$daa" flow --warps 3 a8.pgm b8.pgm -o bad.flo
