@@ -4,7 +4,8 @@
 //
 // usage: measure_k5 BACKEND WIDTH HEIGHT REPETITIONS [CAMERA_SHIFT_PX]
 // prints one JSON object: times in ms (device call only: frames uploaded before, flow not
-// downloaded), the median of REPETITIONS after one untimed warm-up call each.
+// downloaded), the median of REPETITIONS after one untimed warm-up call each; REPETITIONS 0:
+// one timed call each without warm-up, and no one-warp run.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -19,7 +20,10 @@ using namespace daa;
 
 template <class F>
 double median_ms(int reps, F&& f) {
-  f();  // warm-up: kernels built, plan buffers touched
+  if (reps == 0)
+    reps = 1;  // 0: one timed call, no warm-up (long 16 MP runs)
+  else
+    f();  // warm-up: kernels built, plan buffers touched
   std::vector<double> ms;
   for (int i = 0; i < reps; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -60,8 +64,11 @@ int main(int argc, char** argv) {
   PyramidFlowParams one = k5;
   one.warps = 1;
   one.iterations = k5.warps * k5.iterations;
-  PyramidFlowPlan plan1 = ctx.make_pyramid_flow_plan(i1.type(), w, h, one);
-  const double k5_one_ms = median_ms(reps, [&] { ctx.horn_schunck_pyramid(i1, i2, plan1); });
+  double k5_one_ms = -1;  // not measured with REPETITIONS = 0
+  if (reps > 0) {
+    PyramidFlowPlan plan1 = ctx.make_pyramid_flow_plan(i1.type(), w, h, one);
+    k5_one_ms = median_ms(reps, [&] { ctx.horn_schunck_pyramid(i1, i2, plan1); });
+  }
   std::printf(
       "{\"backend\": \"%s\", \"device\": \"%s\", \"width\": %d, \"height\": %d, \"type\": \"u8\", \"levels\": %d, "
       "\"repetitions\": %d, \"k5_defaults_ms\": %.1f, \"k4_same_sweeps_ms\": %.1f, \"k5_one_warp_same_sweeps_ms\": "
