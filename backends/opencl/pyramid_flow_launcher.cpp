@@ -158,6 +158,7 @@ void PyramidLauncher::sweeps(const ClBuffer& ix, const ClBuffer& iy, const ClBuf
       check(clEnqueueCopyBuffer(rt_.queue(), next_v->mem.get(), v.mem.get(), 0, 0, bytes, 0, nullptr, nullptr),
             "clEnqueueCopyBuffer");
     }
+    rt_.finish();
     return;
   }
   // K4's hs_colour, one launch per colour.
@@ -168,6 +169,9 @@ void PyramidLauncher::sweeps(const ClBuffer& ix, const ClBuffer& iy, const ClBuf
       Runtime::set_args(k, u.mem, v.mem, ix.mem, iy.mem, it.mem, w, h, alpha2, omega, c);
       launch2(k, (w + 1) / 2, (h + 1) / 2, "hs_colour");
     }
+  // Complete each warp's sweeps, as K4's launcher completes its call: the flow is done when
+  // horn_schunck_pyramid returns (a timing of the call then measures the work, not the enqueue).
+  rt_.finish();
 }
 
 void PyramidLauncher::magnitude(const ClBuffer& u, const ClBuffer& v, ClBuffer* magnitude, ClBuffer* mask, double tau) {
