@@ -39,6 +39,18 @@ void for_each_band(const ClBuffer& b, F f) {
 
 }  // namespace
 
+std::string frame_options(PixelType t) {
+  switch (t) {
+    case PixelType::u8:
+      return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
+    case PixelType::u16:
+      return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
+    case PixelType::f32:
+      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
+  }
+  return "";
+}
+
 std::unique_ptr<ClBuffer> allocate_image(Runtime& rt, PixelType type, int width, int height,
                                          detail::MemoryCounter& memory) {
   auto b = std::make_unique<ClBuffer>();

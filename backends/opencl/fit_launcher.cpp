@@ -7,19 +7,6 @@
 #include "backends/opencl/launchers.h"
 
 namespace daa::opencl {
-namespace {
-std::string frame_options(PixelType t) {
-  switch (t) {
-    case PixelType::u8:
-      return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
-    case PixelType::u16:
-      return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
-    case PixelType::f32:
-      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
-  }
-  return "";
-}
-}  // namespace
 
 std::shared_ptr<const void> make_fit_plan(Runtime& rt, std::shared_ptr<const detail::FitTemplates> t,
                                           detail::MemoryCounter& memory) {

@@ -26,6 +26,9 @@ inline ClBuffer& cl(detail::Buffer& b) { return static_cast<ClBuffer&>(b); }
 
 /// "-DPIXEL=uchar" etc. for a pixel type.
 std::string pixel_options(PixelType type);
+/// The frame options of the kernels that read f(I) (fit.cl, horn_schunck.cl, pyramid_flow.cl):
+/// the pixel type and its maximum, or PIXEL_IS_FLOAT (buffers.cpp).
+std::string frame_options(PixelType type);
 
 /// K1 (morph_launcher.cpp).
 void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w);

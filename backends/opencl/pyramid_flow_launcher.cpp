@@ -11,17 +11,6 @@
 namespace daa::opencl {
 namespace {
 
-std::string frame_options(PixelType t) {
-  switch (t) {
-    case PixelType::u8:
-      return "-DPIXEL=uchar -DPIXEL_MAX=255.0f";
-    case PixelType::u16:
-      return "-DPIXEL=ushort -DPIXEL_MAX=65535.0f";
-    case PixelType::f32:
-      return "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
-  }
-  return "";
-}
 const std::string kFloat = "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
 
 void single(const ClBuffer& b) {

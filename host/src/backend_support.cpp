@@ -65,7 +65,7 @@ std::size_t pick_device(const std::string& backend, const std::vector<std::strin
   if (std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); })) {
     const long long i = selector.size() > 9 ? -1 : std::stoll(selector);
     if (i < 0 || i >= static_cast<long long>(names.size()))
-      fail("device = " + selector + " is out of range [0, " + std::to_string(names.size() - 1) + "] for backend '" +
+      fail("device = '" + selector + "' is out of range [0, " + std::to_string(names.size() - 1) + "] for backend '" +
            backend + "' (devices: " + list + ")");
     return static_cast<std::size_t>(i);
   }

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # No frame source holds more than a few frames: `daa detect` over a long input peaks at about
-# the RSS of a short one. Each source (synth:, image sequence, video) runs over 10 frames and
-# over 110 frames of 1024x768 u8 (768 KiB each); the peak may grow by at most 10 frames'
-# bytes. A source that kept every frame (the synth: source did) grows by ~75 MiB.
+# the RSS of a short one. Each source (synth:, image sequence, video) runs over 30 frames and
+# over 130 frames of 1024x768 u8 (768 KiB each); the peak may grow by at most 10 frames'
+# bytes. The runs use the reference backend (single-threaded, so its peak is repeatable: with
+# halide's thread pool the peak varied by +-6 MiB between runs) and the short run is past the
+# heap's warm-up, so the difference is what a source keeps per frame: one that kept every frame
+# (the synth: source did) grows by ~75 MiB.
 set -euo pipefail
 daa="$1"
 . "$(dirname "$0")/lib.sh"
@@ -17,7 +20,8 @@ peak_kib() {
   python3 - "$daa" "$@" <<'EOF'
 import resource, subprocess, sys
 daa, args = sys.argv[1], sys.argv[2:]
-r = subprocess.run([daa, "detect", "--method", "cascade", "--model", "none", "--quiet", "-o", "d.jsonl"] + args,
+r = subprocess.run([daa, "detect", "--backend", "reference", "--method", "cascade", "--model", "none", "--quiet",
+                    "-o", "d.jsonl"] + args,
                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 if r.returncode != 0:
     sys.exit("daa detect " + " ".join(args) + " failed: " + r.stderr)
@@ -28,18 +32,18 @@ EOF
 # check NAME SHORT_KIB LONG_KIB
 check() {
   local growth=$(($3 - $2))
-  echo "$1: peak RSS $2 KiB over 10 frames, $3 KiB over 110 frames (growth $growth KiB, allowed $allowed_kib)"
-  [ "$growth" -le "$allowed_kib" ] || fail "$1 source holds frames: peak RSS grew by $growth KiB over 100 frames"
+  echo "$1: peak RSS $2 KiB over 30 frames, $3 KiB over 130 frames (growth $growth KiB, allowed $allowed_kib)"
+  [ "$growth" -le "$allowed_kib" ] || fail "$1 source holds frames: peak RSS grew by $growth KiB over 100 more frames"
 }
 
 # synth: the frame count is part of the source, so each run gets its own spec.
-check synth "$(peak_kib "synth:frames=10,$size")" "$(peak_kib "synth:frames=110,$size")"
+check synth "$(peak_kib "synth:frames=30,$size")" "$(peak_kib "synth:frames=130,$size")"
 
 # An image sequence of the same scene, and a video of it (MJPG, written by --annotate).
-"$daa" synth --width 1024 --height 768 --frames 110 --targets 3 -o seq >/dev/null 2>&1
-check sequence "$(peak_kib --frames 10 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
-"$daa" detect --method cascade --model none --quiet -o a.jsonl --annotate clip.avi 'seq/frame_%04d.png' >/dev/null
+"$daa" synth --width 1024 --height 768 --frames 130 --targets 3 -o seq >/dev/null 2>&1
+check sequence "$(peak_kib --frames 30 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
+"$daa" detect --backend reference --method cascade --model none --quiet -o a.jsonl --annotate clip.avi 'seq/frame_%04d.png' >/dev/null
 [ -s clip.avi ] || fail "no video written by --annotate clip.avi"
-check video "$(peak_kib --frames 10 clip.avi)" "$(peak_kib clip.avi)"
-[ "$(wc -l < d.jsonl)" -eq 110 ] || fail "the video run read $(wc -l < d.jsonl) frames, expected 110"
+check video "$(peak_kib --frames 30 clip.avi)" "$(peak_kib clip.avi)"
+[ "$(wc -l < d.jsonl)" -eq 130 ] || fail "the video run read $(wc -l < d.jsonl) frames, expected 130"
 echo "PASS"
