@@ -129,6 +129,20 @@ class Context:
     ) -> Tuple[np.ndarray, np.ndarray]:
         """K4: (u, v) float32 flow from i1 to i2. variant: 'jacobi', 'gauss_seidel', 'sor',
         'gauss_seidel_lex' (reference only)."""
+    def horn_schunck_pyramid(
+        self,
+        i1: ImageArray,
+        i2: ImageArray,
+        alpha: float = 0.0275,
+        warps: int = 5,
+        iterations: int = 40,
+        variant: str = "gauss_seidel",
+        omega: float = 1.9,
+        levels: int = 0,
+        presmooth: float = 0.8,
+    ) -> Tuple[np.ndarray, np.ndarray]:
+        """K5: coarse-to-fine Horn-Schunck with warping, (u, v) float32 from i1 to i2;
+        daa.Unsupported on backends without K5."""
     def pipeline(
         self,
         width: int,

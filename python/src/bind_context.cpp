@@ -219,6 +219,32 @@ void bind_context(nb::module_& m) {
           "'sor' (omega) or 'gauss_seidel_lex' (reference only). init_u/init_v: optional float32 initial "
           "flow. Returns (u, v), float32, pixels per frame.")
       .def(
+          "horn_schunck_pyramid",
+          [](PyContext& self, nb::handle i1, nb::handle i2, double alpha, int warps, int iterations,
+             const std::string& variant, double omega, int levels, double presmooth) {
+            PyramidFlowParams p;
+            p.alpha = alpha, p.warps = warps, p.iterations = iterations, p.variant = parse_flow_variant(variant);
+            p.omega = omega, p.levels = levels, p.presmooth = presmooth;
+            const InputImage a = input_image(i1, "i1"), b = input_image(i2, "i2");
+            HostImage u, v;
+            {
+              nb::gil_scoped_release unlocked;
+              const std::lock_guard<std::mutex> lock(self.mutex);
+              const Image& d1 = self.upload_scratch(0, a.view);
+              const Image& d2 = self.upload_scratch(1, b.view);
+              const FlowResult f = self.ctx.horn_schunck_pyramid(d1, d2, p);
+              u = self.ctx.download(f.u), v = self.ctx.download(f.v);
+            }
+            return nb::make_tuple(to_numpy(std::move(u)), to_numpy(std::move(v)));
+          },
+          "i1"_a, "i2"_a, "alpha"_a = PyramidFlowParams{}.alpha, "warps"_a = PyramidFlowParams{}.warps,
+          "iterations"_a = PyramidFlowParams{}.iterations, "variant"_a = "gauss_seidel",
+          "omega"_a = PyramidFlowParams{}.omega, "levels"_a = PyramidFlowParams{}.levels,
+          "presmooth"_a = PyramidFlowParams{}.presmooth,
+          "K5: coarse-to-fine Horn-Schunck with warping (SPEC K5) from i1 to i2 (same shape and dtype): "
+          "`warps` linearisations per level of `iterations` K4 sweeps each; levels = 0 uses as many as fit. "
+          "Returns (u, v), float32, pixels per frame. Backends without K5 raise daa.Unsupported.")
+      .def(
           "pipeline",
           [](nb::handle self_obj, int width, int height, nb::handle dtype, int w, bool bright, bool dark,
              double threshold, int radius, int max_count, int r, int refine, double sigma_min, double sigma_step,
