@@ -139,9 +139,30 @@ std::string first_line_value(const std::string& path, const std::string& key) {
 std::size_t vm_rss_bytes() { return status_field_kb("VmRSS:"); }
 std::size_t vm_hwm_bytes() { return status_field_kb("VmHWM:"); }
 
+json load_average() {
+  std::ifstream in("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  if (!(in >> a >> b >> c)) return nullptr;
+  return json::array({a, b, c});
+}
+
+std::string commit_of_source() {
+  std::string out;
+  if (FILE* p = popen("git -C '" DAA_BENCH_SOURCE_DIR "/..' describe --always --dirty --abbrev=40 2>/dev/null", "r")) {
+    char buf[128];
+    while (std::fgets(buf, sizeof buf, p)) out += buf;
+    pclose(p);
+  }
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  return out;
+}
+
 json machine_description() {
   json m;
   m["cpu_model"] = first_line_value("/proc/cpuinfo", "model name");
+  std::string flags = first_line_value("/proc/cpuinfo", "flags");  // x86; "Features" on ARM
+  m["cpu_flags"] = flags.empty() ? first_line_value("/proc/cpuinfo", "Features") : flags;
+  m["load_average"] = load_average();
   m["logical_cores"] = std::thread::hardware_concurrency();
   m["online_cpus"] = sysconf(_SC_NPROCESSORS_ONLN);
   const std::string mem = first_line_value("/proc/meminfo", "MemTotal");

@@ -46,6 +46,7 @@ struct Options {
   std::string out_dir;      ///< results.json, summary.md, throughput.png
   std::string python;       ///< interpreter for the pyoptflow peer
   bool append = false;      ///< merge into an existing results.json in out_dir
+  std::string command;      ///< the command line, recorded in results.json
 };
 
 /// Median and spread of a set of times (milliseconds).
@@ -84,8 +85,14 @@ inline double ms_since(clock::time_point t0) {
 std::size_t vm_rss_bytes();
 std::size_t vm_hwm_bytes();
 
-/// The machine this runs on (CPU model, cores, memory, compiler, build type, host, OS).
+/// The machine this runs on (CPU model and flags, cores, memory, compiler, build type, host,
+/// OS, the load average when described).
 json machine_description();
+/// /proc/loadavg's 1, 5 and 15 minute figures.
+json load_average();
+/// `git describe --always --dirty` of the source tree the benchmark was built from ("" when it
+/// is not a checkout).
+std::string commit_of_source();
 json device_json(const DeviceInfo& d);
 
 /// One record: every record has every field (null where it does not apply), so consumers

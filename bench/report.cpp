@@ -299,6 +299,10 @@ void write_outputs(Run& run) {
   const std::string json_path = opt.out_dir + "/results.json";
   json doc;
   doc["schema"] = "daa-bench/1";
+  doc["commit"] = commit_of_source();
+  doc["command"] = opt.command;
+  doc["load_average_before"] = run.machine()["load_average"];
+  doc["load_average_after"] = load_average();
   doc["machine"] = run.machine();
   doc["bandwidth"] = run.bandwidth();
   doc["record_fields"] = record_fields();

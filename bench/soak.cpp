@@ -190,17 +190,6 @@ std::string read_all(const std::string& path) {
   return text;
 }
 
-std::string commit_of_source() {
-  std::string out;
-  if (FILE* p = popen("git -C '" DAA_BENCH_SOURCE_DIR "' describe --always --dirty --abbrev=40 2>/dev/null", "r")) {
-    char buf[128];
-    while (std::fgets(buf, sizeof buf, p)) out += buf;
-    pclose(p);
-  }
-  while (!out.empty() && out.back() == '\n') out.pop_back();
-  return out;
-}
-
 }  // namespace
 
 std::string default_soak_dir() {

@@ -91,6 +91,8 @@ int cmd_bench(const std::vector<std::string>& argv) {
   for (const char* o : {"frames", "input", "model"})
     if (args.has(o)) throw UsageError(std::string("--") + o + " belongs to --soak");
   bench::Options opt;
+  opt.command = "daa bench";
+  for (const auto& a : argv) opt.command += " " + a;
   if (args.has("kernels")) {
     opt.kernels = split(args.str("kernels", ""));
     for (const auto& k : opt.kernels)
