@@ -4,6 +4,9 @@
 #include "halide_backend.h"
 
 #include <dlfcn.h>
+#if !defined(__aarch64__)
+#include <cpuid.h>
+#endif
 
 #include <atomic>
 #include <cstdlib>
@@ -205,7 +208,10 @@ std::string cpu_level() {
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512bw") &&
       __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
     return "avx512_skylake";
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c")) return "avx2";
+  // F16C from CPUID leaf 1 (clang's __builtin_cpu_supports has no "f16c").
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  const bool f16c = __get_cpuid(1, &a, &b, &c, &d) && (c & bit_F16C);
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && f16c) return "avx2";
   return "x86-64 (sse2)";
 #endif
 }

@@ -59,7 +59,7 @@ std::vector<FrameDetections> read_detections(const std::string& path) {
         Detection e;
         e.x = d.at("x").get<double>();
         e.y = d.at("y").get<double>();
-        const auto b = d.at("box");
+        const auto& b = d.at("box");
         e.box = {b.at(0).get<double>(), b.at(1).get<double>(), b.at(2).get<double>(), b.at(3).get<double>()};
         e.score = d.value("score", 0.0);
         const std::string pol = d.value("polarity", "bright");
