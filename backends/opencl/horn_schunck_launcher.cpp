@@ -12,7 +12,6 @@
 namespace daa::opencl {
 namespace {
 
-
 std::size_t pow2_at_most(std::size_t cap) {
   std::size_t n = 1;
   while (n * 2 <= cap) n *= 2;
