@@ -157,6 +157,7 @@ class Runtime {
   }
   template <class T>
   static void set_arg(cl_kernel k, cl_uint i, const T& v) {
+    // NOLINTNEXTLINE(bugprone-sizeof-expression): a cl_mem argument is passed as its handle's size
     check(clSetKernelArg(k, i, sizeof(T), &v), "clSetKernelArg");
   }
   cl_program program(const EmbeddedSource& source, const std::string& options);
