@@ -119,8 +119,29 @@ class SynthSource : public FrameSource {
   int pos_ = 0;
 };
 
+// A sequence pattern holds exactly one integer conversion, %d or %0Nd (and %% for a literal
+// percent): anything else would hand snprintf a format the int argument does not match (the
+// fuzzer found %s reading through a bad pointer).
+bool one_int_conversion(const std::string& pattern) {
+  int conversions = 0;
+  for (std::size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') continue;
+    if (i + 1 < pattern.size() && pattern[i + 1] == '%') {
+      ++i;
+      continue;
+    }
+    std::size_t j = i + 1;
+    while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j])) && j - i <= 3) ++j;
+    if (j >= pattern.size() || pattern[j] != 'd') return false;
+    ++conversions;
+    i = j;
+  }
+  return conversions == 1;
+}
+
 std::vector<std::string> printf_files(const std::string& pattern) {
   std::vector<std::string> files;
+  if (!one_int_conversion(pattern)) return files;
   auto name = [&](int i) {
     char buf[4096];
     std::snprintf(buf, sizeof buf, pattern.c_str(), i);

@@ -26,4 +26,8 @@ expect_code 2 "is not valid UTF-8" -- "$daa" train synth:frames=4,width=48,heigh
 # GStreamer and the camera drivers (libusb leaked under LeakSanitizer); now a clear error.
 mkdir folder
 expect_code 1 "cannot open video 'folder': not a file" -- "$daa" detect --method cascade --model none -o d.jsonl folder
+
+# fuzz_cli_args: a sequence pattern with %s went to snprintf with an int (SEGV); a pattern
+# must hold exactly one %d / %0Nd, else it matches no file.
+expect_code 1 "image sequence 'a%s.png' matches no file" -- "$daa" detect --method cascade --model none -o d.jsonl 'a%s.png'
 echo "PASS"
