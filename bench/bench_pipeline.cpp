@@ -32,50 +32,57 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
   const PipelineConfig cfg = config_for(size, type);
   const double px = double(size.width) * size.height, ps = double(pixel_size(type));
   const double window = double((2 * cfg.fit.r + 1) * (2 * cfg.fit.r + 1));
-  std::optional<std::size_t> ref_count;
-  for (const auto& name : ordered_backends(ctxs)) {
-    auto& oc = ctxs.at(name);
-    Record r = make_record("pipeline", name, size, type, pipeline_params(cfg));
-    r.work = px / 1e6;
-    r.work_unit = "Mpixel";
-    const std::string what = "pipeline " + name + " " + to_string(type) + " " + size.label;
-    measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
-      MemoryProbe probe(&ctx);
-      const auto tp = clock::now();
-      FramePipeline pipe = ctx.make_pipeline(cfg);
-      const double plan_ms = ms_since(tp);
-      FrameResult last;
-      std::vector<double> upload, morph, select, fit;
-      const Timing t = measure(opt, [&] {
-        const auto t0 = clock::now();
-        last = pipe.run(frames.frame.view());
-        const double wall = ms_since(t0);
-        upload.push_back(last.times.upload_ms);
-        morph.push_back(last.times.morph_ms);
-        select.push_back(last.times.select_ms);
-        fit.push_back(last.times.fit_ms);
-        // device time: what the pipeline reports for its stages after the upload
-        return Sample{last.times.morph_ms + last.times.select_ms + last.times.fit_ms, wall};
+  // Plain variables, not a structured binding: the lambdas below capture them.
+  for (const auto& scene_frame : {std::pair{"sky", &frames.frame}, std::pair{"textured", &frames.textured}}) {
+    const char* scene = scene_frame.first;
+    const HostImage* frame = scene_frame.second;
+    std::optional<std::size_t> ref_count;
+    json params = pipeline_params(cfg);
+    params["scene"] = scene;
+    for (const auto& name : ordered_backends(ctxs)) {
+      auto& oc = ctxs.at(name);
+      Record r = make_record("pipeline", name, size, type, params);
+      r.work = px / 1e6;
+      r.work_unit = "Mpixel";
+      const std::string what = "pipeline " + name + " " + to_string(type) + " " + size.label + " " + scene;
+      measure_backend(run, oc, r, what, [&](Context& ctx, Record& r) {
+        MemoryProbe probe(&ctx);
+        const auto tp = clock::now();
+        FramePipeline pipe = ctx.make_pipeline(cfg);
+        const double plan_ms = ms_since(tp);
+        FrameResult last;
+        std::vector<double> upload, morph, select, fit;
+        const Timing t = measure(opt, [&] {
+          const auto t0 = clock::now();
+          last = pipe.run(frame->view());
+          const double wall = ms_since(t0);
+          upload.push_back(last.times.upload_ms);
+          morph.push_back(last.times.morph_ms);
+          select.push_back(last.times.select_ms);
+          fit.push_back(last.times.fit_ms);
+          // device time: what the pipeline reports for its stages after the upload
+          return Sample{last.times.morph_ms + last.times.select_ms + last.times.fit_ms, wall};
+        });
+        r.timing = t;
+        r.first_run = first_run_json(oc, plan_ms, t.first_call_ms);
+        r.memory = probe.finish(last.candidates.size() * sizeof(Candidate) + last.fits.size() * sizeof(Fit));
+        r.memory["pipeline_device_bytes_beyond_input"] = pipe.device_bytes_beyond_input();
+        // floor: K1 (read I, write M+ and M-), K2 on both maps (read each), K3 (read each window)
+        r.floor_bytes = px * ps * 5.0 + double(last.fits.size()) * window * ps;
+        r.extra = {{"candidates", last.candidates.size()},
+                   {"frames_per_s", t.round_trip.median > 0 ? 1000.0 / t.round_trip.median : 0.0},
+                   {"stage_median_ms",
+                    {{"upload", stats_of(upload).median},
+                     {"morph", stats_of(morph).median},
+                     {"select", stats_of(select).median},
+                     {"fit", stats_of(fit).median}}},
+                   {"frame_source", frames.source}};
+        if (!ref_count)
+          ref_count = last.candidates.size();
+        else
+          r.accuracy = {{"same_candidate_count_as_first_backend", *ref_count == last.candidates.size()}};
       });
-      r.timing = t;
-      r.first_run = first_run_json(oc, plan_ms, t.first_call_ms);
-      r.memory = probe.finish(last.candidates.size() * sizeof(Candidate) + last.fits.size() * sizeof(Fit));
-      r.memory["pipeline_device_bytes_beyond_input"] = pipe.device_bytes_beyond_input();
-      // floor: K1 (read I, write M+ and M-), K2 on both maps (read each), K3 (read each window)
-      r.floor_bytes = px * ps * 5.0 + double(last.fits.size()) * window * ps;
-      r.extra = {{"candidates", last.candidates.size()},
-                 {"frames_per_s", t.round_trip.median > 0 ? 1000.0 / t.round_trip.median : 0.0},
-                 {"stage_median_ms",
-                  {{"upload", stats_of(upload).median},
-                   {"morph", stats_of(morph).median},
-                   {"select", stats_of(select).median},
-                   {"fit", stats_of(fit).median}}},
-                 {"frame_source", frames.source}};
-      if (!ref_count)
-        ref_count = last.candidates.size();
-      else
-        r.accuracy = {{"same_candidate_count_as_first_backend", *ref_count == last.candidates.size()}};
-    });
+    }
   }
 }
 

@@ -373,6 +373,10 @@ Frames make_frames(PixelType type, int width, int height, std::uint64_t seed) {
     auto scene = synthesize(cfg);
     f.frame = std::move(scene.frames.at(0));
     f.next = std::move(scene.frames.at(1));
+    cfg.frames = 1;
+    cfg.noise = 0.02;
+    cfg.targets = 200;
+    f.textured = std::move(synthesize(cfg).frames.at(0));
     f.source = "synthesize";
     return f;
   } catch (const std::exception& e) {
@@ -382,6 +386,7 @@ Frames make_frames(PixelType type, int width, int height, std::uint64_t seed) {
   fallback_sky(a, b, width, height, seed);
   f.frame = quantise(a, type, width, height);
   f.next = quantise(b, type, width, height);
+  f.textured = quantise(a, type, width, height);
   return f;
 }
 

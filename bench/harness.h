@@ -173,8 +173,11 @@ json first_run_json(OpenContext& oc, std::optional<double> plan_ms, double first
 /// Synthetic frames, made once per size and type. Use daa::synthesize when the library has
 /// it; otherwise a quick random sky (smooth gradient, clouds, noise, planted blobs).
 struct Frames {
-  HostImage frame;     ///< a sky with candidates (K1, K2, pipeline)
-  HostImage next;      ///< the next frame, the camera moved (K4)
+  HostImage frame;  ///< a sky with candidates (K1, K2, pipeline)
+  HostImage next;   ///< the next frame, the camera moved (K4)
+  /// The same sky with strong sensor noise and 200 targets: a fifth of the top-hat map above
+  /// K2's threshold, many local maxima (K2's dense case; K2 and the pipeline run both).
+  HostImage textured;
   std::string source;  ///< "synthesize" or "fallback: <why>"
 };
 Frames make_frames(PixelType type, int width, int height, std::uint64_t seed);

@@ -52,6 +52,7 @@ std::string short_params(const json& r) {
   if (k == "fit" && p.contains("refine")) return "refine=" + std::to_string(p.value("refine", 0));
   if (k == "fit") return "Eigen LM";
   if (k == "stream") return std::to_string(p.value("frames", 0)) + " frames";
+  if (p.contains("scene")) return p.value("scene", "");
   return "";
 }
 

@@ -25,6 +25,12 @@ target_compile_definitions(daa_tests PRIVATE DAA_DATA_DIR="${CMAKE_SOURCE_DIR}/d
 target_link_libraries(daa_tests PRIVATE daa_core daa_warnings GTest::gtest GTest::gtest_main ${OpenCV_LIBS}
                       Eigen3::Eigen nlohmann_json::nlohmann_json)
 gtest_discover_tests(daa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+# The OpenCL C sources compile warning-free (the backend builds them with -w at run time).
+find_program(DAA_CLANG NAMES clang clang-14)
+if(DAA_WITH_OPENCL AND DAA_CLANG)
+  add_test(NAME kernels.opencl_sources COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kernels/test_opencl_sources.sh
+                                               ${CMAKE_SOURCE_DIR} ${DAA_CLANG})
+endif()
 if(DAA_KERNELS_ONLY)
   return()  # no daa tool to test or install
 endif()

@@ -247,7 +247,11 @@ Runtime::~Runtime() {
   if (context_) clReleaseContext(context_);
 }
 
-cl_program Runtime::program(const EmbeddedSource& source, const std::string& options) {
+cl_program Runtime::program(const EmbeddedSource& source, const std::string& kernel_options) {
+  // -w: PoCL's clang prints "N warnings generated." on stderr for an ABI note on every
+  // 16-lane float builtin on a CPU without AVX-512 (its builtins, not our source); the
+  // kernels' own warnings are checked by the opencl_kernels_compile_clean test.
+  const std::string options = kernel_options + " -w";
   // Cache key (DESIGN): platform, device, driver version, source hash, build options.
   const std::string key =
       device_.platform_name + "|" + device_.name + "|" + device_.driver + "|" + source.hash + "|" + options;

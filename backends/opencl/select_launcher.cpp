@@ -7,6 +7,8 @@
 namespace daa::opencl {
 
 namespace {
+// Pixels of a row per work-item (select.cl's LANES).
+constexpr std::size_t kSelectLanes = 16;
 // Candidates are pairwise more than q apart (Chebyshev), so this many slots always suffice.
 std::size_t list_capacity(int width, int height, int q) {
   return static_cast<std::size_t>((width + q) / (q + 1)) * ((height + q) / (q + 1));
@@ -48,8 +50,9 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   }
   std::size_t lx = 1;
   const std::size_t wg = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 64});
-  while (lx * 2 <= wg && lx < static_cast<std::size_t>(width)) lx *= 2;
-  const std::size_t global[2] = {static_cast<std::size_t>(width), static_cast<std::size_t>(height)};
+  const std::size_t runs = (static_cast<std::size_t>(width) + kSelectLanes - 1) / kSelectLanes;
+  while (lx * 2 <= wg && lx < runs) lx *= 2;
+  const std::size_t global[2] = {runs, static_cast<std::size_t>(height)};
   const std::size_t local[2] = {lx, 1};
   rt.launch(k, 2, global, local, "select_candidates");
 
