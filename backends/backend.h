@@ -273,6 +273,14 @@ std::size_t pick_device(const std::string& backend, const std::vector<std::strin
 /// SPEC K2 order (R descending, then y, then x: a total order) and the first max_count.
 void spec_order(std::vector<RawCandidate>& candidates, int max_count);
 
+/// K2 where few pixels pass the threshold: every pixel of the marked runs (`runs` is
+/// ceil(W / run_width) x H, row-major, nonzero = some pixel of the run may pass) with
+/// mask != 0 (a null mask: every pixel), R > T and the SPEC window test, read from host
+/// memory; not yet in SPEC order (spec_order). Backends whose maps live in host memory use it
+/// after a device pass that marked the runs.
+std::vector<RawCandidate> select_in_runs(ConstImageView map, const std::uint8_t* mask, const SelectArgs& args,
+                                         const std::uint8_t* runs, int run_width);
+
 /// Floats per K3 device record: 19 descriptor values, SSE, u0, v0, sigma_x index, sigma_y
 /// index (fit.cl, fit.comp and the Halide generator write this layout).
 inline constexpr int kFitRecordFloats = 24;

@@ -51,7 +51,7 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
         FramePipeline pipe = ctx.make_pipeline(cfg);
         const double plan_ms = ms_since(tp);
         FrameResult last;
-        std::vector<double> upload, morph, select, fit;
+        std::vector<double> upload, morph, select, fit, merge, outside;
         const Timing t = measure(opt, [&] {
           const auto t0 = clock::now();
           last = pipe.run(frame->view());
@@ -60,6 +60,8 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
           morph.push_back(last.times.morph_ms);
           select.push_back(last.times.select_ms);
           fit.push_back(last.times.fit_ms);
+          merge.push_back(last.times.merge_ms);
+          outside.push_back(wall - last.times.total_ms);  // the call's time outside its stages
           // device time: what the pipeline reports for its stages after the upload
           return Sample{last.times.morph_ms + last.times.select_ms + last.times.fit_ms, wall};
         });
@@ -75,7 +77,9 @@ void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const Fr
                     {{"upload", stats_of(upload).median},
                      {"morph", stats_of(morph).median},
                      {"select", stats_of(select).median},
-                     {"fit", stats_of(fit).median}}},
+                     {"fit", stats_of(fit).median},
+                     {"merge", stats_of(merge).median},
+                     {"outside_stages", stats_of(outside).median}}},
                    {"frame_source", frames.source}};
         if (!ref_count)
           ref_count = last.candidates.size();

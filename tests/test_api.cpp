@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "harness.h"
@@ -213,6 +214,43 @@ TEST(Memory, PipelineBudgetAndNoGrowth) {
 
 namespace daa {
 namespace {
+
+// The stage times are consecutive laps: upload + morph + select + fit + merge == total, for
+// a single frame and a stream, on every backend, banded or not; and the total fits inside
+// the caller's own wall time of the call.
+class PipelineBackend : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PipelineBackend, StageTimesAddUpToTheTotal) {
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace(GetParam(), seed));
+  std::mt19937_64 rng(seed);
+  PipelineConfig cfg;
+  cfg.width = 157;
+  cfg.height = 91;
+  cfg.select.threshold = 0.05;
+  cfg.fit.refine = 2;  // the host's refinement is part of the fit stage
+  FramePipeline pipe = ctx.make_pipeline(cfg);
+  const HostImage frame = test::spotty_image(PixelType::u8, cfg.width, cfg.height, rng);
+  auto check = [](const StageTimes& t, const char* what) {
+    const double sum = t.upload_ms + t.morph_ms + t.select_ms + t.fit_ms + t.merge_ms;
+    EXPECT_NEAR(sum, t.total_ms, 1e-9 * std::max(1.0, t.total_ms)) << what;
+    for (double ms : {t.upload_ms, t.morph_ms, t.select_ms, t.fit_ms, t.merge_ms}) EXPECT_GE(ms, 0.0) << what;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  const FrameResult r = pipe.run(frame);
+  const double wall = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(r.fits.empty());
+  check(r.times, "run");
+  EXPECT_LE(r.times.total_ms, wall);
+  FrameStream stream(pipe);
+  auto a = stream.submit(frame), b = stream.submit(frame);
+  stream.finish();
+  check(a.get().times, "stream frame 0");
+  check(b.get().times, "stream frame 1");
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, PipelineBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 
 // A stream returns every frame's result, in order, equal to running the frames one by one.
 TEST(Pipeline, StreamMatchesRunInOrder) {

@@ -142,6 +142,56 @@ TEST_P(SelectBackend, IdenticalListsToReference) {
       }
 }
 
+// A sky-like map: zero but for a few 3x3 plateaus (ties inside each, and between patches)
+// above T. Backends that test the window only where a pixel passes T (halide's CPU path,
+// opencl's vector reject) take their sparse path here, which the dense random maps above
+// do not reach.
+HostImage sparse_map(PixelType t, int w, int h, std::mt19937_64& rng) {
+  HostImage R(t, w, h);
+  std::uniform_int_distribution<int> level(0, 2), count(1, 6);
+  const int patches = count(rng);
+  for (int i = 0; i < patches; ++i) {
+    const int cx = static_cast<int>(rng() % static_cast<std::uint64_t>(w));
+    const int cy = static_cast<int>(rng() % static_cast<std::uint64_t>(h));
+    for (int y = std::max(0, cy - 1); y <= std::min(h - 1, cy + 1); ++y)
+      for (int x = std::max(0, cx - 1); x <= std::min(w - 1, cx + 1); ++x) {
+        const int v = 150 + 50 * level(rng);  // f(R) in {0.59, 0.78, 0.98} > T = 0.3
+        if (t == PixelType::u8) R.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(v);
+        if (t == PixelType::u16) R.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(v * 257);
+        if (t == PixelType::f32) R.at<float>(x, y) = static_cast<float>(v / 255.0);
+      }
+  }
+  return R;
+}
+
+TEST_P(SelectBackend, IdenticalListsOnSparseMaps) {
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  auto sizes = test::odd_sizes();
+  sizes.push_back({1031, 67});  // many 64-pixel runs per row, a partial last one
+  // q = 256: windows wider than the frame. Halide's GPU targets have no sparse path (their
+  // per-pixel test costs O(q) per pixel: minutes for q = 256 on PoCL and lavapipe).
+  std::vector<int> radii = {1, 7, 256};
+  if (GetParam().rfind("halide-", 0) == 0) radii = {1, 7};
+  for (PixelType t : test::kAllTypes)
+    for (auto [w, h] : sizes)
+      for (int q : radii) {
+        SCOPED_TRACE(test::trace(
+            GetParam(), seed,
+            std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) + " q=" + std::to_string(q)));
+        const HostImage R = sparse_map(t, w, h, rng);
+        const HostImage mask = random_mask(w, h, rng);
+        SelectParams p;
+        p.threshold = 0.3;
+        p.radius = q;
+        p.max_count = 1000;
+        const Image dev = ctx.upload(R), dev_mask = ctx.upload(mask);
+        EXPECT_EQ(ctx.select(dev, Polarity::bright, p), reference_select(R, nullptr, p, Polarity::bright));
+        EXPECT_EQ(ctx.select(dev, Polarity::dark, p, &dev_mask), reference_select(R, &mask, p, Polarity::dark));
+      }
+}
+
 TEST_P(SelectBackend, SixteenMegapixelMorphMap) {
   DAA_OPEN_OR_SKIP(ctx, GetParam());
   const std::uint64_t seed = test::fresh_seed();

@@ -151,6 +151,14 @@ macro(daa_halide_kernel_set prefix targets)
   daa_halide_library(daa_hl_${prefix}hs_sor_f horn_schunck hs_iterate TARGETS ${targets} PARAMS variant=sor fused=2 ${ARGN})
 endmacro()
 daa_halide_kernel_set("" "${DAA_HALIDE_CPU_TARGETS}")
+# K2's threshold pass, CPU only: the CPU launcher tests the window on the host inside the runs
+# it marks (a GPU keeps the whole test on the device).
+foreach(_t u8:uint8 u16:uint16 f32:float32)
+  string(REPLACE ":" ";" _t ${_t})
+  list(GET _t 0 _s)
+  list(GET _t 1 _ht)
+  daa_halide_library(daa_hl_select_runs_${_s} select select_runs PARAMS response.type=${_ht})
+endforeach()
 set(_cpu_archives ${DAA_HALIDE_ARCHIVES})
 set(_runtimes ${_gen}/daa_halide_runtime.a)
 

@@ -33,6 +33,7 @@ struct Pipelines {
   const halide_device_interface_t* (*device)();  ///< null for the host CPU
   decltype(&daa_hl_morph_u8) morph[3];
   decltype(&daa_hl_select_u8) select[3];
+  decltype(&daa_hl_select_runs_u8) select_runs[3];  ///< K2's threshold pass; CPU only (null on a GPU)
   decltype(&daa_hl_hs_derivs_u8) derivs[3];
   decltype(&daa_hl_fit_u8) fit[3];
   decltype(&daa_hl_hs_jacobi_1) iterate_one[3];    ///< one sweep per call, untiled
@@ -43,22 +44,27 @@ struct Pipelines {
   { &daa_hl_##p##k##_u8, &daa_hl_##p##k##_u16, &daa_hl_##p##k##_f32 }
 #define DAA_HL_VARIANTS(p, s) \
   { &daa_hl_##p##hs_jacobi##s, &daa_hl_##p##hs_gauss_seidel##s, &daa_hl_##p##hs_sor##s }
-#define DAA_HL_PIPELINES(name, device, p)                                                                            \
-  Pipelines {                                                                                                        \
-    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), DAA_HL_TYPES(p, hs_derivs), DAA_HL_TYPES(p, fit), \
-        DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                                                               \
+#define DAA_HL_CPU_RUNS DAA_HL_TYPES(, select_runs)
+#define DAA_HL_NO_RUNS \
+  { nullptr, nullptr, nullptr }
+#define DAA_HL_PIPELINES(name, device, p, runs)                                                      \
+  Pipelines {                                                                                        \
+    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), runs, DAA_HL_TYPES(p, hs_derivs), \
+        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                         \
   }
 
 const Pipelines* pipelines(Api api) {
-  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, );
+  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
 #if DAA_HALIDE_OPENCL
-  static const Pipelines opencl = DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_);
+  static const Pipelines opencl =
+      DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_, DAA_HL_NO_RUNS);
 #endif
 #if DAA_HALIDE_VULKAN
-  static const Pipelines vulkan = DAA_HL_PIPELINES("halide-vulkan", &halide_vulkan_device_interface, vulkan_);
+  static const Pipelines vulkan =
+      DAA_HL_PIPELINES("halide-vulkan", &halide_vulkan_device_interface, vulkan_, DAA_HL_NO_RUNS);
 #endif
 #if DAA_HALIDE_CUDA
-  static const Pipelines cuda = DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_);
+  static const Pipelines cuda = DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_, DAA_HL_NO_RUNS);
 #endif
   switch (api) {
     case Api::cpu:
@@ -107,11 +113,17 @@ void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlB
 
 // ---------------------------------------------------------------- K2
 
+namespace {
+// select_runs' run length (kernels/select/select_generator.cpp, kRun).
+constexpr int kSelectRun = 64;
+// The sparse path when at most this share of the frame lies in marked runs: beyond it the
+// host's window tests cost more than the full per-pixel test of the select pipeline.
+constexpr int kSparseShareInverse = 16;
+}  // namespace
+
 std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::MemoryCounter& memory,
                                                 const HlBuffer& response, const HlBuffer* mask,
                                                 const detail::SelectArgs& args) {
-  // The map: 1 byte per pixel, a scratch buffer of this call.
-  HlBuffer map(memory, PixelType::u8, response.width, response.height, response.device);
   HlBuffer one(memory, PixelType::u8, 1, 1, response.device);  // the mask argument when there is none
   static_cast<std::uint8_t*>(one.data)[0] = 255;
   one.host_written();
@@ -119,6 +131,26 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
   // and fits the generator's int32.
   const int thr = static_cast<int>(std::clamp<std::int64_t>(args.threshold_int, -1, 65535));
   Call call;
+  // CPU: threshold first. One pass marks the 64-pixel runs of each row where some pixel
+  // passes the mask and R > T; where few do (a sky), the host tests the window only there.
+  if (const auto runs_of = pl.select_runs[type_index(response.type)]) {
+    HlBuffer runs(memory, PixelType::u8, (response.width + kSelectRun - 1) / kSelectRun, response.height, nullptr);
+    check(
+        runs_of(&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr, args.threshold_f32, runs.out()),
+        call, what(pl, "select_runs"));
+    const auto* marks = static_cast<const std::uint8_t*>(runs.data);
+    const std::size_t n_runs = static_cast<std::size_t>(runs.width) * runs.height;
+    const std::size_t marked = n_runs - static_cast<std::size_t>(std::count(marks, marks + n_runs, 0));
+    if (marked * kSparseShareInverse <= n_runs) {
+      const ConstImageView map(response.data, response.type, response.width, response.height);
+      std::vector<detail::RawCandidate> found = detail::select_in_runs(
+          map, mask ? static_cast<const std::uint8_t*>(mask->data) : nullptr, args, marks, kSelectRun);
+      detail::spec_order(found, args.max_count);
+      return found;
+    }
+  }
+  // The per-pixel test: a map of 1 byte per pixel, a scratch buffer of this call.
+  HlBuffer map(memory, PixelType::u8, response.width, response.height, response.device);
   check(pl.select[type_index(response.type)](&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr,
                                              args.threshold_f32, args.radius, map.out()),
         call, what(pl, "select"));

@@ -160,7 +160,23 @@ struct DetectRun {
   long stage3 = 0;
   int width = 0, height = 0;
   double seconds = 0;
+  /// Summed time per stage over the frames, in first-seen order: "decode" (the frame
+  /// source), the detector's own stages (FrameDetections::stages), "output" (JSON line,
+  /// annotation).
+  std::vector<StageTime> stages;
+  void add(const std::string& name, double ms) {
+    for (auto& st : stages)
+      if (st.name == name) {
+        st.ms += ms;
+        return;
+      }
+    stages.push_back({name, ms});
+  }
 };
+
+double ms_between(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
 
 DetectRun detect_input(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
                        const std::string& input, FrameSource& source, std::ostream& out, const std::string& output,
@@ -179,18 +195,26 @@ DetectRun detect_input(Context& ctx, const std::string& method, const std::strin
   DetectRun run;
   const int total = max_frames ? (source.frame_count() ? std::min(max_frames, source.frame_count()) : max_frames)
                                : source.frame_count();
-  while ((max_frames == 0 || run.frames < max_frames) && source.next(frame)) {
+  for (auto t_decode = std::chrono::steady_clock::now();
+       (max_frames == 0 || run.frames < max_frames) && source.next(frame);
+       t_decode = std::chrono::steady_clock::now()) {
+    const auto t_detect = std::chrono::steady_clock::now();
+    run.add("decode", ms_between(t_decode, t_detect));
     FrameDetections f;
     try {
       f = cascade ? cascade->process(frame) : flow->process(frame);
     } catch (const Error& e) {
       throw Error(e.category(), "'" + input + "': " + e.what());
     }
+    const auto t_output = std::chrono::steady_clock::now();
+    for (const auto& st : f.stages) run.add(st.name, st.ms);
+    run.add("detector_other", ms_between(t_detect, t_output) - f.ms);  // the call outside its stages
     out << detections_json_line(f) << '\n';
     out.flush();
     if (!out) throw Error(ErrorCategory::io, "writing '" + output + "' failed at frame " + std::to_string(f.frame));
     for (const auto& d : f.detections) run.stage3 += d.stage >= 3;
     if (annotate) annotate->add(frame, f, cascade ? cascade->horizon() : flow->horizon());
+    run.add("output", ms_between(t_output, std::chrono::steady_clock::now()));
     ++run.frames;
     if (!quiet && (run.frames % 25 == 0 || run.frames == total)) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -326,6 +350,9 @@ int cmd_detect(const std::vector<std::string>& argv) {
   std::cout << "daa detect: " << method << " on " << ctx.backend_name() << ", " << run.frames << " frames of "
             << run.width << "x" << run.height << " in " << run.seconds << " s (" << run.frames / run.seconds
             << " fps), " << run.stage3 << " stage 3 detections -> " << output << "\n";
+  std::cout << "daa detect: ms per frame:";
+  for (const auto& st : run.stages) std::cout << " " << st.name << " " << st.ms / run.frames;
+  std::cout << "\n";
   return 0;
 }
 

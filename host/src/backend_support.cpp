@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cstdlib>
+#include <type_traits>
 
 #include "../../backends/backend.h"
 #include "validate.h"
@@ -88,6 +89,66 @@ void spec_order(std::vector<RawCandidate>& candidates, int max_count) {
   } else {
     std::sort(candidates.begin(), candidates.end(), before);
   }
+}
+
+namespace {
+// The window test at p, ring by ring outwards (a pixel that is not a local maximum nearly
+// always has a higher neighbour close by; a candidate reads the whole window either way).
+// p' beats p where R(p') > R(p), or R(p') == R(p) and p' comes first in raster order.
+template <class T>
+bool is_candidate(ConstImageView map, int x, int y, T r, int q) {
+  auto beats = [&](int xx, int yy) {
+    const T v = map.row<T>(yy)[xx];
+    return v > r || (v == r && (yy < y || (yy == y && xx < x)));
+  };
+  for (int d = 1; d <= q; ++d) {
+    const int x_lo = std::max(0, x - d), x_hi = std::min(map.width - 1, x + d);
+    for (int yy : {y - d, y + d}) {
+      if (yy < 0 || yy >= map.height) continue;
+      for (int xx = x_lo; xx <= x_hi; ++xx)
+        if (beats(xx, yy)) return false;
+    }
+    const int y_lo = std::max(0, y - d + 1), y_hi = std::min(map.height - 1, y + d - 1);
+    for (int yy = y_lo; yy <= y_hi; ++yy)
+      if ((x - d >= 0 && beats(x - d, yy)) || (x + d < map.width && beats(x + d, yy))) return false;
+  }
+  return true;
+}
+
+template <class T>
+std::vector<RawCandidate> select_in_runs_typed(ConstImageView map, const std::uint8_t* mask, const SelectArgs& args,
+                                               const std::uint8_t* runs, int run_width) {
+  std::vector<RawCandidate> found;
+  const int run_count = (map.width + run_width - 1) / run_width;
+  for (int y = 0; y < map.height; ++y) {
+    const T* row = map.row<T>(y);
+    const std::uint8_t* mask_row = mask ? mask + static_cast<std::size_t>(y) * map.width : nullptr;
+    for (int b = 0; b < run_count; ++b) {
+      if (!runs[static_cast<std::size_t>(y) * run_count + b]) continue;
+      for (int x = b * run_width; x < std::min(map.width, (b + 1) * run_width); ++x) {
+        const T r = row[x];
+        const bool above = std::is_floating_point_v<T> ? static_cast<double>(r) > args.threshold_f32
+                                                       : static_cast<std::int64_t>(r) > args.threshold_int;
+        if (!above || (mask_row && !mask_row[x]) || !is_candidate(map, x, y, r, args.radius)) continue;
+        found.push_back({x, y, static_cast<double>(r)});
+      }
+    }
+  }
+  return found;
+}
+}  // namespace
+
+std::vector<RawCandidate> select_in_runs(ConstImageView map, const std::uint8_t* mask, const SelectArgs& args,
+                                         const std::uint8_t* runs, int run_width) {
+  switch (map.type) {
+    case PixelType::u8:
+      return select_in_runs_typed<std::uint8_t>(map, mask, args, runs, run_width);
+    case PixelType::u16:
+      return select_in_runs_typed<std::uint16_t>(map, mask, args, runs, run_width);
+    case PixelType::f32:
+      return select_in_runs_typed<float>(map, mask, args, runs, run_width);
+  }
+  return {};
 }
 
 Fit decode_fit_record(const float* record, Point at) {

@@ -146,34 +146,48 @@ class HostPipeline final : public detail::PipelineImpl {
                           v.width, b1 - b0, v.stride);
   }
 
+  // Consecutive stage times on one clock: each lap starts where the last one ended, so the
+  // stages add up to the total (nothing between two stages goes unmeasured).
+  class Laps {
+   public:
+    double next() {
+      const auto now = clock::now();
+      const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
+      last_ = now;
+      return ms;
+    }
+
+   private:
+    clock::time_point last_ = clock::now();
+  };
+
   // One frame, band by band (one band when it fits).
   FrameResult run_now(ConstImageView frame, const detail::Buffer* mask) {
     FrameResult out;
-    const auto t0 = clock::now();
+    Laps laps;
     std::vector<Found> found[2];  // bright, dark
     for (int y0 = 0; y0 < config.height; y0 += band_rows_) {
       const int y1 = std::min(config.height, y0 + band_rows_);
       const int b0 = std::max(0, y0 - halo_), b1 = std::min(config.height, y1 + halo_);
-      const auto t = clock::now();
       slots_[0]->height = b1 - b0;
       be_.upload(rows_of(frame, b0, b1), *slots_[0]);
-      out.times.upload_ms += ms_since(t);
-      process_band(*slots_[0], mask, y0, y1, b0, b1, found, out.times);
+      out.times.upload_ms += laps.next();
+      process_band(*slots_[0], mask, y0, y1, b0, b1, found, out.times, laps);
     }
     merge(found, out);
-    out.times.total_ms = ms_since(t0);
+    out.times.merge_ms += laps.next();
+    out.times.total_ms =
+        out.times.upload_ms + out.times.morph_ms + out.times.select_ms + out.times.fit_ms + out.times.merge_ms;
     return out;
   }
 
   // K1 -> K2 -> K3 on rows [b0, b1) held in `frame`, keeping the candidates of core rows
   // [y0, y1) (the band's top n per polarity) with their fits.
   void process_band(detail::Buffer& frame, const detail::Buffer* mask, int y0, int y1, int b0, int b1,
-                    std::vector<Found> (&found)[2], StageTimes& times) {
+                    std::vector<Found> (&found)[2], StageTimes& times, Laps& laps) {
     bright_->height = dark_->height = b1 - b0;
-    auto t = clock::now();
     be_.morph(frame, *bright_, *dark_, config.morph);
-    times.morph_ms += ms_since(t);
-    t = clock::now();
+    times.morph_ms += laps.next();
     const detail::Buffer* m = mask;
     if (m && banded()) {
       band_mask_->height = b1 - b0;
@@ -195,8 +209,7 @@ class HostPipeline final : public detail::PipelineImpl {
         band_found.emplace_back(pol, c);
       }
     }
-    times.select_ms += ms_since(t);
-    t = clock::now();
+    times.select_ms += laps.next();
     if (!points.empty()) {
       std::vector<Fit> fits = be_.fit(frame, points, *templates_, plan_.get());
       for (std::size_t i = 0; i < fits.size(); ++i) {
@@ -204,7 +217,7 @@ class HostPipeline final : public detail::PipelineImpl {
         found[band_found[i].first].push_back({band_found[i].second, fits[i]});
       }
     }
-    times.fit_ms += ms_since(t);
+    times.fit_ms += laps.next();
   }
 
   // The bands merged in SPEC order, n per polarity.
@@ -278,12 +291,14 @@ class HostPipeline final : public detail::PipelineImpl {
           task.promise.set_value(run_now(task.frame, task.mask));
         } else {
           FrameResult r;
-          const auto t0 = clock::now();
+          Laps laps;
           std::vector<Found> found[2];
-          process_band(*slots_[task.slot], task.mask, 0, config.height, 0, config.height, found, r.times);
+          process_band(*slots_[task.slot], task.mask, 0, config.height, 0, config.height, found, r.times, laps);
           merge(found, r);
-          r.times.upload_ms = task.upload_ms;
-          r.times.total_ms = ms_since(t0) + task.upload_ms;
+          r.times.merge_ms = laps.next();
+          r.times.upload_ms = task.upload_ms;  // on the upload thread, before this frame's compute
+          r.times.total_ms =
+              r.times.upload_ms + r.times.morph_ms + r.times.select_ms + r.times.fit_ms + r.times.merge_ms;
           release(task.slot);
           task.promise.set_value(std::move(r));
         }

@@ -118,6 +118,72 @@ class Select : public Generator<Select> {
   Func Rx{"Rx"}, Hq{"Hq"}, row_max{"row_max"}, Vq{"Vq"}, before{"before"}, after{"after"};
 };
 
+// K2's threshold pass for the CPU (the launcher's sparse path): runs(b, y) = 1 where some
+// pixel x of row y in [kRun * b, kRun * b + kRun) has mask(x, y) != 0 and R(x, y) > T, else 0.
+// On a sky map nearly no pixel passes, so reading the map once here and testing the window
+// on the host only inside the marked runs costs about one pass over memory, where the full
+// per-pixel test (Select above) does 2q + 6 operations on every pixel.
+constexpr int kRun = 64;
+
+class SelectRuns : public Generator<SelectRuns> {
+ public:
+  Input<Buffer<void, 2>> response{"response"};  // response.type=uint8|uint16|float32
+  Input<Buffer<uint8_t, 2>> mask{"mask"};       // any size >= 1x1 when has_mask is false
+  Input<bool> has_mask{"has_mask"};
+  Input<int> threshold_int{"threshold_int"};    // integer maps: R > threshold_int
+  Input<float> threshold_f32{"threshold_f32"};  // f32 maps: R > threshold_f32
+  Output<Buffer<uint8_t, 2>> runs{"runs"};      // ceil(W / 64) x H
+
+  Var b{"b"}, y{"y"}, l{"l"};
+
+  void generate() {
+    // ---------------------------------------------------------------- algorithm
+    const bool fp = response.type().is_float();
+    // The last run's pixels past W - 1 repeat pixel W - 1 of the same run: an "any" is unchanged.
+    Func R = BoundaryConditions::repeat_edge(response);
+    Func M = BoundaryConditions::repeat_edge(mask);
+    Var x{"x"};
+    Expr above;
+    if (fp) {
+      above = R(x, y) > threshold_f32;
+    } else {
+      // In the map's own type (R >= 0): T < 0 passes every pixel, T >= the maximum none.
+      const Type t = response.type();
+      above = threshold_int < 0 || R(x, y) > cast(t, clamp(threshold_int, 0, t.max()));
+    }
+    Func pass("pass");
+    pass(x, y) = select(above && (!has_mask || M(x, y) != 0), cast<uint8_t>(1), cast<uint8_t>(0));
+    // Each run as `lanes` contiguous columns: a lane-wise max over the run's vectors (dense
+    // loads), then the max across lanes.
+    const int lanes = get_target().natural_vector_size<uint8_t>();
+    RDom k(0, kRun / lanes, "k");
+    part(l, b, y) = cast<uint8_t>(0);
+    part(l, b, y) = max(part(l, b, y), pass(b * kRun + k * lanes + l, y));
+    RDom across(0, lanes, "across");
+    runs(b, y) = maximum(part(across, b, y));
+
+    // ---------------------------------------------------------------- schedule
+    if (using_autoscheduler()) {
+      response.set_estimates({{0, 4096}, {0, 4096}});
+      mask.set_estimates({{0, 4096}, {0, 4096}});
+      has_mask.set_estimate(false);
+      threshold_int.set_estimate(5);
+      threshold_f32.set_estimate(0.02f);
+      runs.set_estimates({{0, 64}, {0, 4096}});
+      return;
+    }
+    // Rows in parallel, 16 at a time; the lane maxima of one run in a vector register.
+    Var yo{"yo"}, yi{"yi"};
+    runs.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo);
+    part.compute_at(runs, b).vectorize(l);
+    part.update().vectorize(l);
+  }
+
+ private:
+  Func part{"part"};
+};
+
 }  // namespace
 
 HALIDE_REGISTER_GENERATOR(Select, select)
+HALIDE_REGISTER_GENERATOR(SelectRuns, select_runs)

@@ -64,6 +64,7 @@ PyFrameResult run_pipeline(PyPipeline& self, nb::handle frame, nb::handle mask) 
   out.fits = fits_array(r.fits);
   out.times["upload_ms"] = r.times.upload_ms, out.times["morph_ms"] = r.times.morph_ms;
   out.times["select_ms"] = r.times.select_ms, out.times["fit_ms"] = r.times.fit_ms;
+  out.times["merge_ms"] = r.times.merge_ms;
   out.times["total_ms"] = r.times.total_ms;
   return out;
 }

@@ -169,7 +169,7 @@ def test_pipeline_equals_its_kernels(ctx, rng, dtype):
     assert list(c["polarity"]) == [daa.BRIGHT] * len(cb) + [daa.DARK] * len(cd)
     fits = ctx.fit(img, c)
     assert np.array_equal(res.fits, fits)
-    assert set(res.times) == {"upload_ms", "morph_ms", "select_ms", "fit_ms", "total_ms"}
+    assert set(res.times) == {"upload_ms", "morph_ms", "select_ms", "fit_ms", "merge_ms", "total_ms"}
     with pytest.raises(daa.InvalidArgument):
         pipe.run(img[:, :-1])
     with pytest.raises(daa.Error):

@@ -103,8 +103,16 @@ struct PipelineConfig {
 };
 
 /// Per-stage wall-clock times of one frame, in milliseconds.
+/// Wall time of each stage of one frame, on the host's clock. The stages are consecutive
+/// laps of one clock, so upload + morph + select + fit + merge == total (nothing between two
+/// stages goes unmeasured). A FrameStream's upload overlaps the previous frame's compute.
 struct StageTimes {
-  double upload_ms = 0, morph_ms = 0, select_ms = 0, fit_ms = 0, total_ms = 0;
+  double upload_ms = 0;  ///< frame to the device
+  double morph_ms = 0;   ///< K1, both maps
+  double select_ms = 0;  ///< K2, both polarities (and the mask's band rows when banded)
+  double fit_ms = 0;     ///< K3 on every candidate, the host's float64 refinement included
+  double merge_ms = 0;   ///< the bands' candidates merged in SPEC order, the result built
+  double total_ms = 0;
 };
 
 /// What a frame pipeline returns: only candidates and their fits, never full maps.

@@ -46,11 +46,20 @@ struct Detection {
 };
 
 /// Everything a detector reports for one frame.
+/// Time of one stage of a detector's frame.
+struct StageTime {
+  std::string name;  ///< e.g. "horizon", "morph", "classifier", "tracker"
+  double ms = 0;
+};
+
 struct FrameDetections {
   int frame = 0;
   int width = 0, height = 0;  ///< frame size
   std::vector<Detection> detections;
   double ms = 0;  ///< wall-clock time of this frame
+  /// Where `ms` went, stage by stage in the order they ran: consecutive laps of one clock,
+  /// so they add up to `ms`.
+  std::vector<StageTime> stages;
 };
 
 // ---------------------------------------------------------------- horizon

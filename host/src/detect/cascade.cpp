@@ -57,7 +57,7 @@ const Tracker& CascadeDetector::tracker() const { return impl_->tracker; }
 
 FrameDetections CascadeDetector::process(ConstImageView frame) {
   Impl& s = *impl_;
-  const auto t0 = std::chrono::steady_clock::now();
+  detail::StageClock clock;
   if (!s.pipeline) {
     PipelineConfig cfg;
     cfg.width = frame.width;
@@ -84,9 +84,17 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     else
       s.mask = s.ctx.upload(m);
   }
-  s.last = s.pipeline->run(frame, s.mask.valid() ? &s.mask : nullptr);
-
   FrameDetections out;
+  clock.lap(out, "horizon");  // the plan on the first frame, the horizon and its mask
+  s.last = s.pipeline->run(frame, s.mask.valid() ? &s.mask : nullptr);
+  const StageTimes& kt = s.last.times;
+  // The pipeline's own stages, then what the call spent outside them.
+  for (const auto& [name, ms] :
+       {std::pair{"upload", kt.upload_ms}, std::pair{"morph", kt.morph_ms}, std::pair{"select", kt.select_ms},
+        std::pair{"fit", kt.fit_ms}, std::pair{"merge", kt.merge_ms}})
+    out.stages.push_back({name, ms});
+  clock.lap(out, "pipeline_other", kt.total_ms);
+
   out.frame = s.frame;
   out.width = s.width;
   out.height = s.height;
@@ -128,9 +136,11 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     }
     out.detections.push_back(d);
   }
+  clock.lap(out, "classifier");  // descriptors to detections, the model's LLR
   detail::apply_tracks(out.detections, input_of, s.tracker.update(inputs), /*score_from_track=*/true);
   ++s.frame;
-  out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  clock.lap(out, "tracker");
+  out.ms = clock.total();
   return out;
 }
 
