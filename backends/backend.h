@@ -20,6 +20,7 @@
 #include "daa/error.h"
 #include "daa/image.h"
 #include "daa/kernels.h"
+#include "faults.h"
 
 namespace daa::detail {
 
@@ -129,6 +130,8 @@ class Backend {
   virtual Limits limits() const { return {}; }
   /// False once the device is lost.
   virtual bool usable() const { return true; }
+  /// The test-only fault hook (faults.h) its device calls consult; null where it has none.
+  virtual FaultPlan* faults() { return nullptr; }
 
   virtual std::unique_ptr<Buffer> allocate(PixelType type, int width, int height) = 0;
   virtual void upload(ConstImageView src, Buffer& dst) = 0;

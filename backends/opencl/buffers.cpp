@@ -82,12 +82,15 @@ void upload_image(Runtime& rt, ConstImageView src, ClBuffer& dst, cl_command_que
   for_each_band(dst, [&](cl_mem mem, int y0, int y1) {
     const auto* s = static_cast<const unsigned char*>(src.data) + ps * src.stride * static_cast<std::size_t>(y0);
     if (src.stride == static_cast<std::size_t>(src.width)) {
-      check(clEnqueueWriteBuffer(queue, mem, CL_TRUE, 0, row * (y1 - y0), s, 0, nullptr, nullptr),
+      check(rt.transfer(
+                [&] { return clEnqueueWriteBuffer(queue, mem, CL_TRUE, 0, row * (y1 - y0), s, 0, nullptr, nullptr); }),
             "clEnqueueWriteBuffer");
     } else {
       const std::size_t origin[3] = {0, 0, 0}, region[3] = {row, static_cast<std::size_t>(y1 - y0), 1};
-      check(clEnqueueWriteBufferRect(queue, mem, CL_TRUE, origin, origin, region, row, 0, ps * src.stride, 0, s, 0,
-                                     nullptr, nullptr),
+      check(rt.transfer([&] {
+        return clEnqueueWriteBufferRect(queue, mem, CL_TRUE, origin, origin, region, row, 0, ps * src.stride, 0, s, 0,
+                                        nullptr, nullptr);
+      }),
             "clEnqueueWriteBufferRect");
     }
   });
@@ -98,12 +101,16 @@ void download_image(Runtime& rt, const ClBuffer& src, ImageView dst) {
   for_each_band(src, [&](cl_mem mem, int y0, int y1) {
     auto* d = static_cast<unsigned char*>(dst.data) + ps * dst.stride * static_cast<std::size_t>(y0);
     if (dst.stride == static_cast<std::size_t>(dst.width)) {
-      check(clEnqueueReadBuffer(rt.queue(), mem, CL_TRUE, 0, row * (y1 - y0), d, 0, nullptr, nullptr),
+      check(rt.transfer([&] {
+        return clEnqueueReadBuffer(rt.queue(), mem, CL_TRUE, 0, row * (y1 - y0), d, 0, nullptr, nullptr);
+      }),
             "clEnqueueReadBuffer");
     } else {
       const std::size_t origin[3] = {0, 0, 0}, region[3] = {row, static_cast<std::size_t>(y1 - y0), 1};
-      check(clEnqueueReadBufferRect(rt.queue(), mem, CL_TRUE, origin, origin, region, row, 0, ps * dst.stride, 0, d, 0,
-                                    nullptr, nullptr),
+      check(rt.transfer([&] {
+        return clEnqueueReadBufferRect(rt.queue(), mem, CL_TRUE, origin, origin, region, row, 0, ps * dst.stride, 0, d,
+                                       0, nullptr, nullptr);
+      }),
             "clEnqueueReadBufferRect");
     }
   });
@@ -114,7 +121,9 @@ void copy_rows(Runtime& rt, const ClBuffer& src, int y0, int y1, ClBuffer& dst, 
   for (int y = y0; y < y1;) {
     const Where s = locate(src, y), d = locate(dst, dst_y + (y - y0));
     const int n = std::min({s.rows, d.rows, y1 - y});
-    check(clEnqueueCopyBuffer(rt.queue(), s.mem, d.mem, row * s.row, row * d.row, row * n, 0, nullptr, nullptr),
+    check(rt.transfer([&] {
+      return clEnqueueCopyBuffer(rt.queue(), s.mem, d.mem, row * s.row, row * d.row, row * n, 0, nullptr, nullptr);
+    }),
           "clEnqueueCopyBuffer(tiler rows)");
     y += n;
   }

@@ -12,13 +12,17 @@ std::shared_ptr<const void> make_fit_plan(Runtime& rt, std::shared_ptr<const det
                                           detail::MemoryCounter& memory) {
   auto plan = std::make_shared<ClFitPlan>();
   const std::vector<float> g(t->g.begin(), t->g.end()), sig(t->sigmas.begin(), t->sigmas.end());
-  plan->g = DeviceMemory(rt.context(), g.size() * sizeof(float), memory);
-  plan->sigmas = DeviceMemory(rt.context(), sig.size() * sizeof(float), memory);
-  check(clEnqueueWriteBuffer(rt.queue(), plan->g.get(), CL_TRUE, 0, g.size() * sizeof(float), g.data(), 0, nullptr,
-                             nullptr),
+  plan->g = DeviceMemory(rt.context(), g.size() * sizeof(float), memory, CL_MEM_READ_WRITE, &rt.faults());
+  plan->sigmas = DeviceMemory(rt.context(), sig.size() * sizeof(float), memory, CL_MEM_READ_WRITE, &rt.faults());
+  check(rt.transfer([&] {
+    return clEnqueueWriteBuffer(rt.queue(), plan->g.get(), CL_TRUE, 0, g.size() * sizeof(float), g.data(), 0, nullptr,
+                                nullptr);
+  }),
         "clEnqueueWriteBuffer(templates)");
-  check(clEnqueueWriteBuffer(rt.queue(), plan->sigmas.get(), CL_TRUE, 0, sig.size() * sizeof(float), sig.data(), 0,
-                             nullptr, nullptr),
+  check(rt.transfer([&] {
+    return clEnqueueWriteBuffer(rt.queue(), plan->sigmas.get(), CL_TRUE, 0, sig.size() * sizeof(float), sig.data(), 0,
+                                nullptr, nullptr);
+  }),
         "clEnqueueWriteBuffer(sigmas)");
   plan->templates = std::move(t);
   return plan;
@@ -34,10 +38,13 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
     pts[2 * i] = at[i].x;
     pts[2 * i + 1] = at[i].y;
   }
-  DeviceMemory dpts(rt.context(), pts.size() * sizeof(cl_int), memory);
-  DeviceMemory dout(rt.context(), at.size() * detail::kFitRecordFloats * sizeof(float), memory);
-  check(clEnqueueWriteBuffer(rt.queue(), dpts.get(), CL_FALSE, 0, pts.size() * sizeof(cl_int), pts.data(), 0, nullptr,
-                             nullptr),
+  DeviceMemory dpts(rt.context(), pts.size() * sizeof(cl_int), memory, CL_MEM_READ_WRITE, &rt.faults());
+  DeviceMemory dout(rt.context(), at.size() * detail::kFitRecordFloats * sizeof(float), memory, CL_MEM_READ_WRITE,
+                    &rt.faults());
+  check(rt.transfer([&] {
+    return clEnqueueWriteBuffer(rt.queue(), dpts.get(), CL_FALSE, 0, pts.size() * sizeof(cl_int), pts.data(), 0,
+                                nullptr, nullptr);
+  }),
         "clEnqueueWriteBuffer(points)");
   const std::string options =
       frame_options(frame.type) + " -DR=" + std::to_string(p.r) + " -DK=" + std::to_string(p.sigma_count);
@@ -49,8 +56,10 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
   const std::size_t g1[1] = {at.size()}, l1[1] = {lx};
   rt.launch(k, 1, g1, l1, "fit");
   std::vector<float> res(at.size() * detail::kFitRecordFloats);
-  check(clEnqueueReadBuffer(rt.queue(), dout.get(), CL_TRUE, 0, res.size() * sizeof(float), res.data(), 0, nullptr,
-                            nullptr),
+  check(rt.transfer([&] {
+    return clEnqueueReadBuffer(rt.queue(), dout.get(), CL_TRUE, 0, res.size() * sizeof(float), res.data(), 0, nullptr,
+                               nullptr);
+  }),
         "clEnqueueReadBuffer(fits)");
   std::vector<Fit> out(at.size());
   for (std::size_t i = 0; i < at.size(); ++i)

@@ -97,9 +97,13 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
         rt.launch(k, 2, g2, l, "hs_jacobi");
       }
       if (p.iterations % 2 == 1) {
-        check(clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr),
+        check(rt.transfer([&] {
+          return clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
+        }),
               "clEnqueueCopyBuffer");
-        check(clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr),
+        check(rt.transfer([&] {
+          return clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
+        }),
               "clEnqueueCopyBuffer");
       }
     } else {
@@ -144,9 +148,13 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
       done += iters;
     }
     if (launches % 2 == 1) {
-      check(clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr),
+      check(rt.transfer([&] {
+        return clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
+      }),
             "clEnqueueCopyBuffer");
-      check(clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr),
+      check(rt.transfer([&] {
+        return clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
+      }),
             "clEnqueueCopyBuffer");
     }
     rt.finish();  // u2, v2 are released on return

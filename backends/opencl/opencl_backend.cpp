@@ -23,6 +23,7 @@ class OpenCLBackend final : public detail::Backend {
     return {static_cast<std::size_t>(rt_.device().global_mem), rt_.max_alloc()};
   }
   bool usable() const override { return !rt_.lost(); }
+  detail::FaultPlan* faults() override { return &rt_.faults(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
     const std::size_t bytes = pixel_size(type) * static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
@@ -133,6 +134,7 @@ detail::BackendEntry registry_entry() {
       {"k1_group", "", {}, "K1 work-group width cap"},
       {"k4_fuse", "K4", {"1", "4"}, "K4 sweeps per launch: 1 (plain) on CPUs, 8 jacobi / 2 colour on GPUs"},
   };
+  for (auto& spec : detail::fault_options()) e.options.push_back(std::move(spec));
   e.open = [](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
     Tuning t;
     t.max_alloc_bytes = static_cast<std::size_t>(o.integer("max_alloc_bytes", 1, 1LL << 50, 0));
@@ -140,6 +142,7 @@ detail::BackendEntry registry_entry() {
     t.k1_rows = static_cast<int>(o.integer("k1_rows", 1, 64, 0));
     t.k1_group = static_cast<int>(o.integer("k1_group", 1, 1024, 0));
     t.k4_fuse = static_cast<int>(o.integer("k4_fuse", 1, 64, 0));
+    t.faults = detail::FaultPlan(o);
     return std::make_unique<OpenCLBackend>(select_device(enumerate_devices(), selector), std::move(t));
   };
   return e;

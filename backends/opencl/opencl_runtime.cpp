@@ -168,9 +168,11 @@ DeviceDesc select_device(const std::vector<DeviceDesc>& devices, const std::stri
 
 // ---------------------------------------------------------------- buffers
 
-DeviceMemory::DeviceMemory(cl_context ctx, std::size_t bytes, detail::MemoryCounter& counter, cl_mem_flags flags) {
-  cl_int err = CL_SUCCESS;
-  mem_ = clCreateBuffer(ctx, flags, std::max<std::size_t>(bytes, 1), nullptr, &err);
+DeviceMemory::DeviceMemory(cl_context ctx, std::size_t bytes, detail::MemoryCounter& counter, cl_mem_flags flags,
+                           detail::FaultPlan* faults) {
+  cl_int err = CL_MEM_OBJECT_ALLOCATION_FAILURE;  // what an injected fault returns
+  if (!faults || faults->next(detail::FaultKind::allocation) == detail::FaultPlan::Outcome::run)
+    mem_ = clCreateBuffer(ctx, flags, std::max<std::size_t>(bytes, 1), nullptr, &err);
   check(err, "clCreateBuffer(" + std::to_string(bytes) + " bytes)");
   bytes_ = bytes;
   counter_ = &counter;
@@ -202,7 +204,8 @@ void DeviceMemory::reset() {
 
 // ---------------------------------------------------------------- runtime
 
-Runtime::Runtime(DeviceDesc device, Tuning tuning) : device_(std::move(device)), tuning_(std::move(tuning)) {
+Runtime::Runtime(DeviceDesc device, Tuning tuning)
+    : device_(std::move(device)), tuning_(std::move(tuning)), faults_(tuning_.faults) {
   cl_int err = CL_SUCCESS;
   const cl_context_properties props[] = {CL_CONTEXT_PLATFORM, reinterpret_cast<cl_context_properties>(device_.platform),
                                          0};
@@ -230,7 +233,7 @@ DeviceMemory Runtime::image_memory(std::size_t bytes, detail::MemoryCounter& cou
     throw Error(ErrorCategory::out_of_memory, "opencl: " + what + " of " + std::to_string(bytes) +
                                                   " bytes exceeds the device's largest allocation of " +
                                                   std::to_string(max_alloc_) + " bytes on '" + device_.name + "'");
-  return DeviceMemory(context_, bytes, counter, flags);
+  return DeviceMemory(context_, bytes, counter, flags, &faults_);
 }
 
 Runtime::~Runtime() {
@@ -353,10 +356,20 @@ std::size_t Runtime::kernel_work_group(cl_kernel k) const {
 void Runtime::launch(cl_kernel k, int dims, const std::size_t* global, const std::size_t* local, const char* what) {
   std::size_t g[3] = {1, 1, 1};
   for (int i = 0; i < dims; ++i) g[i] = local ? (global[i] + local[i] - 1) / local[i] * local[i] : global[i];
-  const cl_int err =
-      clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr);
+  cl_int err = CL_SUCCESS;
+  switch (faults_.next(detail::FaultKind::launch)) {  // the test hook: as a failing driver answers
+    case detail::FaultPlan::Outcome::run:
+      err = clEnqueueNDRangeKernel(queue_, k, static_cast<cl_uint>(dims), nullptr, g, local, 0, nullptr, nullptr);
+      break;
+    case detail::FaultPlan::Outcome::fail:
+      err = CL_OUT_OF_RESOURCES;
+      break;
+    case detail::FaultPlan::Outcome::lose:
+      err = CL_INVALID_COMMAND_QUEUE;  // a reset GPU's queue
+      break;
+  }
   if (err == CL_INVALID_COMMAND_QUEUE || err == CL_INVALID_CONTEXT || err == CL_DEVICE_NOT_AVAILABLE) lost_ = true;
-  check(err, what);
+  check(err, std::string("clEnqueueNDRangeKernel(") + what + ")");
 }
 
 void Runtime::finish() {

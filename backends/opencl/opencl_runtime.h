@@ -73,8 +73,9 @@ void prepare_environment();
 class DeviceMemory {
  public:
   DeviceMemory() = default;
+  /// `faults` (the runtime's test hook) counts the allocation and may fail it as the driver would.
   DeviceMemory(cl_context ctx, std::size_t bytes, detail::MemoryCounter& counter,
-               cl_mem_flags flags = CL_MEM_READ_WRITE);
+               cl_mem_flags flags = CL_MEM_READ_WRITE, detail::FaultPlan* faults = nullptr);
   ~DeviceMemory() { reset(); }
   DeviceMemory(DeviceMemory&& o) noexcept { *this = std::move(o); }
   DeviceMemory& operator=(DeviceMemory&& o) noexcept;
@@ -103,6 +104,7 @@ struct Tuning {
   int k1_rows = 0;                  ///< K1 rows per work-item
   int k1_group = 0;                 ///< K1 work-group width cap
   int k4_fuse = 0;                  ///< K4 sweeps fused per launch (1 = plain path)
+  detail::FaultPlan faults;         ///< the test-only fault hook (fail_alloc=N, ...)
 };
 
 /// One context and in-order queue on one device, with its program and kernel caches.
@@ -136,6 +138,16 @@ class Runtime {
 
   /// Enqueues k over `global` (rounded up to `local`), checking the error.
   void launch(cl_kernel k, int dims, const std::size_t* global, const std::size_t* local, const char* what);
+  /// The test-only fault hook (backends/faults.h) that allocations, launches and transfers consult.
+  detail::FaultPlan& faults() const { return faults_; }
+  /// Returns `call()` (a clEnqueue{Read,Write,Copy}Buffer*), or, where the fault hook fails this
+  /// transfer, the error a driver gives when it cannot allocate the transfer's resources.
+  template <class F>
+  cl_int transfer(F&& call) const {
+    return faults_.next(detail::FaultKind::transfer) == detail::FaultPlan::Outcome::run
+               ? call()
+               : CL_MEM_OBJECT_ALLOCATION_FAILURE;
+  }
   void finish();
   /// True once the device has failed asynchronously (clFinish error) or the queue/context
   /// became invalid: every later call is refused by the host with "lost its device".
@@ -169,6 +181,7 @@ class Runtime {
   cl_command_queue transfer_queue_ = nullptr;
   std::size_t max_alloc_ = 0;
   bool lost_ = false;
+  mutable detail::FaultPlan faults_;
   std::map<std::string, cl_program> programs_;
   std::map<std::string, cl_kernel> kernels_;
 };

@@ -16,7 +16,8 @@ std::size_t list_capacity(int width, int height, int q) {
 void reserve_select_scratch(Runtime& rt, int width, int rows, int q, SelectScratch& scratch,
                             detail::MemoryCounter& memory) {
   const std::size_t capacity = list_capacity(width, rows, q);
-  if (!scratch.count.get()) scratch.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory);
+  if (!scratch.count.get())
+    scratch.count = DeviceMemory(rt.context(), sizeof(cl_uint), memory, CL_MEM_READ_WRITE, &rt.faults());
   if (scratch.list.bytes() < capacity * sizeof(cl_uint2)) {
     scratch.list.reset();
     scratch.list = rt.image_memory(capacity * sizeof(cl_uint2), memory, "the K2 candidate list");
@@ -30,7 +31,9 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   const std::size_t capacity = list_capacity(width, height, q);
   reserve_select_scratch(rt, width, height, q, scratch, memory);
   const cl_uint zero = 0;
-  check(clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr),
+  check(rt.transfer([&] {
+    return clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr);
+  }),
         "clEnqueueWriteBuffer(count)");
 
   cl_kernel k = rt.kernel(kSelectSource, pixel_options(response.type), "select_candidates");
@@ -54,15 +57,19 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   rt.launch(k, 2, global, local, "select_candidates");
 
   cl_uint n = 0;
-  check(clEnqueueReadBuffer(rt.queue(), scratch.count.get(), CL_TRUE, 0, sizeof(n), &n, 0, nullptr, nullptr),
+  check(rt.transfer([&] {
+    return clEnqueueReadBuffer(rt.queue(), scratch.count.get(), CL_TRUE, 0, sizeof(n), &n, 0, nullptr, nullptr);
+  }),
         "clEnqueueReadBuffer(count)");
   if (n > capacity)
     throw Error(ErrorCategory::device, "opencl: select found " + std::to_string(n) + " candidates, more than the " +
                                            std::to_string(capacity) + " the suppression radius allows");
   std::vector<cl_uint2> raw(n);
   if (n)
-    check(clEnqueueReadBuffer(rt.queue(), scratch.list.get(), CL_TRUE, 0, n * sizeof(cl_uint2), raw.data(), 0, nullptr,
-                              nullptr),
+    check(rt.transfer([&] {
+      return clEnqueueReadBuffer(rt.queue(), scratch.list.get(), CL_TRUE, 0, n * sizeof(cl_uint2), raw.data(), 0,
+                                 nullptr, nullptr);
+    }),
           "clEnqueueReadBuffer(candidates)");
 
   const bool is_float = response.type == PixelType::f32;

@@ -226,7 +226,7 @@ std::vector<DeviceInfo> Device::probe() {
 }
 
 Device::Device(const std::string& selector, Tuning tuning, detail::MemoryCounter& counter)
-    : tuning_(std::move(tuning)), counter_(counter), messages_(std::make_shared<Messages>()) {
+    : tuning_(std::move(tuning)), counter_(counter), messages_(std::make_shared<Messages>()), faults_(tuning_.faults) {
   instance_ = make_instance(messages_.get(), tuning_.validation, tuning_.loader);
   if (tuning_.validation) messenger_ = std::make_unique<Messenger>(instance_.get(), messages_.get());
 
@@ -340,7 +340,10 @@ std::unique_ptr<Allocation> Device::allocate(VkDeviceSize bytes, bool host) {
   mai.allocationSize = req.size;
   mai.memoryTypeIndex = type;
   VkDeviceMemory m = VK_NULL_HANDLE;
-  check(vkAllocateMemory(get(), &mai, nullptr, &m), what.c_str());
+  VkResult r = VK_ERROR_OUT_OF_DEVICE_MEMORY;  // what an injected fault returns
+  if (faults_.next(detail::FaultKind::allocation) == detail::FaultPlan::Outcome::run)
+    r = vkAllocateMemory(get(), &mai, nullptr, &m);
+  check(r, what.c_str());
   a->memory = MemoryHandle(get(), m);
   check(vkBindBufferMemory(get(), b, m, 0), "vkBindBufferMemory");
   const VkMemoryPropertyFlags flags = mem_props_.memoryTypes[type].propertyFlags;
@@ -467,6 +470,7 @@ void Batch::begin() {
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   check(vkBeginCommandBuffer(cmd_, &bi), "vkBeginCommandBuffer");
   recorded_ = false;
+  kernels_.clear();
 }
 
 VkDescriptorSet Batch::descriptor_set(Kernel& kernel, std::initializer_list<Binding> buffers) {
@@ -532,6 +536,8 @@ void Batch::dispatch_groups(Kernel& kernel, const std::vector<std::int32_t>& spe
     vkCmdPushConstants(cmd_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, kernel.push_bytes(), push);
   vkCmdDispatch(cmd_, groups_x, groups_y, 1);
   recorded_ = true;
+  if (kernels_.find(kernel.name()) == std::string::npos)
+    kernels_ += std::string(kernels_.empty() ? "" : ", ") + kernel.name();
 }
 
 void Batch::dispatch(Kernel& kernel, const std::vector<std::int32_t>& spec, std::initializer_list<Binding> buffers,
@@ -578,9 +584,24 @@ void Batch::submit_async() {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd_;
-  const VkResult r = vkQueueSubmit(device_.queue(), 1, &si, fence_.get());
+  // The test hook counts a submission with dispatches as a launch, one of copies alone as a
+  // transfer, and answers for a failing one as a driver does.
+  const bool launch = !kernels_.empty();
+  VkResult r = VK_SUCCESS;
+  switch (device_.faults().next(launch ? detail::FaultKind::launch : detail::FaultKind::transfer)) {
+    case detail::FaultPlan::Outcome::run:
+      r = vkQueueSubmit(device_.queue(), 1, &si, fence_.get());
+      break;
+    case detail::FaultPlan::Outcome::fail:
+      r = VK_ERROR_OUT_OF_DEVICE_MEMORY;
+      break;
+    case detail::FaultPlan::Outcome::lose:
+      r = VK_ERROR_DEVICE_LOST;
+      break;
+  }
   if (r == VK_ERROR_DEVICE_LOST) device_.mark_lost();
-  check(r, "submitting a command buffer");
+  if (r != VK_SUCCESS)
+    fail(r, launch ? "vkQueueSubmit(kernels " + kernels_ + ")" : std::string("vkQueueSubmit(transfer copies)"));
   in_flight_ = true;
 }
 

@@ -198,6 +198,7 @@ struct Tuning {
   int k1_direct_max = -1;      ///< widest w eroded directly (above: van Herk); -1 = 8
   std::string k4;              ///< K4 path: plain, fused; "" = fused on GPUs, plain on CPUs
   std::string loader;          ///< another libvulkan to open (tests of a missing loader)
+  detail::FaultPlan faults;    ///< the test-only fault hook (fail_alloc=N, ...)
 };
 
 /// The device a backend runs on.
@@ -237,6 +238,8 @@ class Device {
   std::set<Batch*>& live_batches() { return batches_; }
   VkCommandPool command_pool() const { return cmd_pool_.get(); }
   void mark_lost() { lost_ = true; }
+  /// The test-only fault hook (backends/faults.h): allocations, submissions, transfers.
+  detail::FaultPlan& faults() { return faults_; }
 
  private:
   Tuning tuning_;
@@ -253,6 +256,7 @@ class Device {
   std::uint32_t device_type_ = 0, staging_type_ = 0;
   bool unified_ = false;
   bool lost_ = false;
+  detail::FaultPlan faults_;
   std::uint32_t wg_size_ = 64;
   VkDeviceSize max_range_ = 0, max_buffer_ = 0;
   std::size_t seen_messages_ = 0;
@@ -306,6 +310,7 @@ class Batch {
   using SetKey = std::vector<std::tuple<VkBuffer, VkDeviceSize, VkDeviceSize>>;
   std::map<std::pair<VkDescriptorSetLayout, SetKey>, VkDescriptorSet> sets_;
   bool recorded_ = false;
+  std::string kernels_;  ///< the kernels dispatched since begin(), for error messages
   bool in_flight_ = false;
   bool released_ = false;
 };

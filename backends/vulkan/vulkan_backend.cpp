@@ -69,6 +69,7 @@ void VulkanBackend::upload(ConstImageView src, detail::Buffer& dst) {
     });
   };
   if (b.mem->mapped) {
+    mapped_transfer("an image upload");
     write(static_cast<unsigned char*>(b.mem->mapped));
   } else {
     auto staging = dev_.allocate(b.device_bytes(), true);
@@ -80,8 +81,14 @@ void VulkanBackend::upload(ConstImageView src, detail::Buffer& dst) {
   dev_.check_messages();
 }
 
+void VulkanBackend::mapped_transfer(const char* what) {
+  if (dev_.faults().next(detail::FaultKind::transfer) != detail::FaultPlan::Outcome::run)
+    fail(VK_ERROR_OUT_OF_DEVICE_MEMORY, std::string(what) + " (transfer through mapped memory)");
+}
+
 void VulkanBackend::write(const Allocation& a, const void* src, std::size_t bytes) {
   if (a.mapped) {
+    mapped_transfer("a buffer write");
     std::memcpy(a.mapped, src, bytes);
   } else {
     auto staging = dev_.allocate(bytes, true);
@@ -94,6 +101,7 @@ void VulkanBackend::write(const Allocation& a, const void* src, std::size_t byte
 
 void VulkanBackend::read(const Allocation& a, std::size_t bytes, void* dst) {
   if (a.mapped) {
+    mapped_transfer("a buffer read");
     std::memcpy(dst, a.mapped, bytes);
   } else {
     auto staging = dev_.allocate(bytes, true);
@@ -113,6 +121,7 @@ void VulkanBackend::download(const detail::Buffer& src, ImageView dst) {
     });
   };
   if (b.mem->mapped) {
+    mapped_transfer("an image download");
     take(static_cast<const unsigned char*>(b.mem->mapped));
   } else {
     auto staging = dev_.allocate(b.device_bytes(), true);
@@ -137,6 +146,7 @@ detail::BackendEntry registry_entry() {
       {"k4", "K4", {"plain", "fused"}, "K4 path: fused on GPUs, plain on CPUs"},
       {"loader", "", {}, "path of another libvulkan to open"},
   };
+  for (auto& spec : detail::fault_options()) e.options.push_back(std::move(spec));
   e.open = [](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
     Tuning t;
     t.validation = o.flag("validation");
@@ -145,6 +155,7 @@ detail::BackendEntry registry_entry() {
     t.k1_direct_max = static_cast<int>(o.integer("k1_direct_max", 0, 24, -1));
     t.k4 = o.choice("k4", {"plain", "fused"}, "");
     t.loader = o.text("loader");
+    t.faults = detail::FaultPlan(o);
     return std::make_unique<VulkanBackend>(selector, std::move(t));
   };
   return e;

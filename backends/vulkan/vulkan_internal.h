@@ -43,6 +43,7 @@ class VulkanBackend final : public detail::Backend {
   DeviceInfo device() const override { return dev_.info(); }
   detail::Limits limits() const override;
   bool usable() const override { return !dev_.lost(); }
+  detail::FaultPlan* faults() override { return &dev_.faults(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override;
   void upload(ConstImageView src, detail::Buffer& dst) override;
@@ -105,6 +106,9 @@ class VulkanBackend final : public detail::Backend {
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
   // K5 (launch_pyramid_flow.cpp): its shader, made on first use; the range result and the
   // blur weights of the last few sigmas, kept between calls.
+  /// A copy through mapped memory: counted by the test hook (faults.h) as a transfer, and
+  /// failed where the hook says, as the staging path's submission would fail.
+  void mapped_transfer(const char* what);
   Kernel& pyramid_kernel();
   void pyramid_whole(const detail::Buffer& b) const;
   void pyramid_dispatch(std::int32_t op, std::int32_t pixel, std::initializer_list<Binding> buffers, const void* push,

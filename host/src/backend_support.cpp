@@ -56,6 +56,37 @@ std::string OpenOptions::text(const std::string& key, const std::string& fallbac
   return it == values_.end() ? fallback : it->second;
 }
 
+// ---- the test-only fault hook (faults.h)
+
+FaultPlan::FaultPlan(const OpenOptions& options) {
+  constexpr long long kMost = 1LL << 40;
+  fail_at_[index(FaultKind::allocation)] = options.integer("fail_alloc", 1, kMost, 0);
+  fail_at_[index(FaultKind::launch)] = options.integer("fail_launch", 1, kMost, 0);
+  fail_at_[index(FaultKind::transfer)] = options.integer("fail_transfer", 1, kMost, 0);
+  lose_at_ = options.integer("lose_device", 1, kMost, 0);
+}
+
+std::vector<OptionSpec> fault_options() {
+  return {
+      {"fail_alloc", "", {}, "N (tests): the N-th device allocation fails as out of device memory"},
+      {"fail_launch", "", {}, "N (tests): the N-th kernel launch fails as out of resources"},
+      {"fail_transfer", "", {}, "N (tests): the N-th host<->device transfer fails"},
+      {"lose_device", "", {}, "N (tests): the N-th kernel launch reports the device lost"},
+  };
+}
+
+const char* to_string(FaultKind kind) {
+  switch (kind) {
+    case FaultKind::allocation:
+      return "allocation";
+    case FaultKind::launch:
+      return "launch";
+    case FaultKind::transfer:
+      return "transfer";
+  }
+  return "?";
+}
+
 std::size_t pick_device(const std::string& backend, const std::vector<std::string>& names, std::size_t preferred,
                         const std::string& selector) {
   std::string list;
