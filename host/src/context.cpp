@@ -124,14 +124,14 @@ void Context::check_owner(const Image& image, const char* argument) const {
   if (!image.valid()) fail(std::string(argument) + " is an empty image");
   if (image.owner_ != state_)
     fail(std::string(argument) + " belongs to another context (images are not copied between contexts)");
-  if (!state_->backend->usable())
-    throw Error(ErrorCategory::device, "context '" + state_->name + "' has lost its device; open a new context");
+  state_->check_usable();
 }
 
 Image Context::create_image(PixelType type, int width, int height) {
   if (type != PixelType::u8 && type != PixelType::u16 && type != PixelType::f32)
     fail("type = " + std::to_string(static_cast<int>(type)) + " is not a pixel type (u8, u16, f32)");
   detail::check_size("width", width, "height", height);
+  state_->check_usable();
   const std::size_t bytes = pixel_size(type) * static_cast<std::size_t>(width) * height;
   if (bytes > state_->backend->limits().max_buffer_bytes)
     throw Error(ErrorCategory::unsupported, "image of " + std::to_string(bytes) + " bytes exceeds backend '" +
@@ -237,6 +237,7 @@ std::vector<Candidate> Context::select(const Image& response, Polarity polarity,
 
 FitPlan Context::make_fit_plan(const FitParams& params) {
   detail::check_params(params);
+  state_->check_usable();
   FitPlan plan;
   plan.params_ = params;
   auto templates = detail::make_fit_templates(params);

@@ -364,8 +364,7 @@ const detail::Buffer* FramePipeline::check_frame(ConstImageView frame, const Ima
                    std::to_string(mask->height()) + ", must be u8 " + std::to_string(cfg.width) + "x" +
                    std::to_string(cfg.height));
   }
-  if (!owner_->backend->usable())
-    throw Error(ErrorCategory::device, "context '" + owner_->name + "' has lost its device; open a new context");
+  owner_->check_usable();
   return mask ? mask->buffer_.get() : nullptr;
 }
 
@@ -402,6 +401,7 @@ FramePipeline Context::make_pipeline(const PipelineConfig& config) {
   detail::check_params(config.select);
   detail::check_params(config.fit);
   if (!config.bright && !config.dark) detail::fail("config: at least one of bright and dark must be selected");
+  state_->check_usable();
   FramePipeline p;
   p.impl_ = detail::make_pipeline(*state_->backend, config);
   if (config.fit.refine > 0 && !state_->backend->refines_fits())
