@@ -35,7 +35,7 @@ std::regex operation_name(const std::string& backend, FaultKind kind) {
   if (backend.rfind("opencl", 0) == 0)
     return std::regex(kind == FaultKind::allocation ? "clCreateBuffer"
                       : kind == FaultKind::launch   ? "clEnqueueNDRangeKernel\\(\\w+\\)"
-                                                    : "clEnqueue(Read|Write|Copy)Buffer");
+                                                    : "clEnqueue(Read|Write|Copy|Fill)Buffer");
   return std::regex(kind == FaultKind::allocation ? "allocating \\d+ bytes of device memory"
                     : kind == FaultKind::launch   ? "vkQueueSubmit\\(kernels \\w+"
                                                   : "transfer");

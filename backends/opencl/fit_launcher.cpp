@@ -41,9 +41,10 @@ std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const 
   DeviceMemory dpts(rt.context(), pts.size() * sizeof(cl_int), memory, CL_MEM_READ_WRITE, &rt.faults());
   DeviceMemory dout(rt.context(), at.size() * detail::kFitRecordFloats * sizeof(float), memory, CL_MEM_READ_WRITE,
                     &rt.faults());
+  // Blocking: after a later failure (a launch error) `pts` is gone before a queued write ran.
   check(rt.transfer([&] {
-    return clEnqueueWriteBuffer(rt.queue(), dpts.get(), CL_FALSE, 0, pts.size() * sizeof(cl_int), pts.data(), 0,
-                                nullptr, nullptr);
+    return clEnqueueWriteBuffer(rt.queue(), dpts.get(), CL_TRUE, 0, pts.size() * sizeof(cl_int), pts.data(), 0, nullptr,
+                                nullptr);
   }),
         "clEnqueueWriteBuffer(points)");
   const std::string options =

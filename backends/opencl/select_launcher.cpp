@@ -30,11 +30,14 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   const int width = response.width, height = response.height, q = args.radius;
   const std::size_t capacity = list_capacity(width, height, q);
   reserve_select_scratch(rt, width, height, q, scratch, memory);
+  // A fill takes its pattern at once: a non-blocking write would read `zero` after a later
+  // failure (a launch error) had thrown out of this frame.
   const cl_uint zero = 0;
   check(rt.transfer([&] {
-    return clEnqueueWriteBuffer(rt.queue(), scratch.count.get(), CL_FALSE, 0, sizeof(zero), &zero, 0, nullptr, nullptr);
+    return clEnqueueFillBuffer(rt.queue(), scratch.count.get(), &zero, sizeof(zero), 0, sizeof(zero), 0, nullptr,
+                               nullptr);
   }),
-        "clEnqueueWriteBuffer(count)");
+        "clEnqueueFillBuffer(count)");
 
   cl_kernel k = rt.kernel(kSelectSource, pixel_options(response.type), "select_candidates");
   const cl_int has_mask = mask ? 1 : 0;
