@@ -68,9 +68,9 @@ FaultPlan::FaultPlan(const OpenOptions& options) {
 
 std::vector<OptionSpec> fault_options() {
   return {
-      {"fail_alloc", "", {}, "N (tests): the N-th device allocation fails as out of device memory"},
-      {"fail_launch", "", {}, "N (tests): the N-th kernel launch fails as out of resources"},
-      {"fail_transfer", "", {}, "N (tests): the N-th host<->device transfer fails"},
+      {"fail_alloc", "", {}, "N (tests): the N-th device allocation fails as the driver's out of memory"},
+      {"fail_launch", "", {}, "N (tests): the N-th kernel launch (Vulkan: submission) fails as out of resources"},
+      {"fail_transfer", "", {}, "N (tests): the N-th host<->device transfer or copy fails as out of memory"},
       {"lose_device", "", {}, "N (tests): the N-th kernel launch reports the device lost"},
   };
 }
