@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -27,10 +28,17 @@ class FaultPlan {
   FaultPlan() = default;
   /// The plan an open spec asks for (the options of fault_options(); absent = never).
   explicit FaultPlan(const OpenOptions& options);
+  FaultPlan(const FaultPlan& o) { *this = o; }
+  FaultPlan& operator=(const FaultPlan& o) {
+    for (std::size_t i = 0; i < counts_.size(); ++i) counts_[i] = o.counts_[i].load();
+    fail_at_ = o.fail_at_;
+    lose_at_ = o.lose_at_;
+    return *this;
+  }
 
   /// Counts one operation of `kind` and says whether it fails. lose_device counts launches.
   Outcome next(FaultKind kind) {
-    const long long n = ++counts_[index(kind)];
+    const long long n = counts_[index(kind)].fetch_add(1, std::memory_order_relaxed) + 1;
     if (kind == FaultKind::launch && n == lose_at_) return Outcome::lose;
     return n == fail_at_[index(kind)] ? Outcome::fail : Outcome::run;
   }
@@ -39,7 +47,8 @@ class FaultPlan {
 
  private:
   static std::size_t index(FaultKind kind) { return static_cast<std::size_t>(kind); }
-  std::array<long long, 3> counts_{};
+  // Atomic: a FrameStream uploads on one thread while another launches (OpenCL).
+  std::array<std::atomic<long long>, 3> counts_{};
   std::array<long long, 3> fail_at_{};  // 0 = never
   long long lose_at_ = 0;
 };
