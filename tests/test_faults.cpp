@@ -10,6 +10,7 @@
 #include <cstring>
 #include <functional>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <random>
 #include <regex>
@@ -70,6 +71,7 @@ struct Workload {
   std::function<void(Context&)> setup;
   std::function<Bytes(Context&)> call;
   std::function<void()> teardown;  ///< drops the plan and inputs
+  bool streams = false;            ///< only where uploads overlap kernels (else it is run())
 };
 
 // Six Gaussian blobs (three bright, three dark) inside the frame, so that K2 finds candidates
@@ -87,11 +89,7 @@ void plant_blobs(HostImage& img, std::mt19937_64& rng) {
   }
 }
 
-Workload pipeline_frame(std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  auto frame = std::make_shared<HostImage>(test::spotty_image(PixelType::u8, kWidth, kHeight, rng));
-  plant_blobs(*frame, rng);
-  auto pipeline = std::make_shared<std::optional<FramePipeline>>();
+PipelineConfig frame_config() {
   PipelineConfig cfg;
   cfg.width = kWidth;
   cfg.height = kHeight;
@@ -100,34 +98,72 @@ Workload pipeline_frame(std::uint64_t seed) {
   cfg.select.max_count = 16;
   cfg.fit.r = 5;
   cfg.fit.sigma_count = 6;
-  auto run = [frame, pipeline](Context&) {
-    const FrameResult r = (*pipeline)->run(frame->view());
-    Bytes out;
-    append(out, r.candidates.size());
-    for (const auto& c : r.candidates) {
-      append(out, c.x);
-      append(out, c.y);
-      append(out, c.response);
-      append(out, c.polarity);
-    }
-    for (const auto& f : r.fits) {
-      append(out, f.x);
-      append(out, f.y);
-      append(out, f.descriptor);
-      append(out, f.sse);
-      append(out, f.u0);
-      append(out, f.v0);
-      append(out, f.sigma_x_index);
-      append(out, f.sigma_y_index);
-    }
-    return out;
-  };
+  return cfg;
+}
+
+std::shared_ptr<HostImage> blob_frame(std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  auto frame = std::make_shared<HostImage>(test::spotty_image(PixelType::u8, kWidth, kHeight, rng));
+  plant_blobs(*frame, rng);
+  return frame;
+}
+
+Bytes bytes_of(const FrameResult& r) {
+  Bytes out;
+  append(out, r.candidates.size());
+  for (const auto& c : r.candidates) {
+    append(out, c.x);
+    append(out, c.y);
+    append(out, c.response);
+    append(out, c.polarity);
+  }
+  for (const auto& f : r.fits) {
+    append(out, f.x);
+    append(out, f.y);
+    append(out, f.descriptor);
+    append(out, f.sse);
+    append(out, f.u0);
+    append(out, f.v0);
+    append(out, f.sigma_x_index);
+    append(out, f.sigma_y_index);
+  }
+  return out;
+}
+
+Workload pipeline_frame(std::uint64_t seed) {
+  auto frame = blob_frame(seed);
+  auto pipeline = std::make_shared<std::optional<FramePipeline>>();
+  auto run = [frame, pipeline](Context&) { return bytes_of((*pipeline)->run(frame->view())); };
   return {"pipeline frame",
-          [pipeline, cfg, run](Context& ctx) {
-            pipeline->emplace(ctx.make_pipeline(cfg));
+          [pipeline, run](Context& ctx) {
+            pipeline->emplace(ctx.make_pipeline(frame_config()));
             run(ctx);
           },
           run, [pipeline] { pipeline->reset(); }};
+}
+
+// The same frames through a FrameStream: on OpenCL the upload runs on the stream's uploader
+// thread and its second queue, the kernels on its compute thread.
+Workload stream_frame(std::uint64_t seed) {
+  struct State {
+    std::optional<FramePipeline> pipeline;
+    std::unique_ptr<FrameStream> stream;  // before the pipeline it streams through
+  };
+  auto frame = blob_frame(seed);
+  auto state = std::make_shared<State>();
+  auto run = [frame, state](Context&) { return bytes_of(state->stream->submit(frame->view()).get()); };
+  auto drop = [state] {
+    state->stream.reset();
+    state->pipeline.reset();
+  };
+  return {"stream frame",
+          [state, run, drop](Context& ctx) {
+            drop();
+            state->pipeline.emplace(ctx.make_pipeline(frame_config()));
+            state->stream = std::make_unique<FrameStream>(*state->pipeline);
+            run(ctx);
+          },
+          run, drop, true};
 }
 
 Workload flow_call(std::uint64_t seed) {
@@ -234,6 +270,9 @@ class Faults : public ::testing::TestWithParam<std::string> {
     SCOPED_TRACE(test::trace(backend, seed, w.name));
     std::optional<Context> clean;
     if (!open_clean(clean)) return;
+    if (w.streams && !clean->backend().uploads_concurrently())
+      GTEST_SKIP() << GetParam() << " completes a stream's frames inside submit() as run() does: the pipeline frame "
+                   << "case covers it";
     const Counts opened = counts(*clean);
     w.setup(*clean);
     const Counts before = counts(*clean);
@@ -356,6 +395,7 @@ class Faults : public ::testing::TestWithParam<std::string> {
 };
 
 TEST_P(Faults, EveryOperationOfAPipelineFrame) { inject_each(pipeline_frame(test::fresh_seed())); }
+TEST_P(Faults, EveryOperationOfAStreamFrame) { inject_each(stream_frame(test::fresh_seed())); }
 TEST_P(Faults, EveryOperationOfAHornSchunckCall) { inject_each(flow_call(test::fresh_seed())); }
 TEST_P(Faults, LostDeviceAtEachLaunchOfAPipelineFrame) { lose_each(pipeline_frame(test::fresh_seed())); }
 TEST_P(Faults, LostDeviceAtEachLaunchOfAHornSchunckCall) { lose_each(flow_call(test::fresh_seed())); }
