@@ -100,7 +100,9 @@ TEST(DetectFlow, MovingCameraBackgroundRemovedTargetsKept) {
   SCOPED_TRACE("camera dx " + std::to_string(dx) + " dy " + std::to_string(dy) + " rot " + std::to_string(rot));
   const MovingScene s = moving_scene(w, h, n, dx, dy, rot, 3, 0.25, seed);
   DAA_OPEN_OR_SKIP(ctx, "reference");
-  FlowDetector fd(ctx, FlowDetectorParams{});
+  FlowDetectorParams params;
+  params.flow_method = FlowDetectorParams::Flow::single;  // K4 + host pre-warp (K5: test_detect_flow_k5.cpp)
+  FlowDetector fd(ctx, params);
   int stage1_fp = 0, stage3_fp = 0;
   for (int k = 0; k < n; ++k) {
     const FrameDetections f = fd.process(s.frames[k]);
@@ -155,6 +157,9 @@ TEST(DetectFlow, FrameSizeChangeIsAnError) {
   }
   FlowDetectorParams p;
   p.downscale = 3;
+  EXPECT_THROW(FlowDetector(ctx, p), Error);
+  p.downscale = 1;
+  p.flow_method = static_cast<FlowDetectorParams::Flow>(7);
   EXPECT_THROW(FlowDetector(ctx, p), Error);
 }
 

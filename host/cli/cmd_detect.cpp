@@ -3,7 +3,9 @@
 // One JSON line per frame, written and flushed as each frame completes, so an error
 // mid-stream keeps every line already written.
 #include <unistd.h>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -26,16 +28,27 @@ const char* kDetectorOptionsHelp =
     "  --p-min L        stage 2 keeps LLR >= L (0)            --min-track N  stage 3 track length (10)\n"
     "  --dead-pixels F  JSON list of [x, y] known dead pixels\n"
     "flow options:\n"
+    "  --flow F         pyramid: K5 carries the background motion (default; a backend without\n"
+    "                   K5 runs single and says so); single: K4 on the previous frame pre-warped\n"
+    "                   on the host by the last background fit\n"
     "  --residual R     residual motion threshold, px/frame (0.6)\n"
-    "  --downscale S    K4 on frames reduced by 1, 2 or 4 (1)  --iterations N  K4 sweeps (60)\n"
-    "  --alpha A        K4 smoothness (0.02)                  --persist N  frames of the last 5 (3)\n"
+    "  --downscale S    flow on frames reduced by 1, 2 or 4 (1)\n"
+    "  --iterations N   sweeps: K5 per warp (40), K4 (60)     --alpha A  smoothness: K5 0.0275, K4 0.02\n"
+    "  --warps W        K5 warps per level (5)                --levels L  K5 pyramid levels (0: all)\n"
+    "  --grid G         background fit: one sample per G x G cell (16)\n"
+    "  --sample-gradient T  ...where the gradient exceeds T, f(I)/px (K5 0.008, K4 0.02)\n"
+    "  --persist N      frames of the last 5 (3)\n"
     "  --below-horizon  also report (stage 1) objects below the horizon\n"
+    "  --motion M.jsonl the background fit of each frame (and, on a synth: INPUT, its largest\n"
+    "                   error over the frame against the true camera motion, px)\n"
     "both:\n"
     "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n";
 
 void add_detector_options(std::map<std::string, bool>& spec) {
-  for (const char* o : {"model", "threshold", "max", "w", "radius", "p-min", "min-track", "dead-pixels", "residual",
-                        "downscale", "iterations", "alpha", "persist", "margin"})
+  for (const char* o :
+       {"model",       "threshold", "max",       "w",          "radius",          "p-min",   "min-track",
+        "dead-pixels", "residual",  "downscale", "iterations", "alpha",           "persist", "margin",
+        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -69,9 +82,20 @@ FlowDetectorParams flow_params(const Args& a) {
   FlowDetectorParams p;
   p.residual_px = a.number("residual", p.residual_px);
   p.downscale = a.integer("downscale", p.downscale);
+  const std::string flow = a.str("flow", "pyramid");
+  if (flow != "pyramid" && flow != "single") throw UsageError("--flow = '" + flow + "' is not one of pyramid, single");
+  p.flow_method = flow == "pyramid" ? FlowDetectorParams::Flow::pyramid : FlowDetectorParams::Flow::single;
+  if (p.flow_method == FlowDetectorParams::Flow::single && (a.has("warps") || a.has("levels")))
+    throw UsageError("--warps and --levels are K5's: they need --flow pyramid");
   p.flow.iterations = a.integer("iterations", p.flow.iterations);
   p.flow.alpha = a.number("alpha", p.flow.alpha);
+  p.pyramid.iterations = a.integer("iterations", p.pyramid.iterations);
+  p.pyramid.alpha = a.number("alpha", p.pyramid.alpha);
+  p.pyramid.warps = a.integer("warps", p.pyramid.warps);
+  p.pyramid.levels = a.integer("levels", p.pyramid.levels);
   p.persist_frames = a.integer("persist", p.persist_frames);
+  p.sample_gradient = a.number("sample-gradient", p.sample_gradient);
+  p.grid = a.integer("grid", p.grid);
   p.use_horizon = !a.has("no-horizon");
   p.horizon.margin = a.integer("margin", 8);
   p.below_horizon = a.has("below-horizon");
@@ -154,12 +178,38 @@ class Annotator {
   std::map<int, std::vector<cv::Point>> trails_;
 };
 
+// --motion: one JSON line per frame pair with the flow detector's background fit (frame
+// k-1 -> k) and, on a synth: scene, the largest distance over the frame (every 8 px and the
+// corners) between where the fit and the true camera motion take a pixel.
+std::string motion_json_line(int frame, const std::vector<double>& m, const SynthScene* scene, int width, int height) {
+  nlohmann::json j;
+  j["frame"] = frame;
+  j["motion"] = m;
+  if (scene) {
+    double worst = 0;
+    auto at = [&](double x, double y) {
+      const double w = m.size() == 9 ? m[6] * x + m[7] * y + m[8] : 1.0;
+      const double fx = (m[0] * x + m[1] * y + m[2]) / w, fy = (m[3] * x + m[4] * y + m[5]) / w;
+      double u = 0, v = 0;
+      scene->background_flow(x, y, u, v);
+      worst = std::max(worst, std::hypot(fx - (x + u), fy - (y + v)));
+    };
+    for (int y = 0; y < height; y += 8)
+      for (int x = 0; x < width; x += 8) at(x, y);
+    for (int y : {0, height - 1})
+      for (int x : {0, width - 1}) at(x, y);
+    j["max_error_px"] = worst;
+  }
+  return j.dump();
+}
+
 // One detector run over one input: one JSON line per frame to `out`, as each frame completes.
 struct DetectRun {
   int frames = 0;
   long stage3 = 0;
   int width = 0, height = 0;
   double seconds = 0;
+  std::string flow;  ///< the flow detector's flow as run
 };
 
 DetectRun detect_input(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
@@ -172,8 +222,16 @@ DetectRun detect_input(Context& ctx, const std::string& method, const std::strin
     CascadeModel model;  // "none": stage 2 keeps every candidate
     if (model_path != "none") model = CascadeModel::load(model_path);
     cascade = std::make_unique<CascadeDetector>(ctx, std::move(model), cascade_params(args));
-  } else
+  } else {
     flow = std::make_unique<FlowDetector>(ctx, flow_params(args));
+    if (!flow->flow_note().empty()) std::cerr << "daa detect: note: " << flow->flow_note() << "\n";
+  }
+  std::ofstream motion;
+  if (args.has("motion")) {
+    if (!flow) throw UsageError("--motion needs --method flow");
+    motion.open(args.str("motion", ""), std::ios::trunc);
+    if (!motion) throw Error(ErrorCategory::io, "cannot write --motion '" + args.str("motion", "") + "'");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   HostImage frame;
   DetectRun run;
@@ -189,6 +247,10 @@ DetectRun detect_input(Context& ctx, const std::string& method, const std::strin
     out << detections_json_line(f) << '\n';
     out.flush();
     if (!out) throw Error(ErrorCategory::io, "writing '" + output + "' failed at frame " + std::to_string(f.frame));
+    if (motion.is_open() && f.frame > 0) {
+      motion << motion_json_line(f.frame, flow->last_background_motion(), source.scene(), f.width, f.height) << '\n';
+      if (!motion) throw Error(ErrorCategory::io, "writing --motion '" + args.str("motion", "") + "' failed");
+    }
     for (const auto& d : f.detections) run.stage3 += d.stage >= 3;
     if (annotate) annotate->add(frame, f, cascade ? cascade->horizon() : flow->horizon());
     ++run.frames;
@@ -202,6 +264,7 @@ DetectRun detect_input(Context& ctx, const std::string& method, const std::strin
   run.width = frame.width();
   run.height = frame.height();
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (flow) run.flow = flow->flow_used() == FlowDetectorParams::Flow::pyramid ? "K5" : "K4, host pre-warp";
   return run;
 }
 
@@ -283,8 +346,8 @@ int cmd_detect(const std::vector<std::string>& argv) {
   const bool manifest = args.has("manifest");
   if (manifest) {
     args.expect_positional(0, "no INPUT with --manifest (the manifest lists them)");
-    if (args.has("annotate") || args.has("write-truth"))
-      throw UsageError("--annotate and --write-truth take one INPUT, not --manifest");
+    if (args.has("annotate") || args.has("write-truth") || args.has("motion"))
+      throw UsageError("--annotate, --write-truth and --motion take one INPUT, not --manifest");
   } else {
     args.expect_positional(1, "one INPUT");
     if (args.has("shard")) throw UsageError("--shard needs --manifest LIST.txt");
@@ -323,7 +386,8 @@ int cmd_detect(const std::vector<std::string>& argv) {
   if (args.has("annotate")) annotate = std::make_unique<Annotator>(args.str("annotate", ""));
   const DetectRun run =
       detect_input(ctx, method, model_path, args, input, *source, out, output, max_frames, annotate.get(), quiet);
-  std::cout << "daa detect: " << method << " on " << ctx.backend_name() << ", " << run.frames << " frames of "
+  const std::string label = run.flow.empty() ? method : method + " (" + run.flow + ")";
+  std::cout << "daa detect: " << label << " on " << ctx.backend_name() << ", " << run.frames << " frames of "
             << run.width << "x" << run.height << " in " << run.seconds << " s (" << run.frames / run.seconds
             << " fps), " << run.stage3 << " stage 3 detections -> " << output << "\n";
   return 0;

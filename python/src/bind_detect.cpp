@@ -157,9 +157,15 @@ void bind_detect(nb::module_& m) {
       .def(
           "__init__",
           [](PyFlow* self, nb::handle ctx, double alpha, int iterations, int downscale, double residual_px,
-             const std::string& motion, bool use_horizon, int min_area, int max_area) {
+             const std::string& motion, bool use_horizon, int min_area, int max_area, const std::string& flow,
+             nb::object pyramid_alpha, nb::object pyramid_iterations, int warps, int levels) {
             PyContext& c = nb::cast<PyContext&>(ctx);
             FlowDetectorParams p;
+            if (flow != "pyramid" && flow != "single") invalid("flow = '" + flow + "' is not 'pyramid' or 'single'");
+            p.flow_method = flow == "pyramid" ? FlowDetectorParams::Flow::pyramid : FlowDetectorParams::Flow::single;
+            if (!pyramid_alpha.is_none()) p.pyramid.alpha = nb::cast<double>(pyramid_alpha);
+            if (!pyramid_iterations.is_none()) p.pyramid.iterations = nb::cast<int>(pyramid_iterations);
+            p.pyramid.warps = warps, p.pyramid.levels = levels;
             p.flow.alpha = alpha, p.flow.iterations = iterations, p.downscale = downscale;
             p.residual_px = residual_px, p.motion = parse_motion(motion), p.use_horizon = use_horizon;
             p.min_area = min_area, p.max_area = max_area;
@@ -173,8 +179,15 @@ void bind_detect(nb::module_& m) {
           },
           "ctx"_a, "alpha"_a = fd.flow.alpha, "iterations"_a = fd.flow.iterations, "downscale"_a = fd.downscale,
           "residual_px"_a = fd.residual_px, "motion"_a = "similarity", "use_horizon"_a = fd.use_horizon,
-          "min_area"_a = fd.min_area, "max_area"_a = fd.max_area,
-          "motion: background model, 'similarity', 'affine' or 'homography'.")
+          "min_area"_a = fd.min_area, "max_area"_a = fd.max_area, "flow"_a = "pyramid", "pyramid_alpha"_a = nb::none(),
+          "pyramid_iterations"_a = nb::none(), "warps"_a = fd.pyramid.warps, "levels"_a = fd.pyramid.levels,
+          "motion: background model, 'similarity', 'affine' or 'homography'. flow: 'pyramid' (K5, the "
+          "default; a backend without K5 runs 'single') or 'single' (K4 on the host pre-warp); alpha and "
+          "iterations are K4's, pyramid_alpha, pyramid_iterations (per warp), warps and levels K5's.")
+      .def_prop_ro(
+          "flow_used",
+          [](PyFlow& d) { return d.detector->flow_used() == FlowDetectorParams::Flow::pyramid ? "pyramid" : "single"; },
+          "The flow that runs: 'pyramid' (K5) or 'single' (K4 on the host pre-warp).")
       .def("process", &process<PyFlow>, "frame"_a, "Detections of one frame (none for the first).")
       .def_prop_ro(
           "background_motion", [](PyFlow& d) { return d.detector->last_background_motion(); },

@@ -77,9 +77,12 @@ def test_cascade_with_the_shipped_model(scene, tmp_path):
         daa.CascadeDetector(daa.Context("reference"), model=tmp_path / "missing.json")
 
 
-def test_flow_detector_on_a_moving_camera(backend):
+@pytest.mark.parametrize("flow", ["pyramid", "single"])
+def test_flow_detector_on_a_moving_camera(backend, flow):
     s = daa.synthesize(256, 192, seed=3, frames=6, targets=3, camera_dx=1.0, camera_dy=0.5, dead_pixels=0)
-    det = daa.FlowDetector(daa.Context(backend), iterations=30)
+    det = daa.FlowDetector(daa.Context(backend), iterations=30, flow=flow)
+    # K5 runs where the backend has it; a backend without K5 falls back to K4
+    assert det.flow_used in (flow, "single")
     dets = [det.process(f) for f in s.frames]
     assert len(dets[0]) == 0  # K4 needs two frames
     assert all(((d.detections["kind"] == daa.MOTION).all()) for d in dets)
@@ -88,6 +91,8 @@ def test_flow_detector_on_a_moving_camera(backend):
     # a similarity close to the identity, shifted the camera's way (+x, +y); Horn-Schunck
     # on smooth sky underestimates the 1 px shift, so only its direction is checked here
     assert abs(m[0] - 1) < 0.05 and abs(m[1]) < 0.05 and m[2] > 0 and m[5] > 0, m
+    with pytest.raises(daa.InvalidArgument):
+        daa.FlowDetector(daa.Context(backend), flow="k6")
 
 
 def test_flo_round_trip(tmp_path, rng):

@@ -256,20 +256,37 @@ class CascadeDetector {
 
 /// Flow detector parameters.
 struct FlowDetectorParams {
-  FlowParams flow{0.02, 60};
-  int downscale = 1;       ///< run K4 on frames reduced by this factor (1, 2, 4)
-  double ransac_px = 0.5;  ///< RANSAC reprojection threshold of the background fit
+  /// The flow between consecutive frames: K5 (coarse-to-fine with warping, which carries the
+  /// background's motion itself), or K4 on the previous frame pre-warped on the host by the
+  /// last background fit (single scale: K4 only measures ~2 px). A backend without K5 runs
+  /// `single` instead (FlowDetector::flow_used() says which ran).
+  enum class Flow : std::uint8_t { pyramid, single };
+  Flow flow_method = Flow::pyramid;
+  /// K5's parameters for `pyramid` (SPEC's defaults: fewer warps or sweeps leave the flow
+  /// of weak texture unconverged, and the background fit then misses by 0.5-1 px).
+  PyramidFlowParams pyramid;
+  FlowParams flow{0.02, 60};  ///< K4's parameters for `single`
+  int downscale = 1;          ///< run K4 on frames reduced by this factor (1, 2, 4)
+  double ransac_px = 0.5;     ///< RANSAC reprojection threshold of the background fit
   /// Background motion model: a similarity (shift, roll, zoom: what a camera in flight
   /// mostly does, and it extrapolates well into textureless sky), a full affine, or a
   /// homography (strong perspective).
   enum class Motion : std::uint8_t { similarity, affine, homography };
   Motion motion = Motion::similarity;
-  int grid = 16;             ///< background fit samples one flow vector per grid cell
+  int grid = 16;  ///< background fit samples one flow vector per grid cell
+  /// ...at the pixel of most gradient, above this (f(I) units per px; below it the flow is
+  /// smoothing, not data). < 0: 0.02 with K4; 0.008 (twice the sensor noise) with K5, whose
+  /// coarse levels measure weak texture (0.02 leaves only the horizon of a synthetic sky).
+  double sample_gradient = -1;
   double residual_px = 0.6;  ///< residual motion magnitude threshold, pixels per frame
-  int open_px = 1;           ///< morphological opening radius (0: none)
-  int close_px = 2;          ///< morphological closing radius (0: none)
-  int min_area = 3;          ///< smallest blob kept, pixels (at K4 resolution)
-  int max_area = 2000;       ///< largest blob kept
+  /// Residual motion counts only where the gradient, smoothed over sigma 1.5 px, exceeds
+  /// this (f(I) units per px): K5 interpolates a flow into untextured sky that is no
+  /// measurement. < 0: 0.01 with K5, 0 (everywhere) with K4.
+  double motion_gradient = -1;
+  int open_px = 1;      ///< morphological opening radius (0: none)
+  int close_px = 2;     ///< morphological closing radius (0: none)
+  int min_area = 3;     ///< smallest blob kept, pixels (at K4 resolution)
+  int max_area = 2000;  ///< largest blob kept
   bool use_horizon = true;
   HorizonParams horizon;
   int horizon_every = 10;
@@ -290,6 +307,11 @@ class FlowDetector {
   /// The last background motion fit, frame k-1 -> k, row-major: 2x3 (similarity, affine) or
   /// 3x3 (homography).
   std::vector<double> last_background_motion() const;
+  /// The flow the detector runs: params.flow_method, or `single` when that was `pyramid` and
+  /// the context's backend has no K5 (flow_note() then says so).
+  FlowDetectorParams::Flow flow_used() const;
+  /// Empty, or why flow_used() differs from params.flow_method.
+  const std::string& flow_note() const;
   const Horizon& horizon() const;
 
  private:

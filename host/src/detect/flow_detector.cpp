@@ -4,10 +4,13 @@
 // morphology and labelled by connected components, objects split at the horizon, and a
 // temporal filter (the paper's proposed low-pass filtering) keeping those that persist.
 //
-// Horn-Schunck is a small-displacement method, so the previous frame is first warped by the
-// predicted background motion (the last estimate); K4 then sees only the residual of that
-// prediction, the fit corrects it, and the corrected motion predicts the next frame. When
-// the correction is large (the first pair, a manoeuvre), the pair is run again.
+// By default the flow is K5 (coarse-to-fine with warping), which measures the background's
+// several pixels per frame itself; it runs from the current frame to the previous one, so
+// the flow, the residual and the blobs are all in the current frame's coordinates.
+// With Flow::single (K4, a small-displacement method) the previous frame is first warped by
+// the predicted background motion (the last estimate); K4 then sees only the residual of
+// that prediction, the fit corrects it, and the corrected motion predicts the next frame.
+// When the correction is large (the first pair, a manoeuvre), the pair is run again.
 #include <chrono>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
@@ -44,6 +47,67 @@ TrackerParams persistence_tracker(const FlowDetectorParams& p) {
   return t;
 }
 
+// Whether the context's backend has K5's primitives: a backend without them throws
+// unsupported from the first one (backends/backend.h), before any work.
+bool runs_pyramid_flow(Context& ctx) {
+  HostImage a(PixelType::u8, 16, 16);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x) a.row<std::uint8_t>(y)[x] = static_cast<std::uint8_t>(16 * x + y);
+  PyramidFlowParams q;
+  q.levels = q.warps = 1;
+  q.iterations = 0;
+  try {
+    const Image i = ctx.upload(a);
+    ctx.horn_schunck_pyramid(i, i, q);
+    return true;
+  } catch (const Error& e) {
+    if (e.category() != ErrorCategory::unsupported) throw;
+    return false;
+  }
+}
+
+// Background fit samples: the best-textured valid pixel of each grid cell (the flow is only
+// determined where the image has gradient), from x to x + (u, v).
+void grid_samples(const cv::Mat& valid, const cv::Mat& grad, const cv::Mat& u, const cv::Mat& v, int grid,
+                  float min_gradient, std::vector<cv::Point2f>& src, std::vector<cv::Point2f>& dst) {
+  const int W = u.cols, H = u.rows;
+  src.clear();
+  dst.clear();
+  for (int y0 = 0; y0 < H; y0 += grid)
+    for (int x0 = 0; x0 < W; x0 += grid) {
+      float best = min_gradient;  // below this the flow is smoothing, not data
+      int bx = -1, by = -1;
+      for (int y = y0; y < std::min(H, y0 + grid); ++y)
+        for (int x = x0; x < std::min(W, x0 + grid); ++x)
+          if (valid.at<std::uint8_t>(y, x) && grad.at<float>(y, x) > best) {
+            best = grad.at<float>(y, x);
+            bx = x;
+            by = y;
+          }
+      if (bx < 0) continue;
+      src.emplace_back(static_cast<float>(bx), static_cast<float>(by));
+      dst.emplace_back(bx + u.at<float>(by, bx), by + v.at<float>(by, bx));
+    }
+}
+
+// The RANSAC fit of the background motion src -> dst (3x3; identity when too few samples).
+cv::Mat fit_motion(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst,
+                   const FlowDetectorParams& p) {
+  cv::Mat C = cv::Mat::eye(3, 3, CV_64F);
+  if (src.size() < 8) return C;
+  const double px = p.ransac_px / p.downscale;
+  if (p.motion == FlowDetectorParams::Motion::homography) {
+    cv::Mat h = cv::findHomography(src, dst, cv::RANSAC, px);
+    if (!h.empty()) C = h;
+  } else {
+    cv::Mat a = p.motion == FlowDetectorParams::Motion::similarity
+                    ? cv::estimateAffinePartial2D(src, dst, cv::noArray(), cv::RANSAC, px, 2000, 0.995, 10)
+                    : cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, px, 2000, 0.995, 10);
+    if (!a.empty()) a.copyTo(C.rowRange(0, 2));
+  }
+  return C;
+}
+
 }  // namespace
 
 struct FlowDetector::Impl {
@@ -56,8 +120,16 @@ struct FlowDetector::Impl {
   Horizon horizon;
   int frame = 0, width = 0, height = 0;
   PixelType type = PixelType::u8;
+  FlowDetectorParams::Flow flow;  ///< the flow that runs (params.flow_method unless no K5)
+  std::string flow_note;
+  PyramidFlowPlan plan;  ///< K5's buffers, made on the first pair and kept
+  bool planned = false;
+  Image cur_image, prev_image;  ///< K5's frames on the device, swapped each frame
+  float sample_gradient = 0;    ///< params.sample_gradient resolved
+  float motion_gradient = 0;    ///< params.motion_gradient resolved
 
-  Impl(Context& c, const FlowDetectorParams& p) : ctx(c), params(p), persist(persistence_tracker(p)) {
+  Impl(Context& c, const FlowDetectorParams& p)
+      : ctx(c), params(p), persist(persistence_tracker(p)), flow(p.flow_method) {
     auto bad = [](const std::string& what) {
       throw Error(ErrorCategory::invalid_argument, "FlowDetectorParams::" + what);
     };
@@ -66,12 +138,25 @@ struct FlowDetector::Impl {
     if (!(p.ransac_px > 0)) bad("ransac_px must be > 0");
     if (p.grid < 2 || p.grid > 512) bad("grid = " + std::to_string(p.grid) + ", allowed range [2, 512]");
     if (!(p.residual_px > 0)) bad("residual_px must be > 0");
+    if (!(p.motion_gradient < 1)) bad("motion_gradient = " + std::to_string(p.motion_gradient) + ", must be < 1");
+    if (!(p.sample_gradient < 1)) bad("sample_gradient = " + std::to_string(p.sample_gradient) + ", must be < 1");
     if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
       bad("open_px/close_px allowed range [0, 16]");
     if (p.min_area < 1 || p.max_area < p.min_area) bad("min_area/max_area: need 1 <= min_area <= max_area");
     if (p.persist_frames < 1 || p.persist_window < p.persist_frames)
       bad("persist_frames/persist_window: need 1 <= frames <= window");
     if (p.horizon_every < 1) bad("horizon_every must be >= 1");
+    if (p.flow_method != FlowDetectorParams::Flow::pyramid && p.flow_method != FlowDetectorParams::Flow::single)
+      bad("flow_method = " + std::to_string(static_cast<int>(p.flow_method)) + ", must be pyramid or single");
+    if (flow == FlowDetectorParams::Flow::pyramid && !runs_pyramid_flow(ctx)) {
+      flow = FlowDetectorParams::Flow::single;
+      flow_note = "backend '" + ctx.backend_name() + "' has no K5: the flow detector runs K4 on the host pre-warp";
+    }
+    // K5's coarse levels carry the flow into weak texture, where single-scale K4 only smooths.
+    const double automatic = flow == FlowDetectorParams::Flow::pyramid ? 0.008 : 0.02;
+    sample_gradient = static_cast<float>(p.sample_gradient < 0 ? automatic : p.sample_gradient);
+    const double gate = flow == FlowDetectorParams::Flow::pyramid ? 0.01 : 0.0;
+    motion_gradient = static_cast<float>(p.motion_gradient < 0 ? gate : p.motion_gradient);
   }
 };
 
@@ -80,6 +165,8 @@ FlowDetector::FlowDetector(Context& context, const FlowDetectorParams& params)
 FlowDetector::~FlowDetector() = default;
 FlowDetector::FlowDetector(FlowDetector&&) noexcept = default;
 const Horizon& FlowDetector::horizon() const { return impl_->horizon; }
+FlowDetectorParams::Flow FlowDetector::flow_used() const { return impl_->flow; }
+const std::string& FlowDetector::flow_note() const { return impl_->flow_note; }
 
 std::vector<double> FlowDetector::last_background_motion() const {
   // K4 coordinates -> frame coordinates: x_small = (x - o) / s with o = (s - 1) / 2.
@@ -127,76 +214,86 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   }
   const int W = cur.cols, H = cur.rows;
   const double scale = p.downscale, off = (scale - 1) / 2;
-  const Image i2 = s.ctx.upload(to_host(cur));
   cv::Mat grad_x, grad_y, grad;
   cv::Sobel(cur, grad_x, CV_32F, 1, 0, 3, 0.125);
   cv::Sobel(cur, grad_y, CV_32F, 0, 1, 3, 0.125);
   cv::magnitude(grad_x, grad_y, grad);
 
-  cv::Mat u, v, valid, A = s.predict.clone(), C;
-  for (int pass = 0; pass < 3; ++pass) {
-    cv::Mat warped, ones(H, W, CV_8U, cv::Scalar(255));
-    const cv::Mat M = (p.motion == FlowDetectorParams::Motion::homography) ? A : A.rowRange(0, 2);
-    if ((p.motion == FlowDetectorParams::Motion::homography)) {
-      cv::warpPerspective(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  // The pixels of the current frame whose background comes from inside the previous one
+  // under motion M (prev -> cur), a margin off the edges.
+  auto valid_under = [&](const cv::Mat& M, int margin) {
+    cv::Mat valid, ones(H, W, CV_8U, cv::Scalar(255));
+    if (p.motion == FlowDetectorParams::Motion::homography)
       cv::warpPerspective(ones, valid, M, cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-    } else {
-      cv::warpAffine(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-      cv::warpAffine(ones, valid, M, cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    else
+      cv::warpAffine(ones, valid, M.rowRange(0, 2), cur.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    cv::erode(valid, valid, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * margin + 1, 2 * margin + 1)));
+    cv::rectangle(valid, cv::Rect(0, 0, W, H), cv::Scalar(0), margin);
+    return valid;
+  };
+
+  // After this block: u, v the flow at the current frame's pixels, C the background motion
+  // that flow holds (the residual is measured against it), A the motion prev -> cur.
+  cv::Mat u, v, valid, A = s.predict.clone(), C;
+  std::vector<cv::Point2f> src, dst;
+  if (s.flow == FlowDetectorParams::Flow::pyramid) {
+    // K5 from the current frame to the previous one: no pre-warp, K5 carries the motion.
+    if (!s.planned) {
+      s.plan = s.ctx.make_pyramid_flow_plan(PixelType::f32, W, H, p.pyramid);
+      s.prev_image = s.ctx.upload(to_host(s.prev));
+      s.cur_image = s.ctx.create_image(PixelType::f32, W, H);
+      s.planned = true;
     }
-    cv::erode(valid, valid, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(9, 9)));
-    cv::rectangle(valid, cv::Rect(0, 0, W, H), cv::Scalar(0), 4);
-    const Image i1 = s.ctx.upload(to_host(warped));
-    FlowParams fp = p.flow;
-    fp.want_magnitude = fp.want_mask = false;
-    const FlowResult fr = s.ctx.horn_schunck(i1, i2, fp);
+    s.ctx.upload(to_host(cur), s.cur_image);
+    const FlowResult fr = s.ctx.horn_schunck_pyramid(s.cur_image, s.prev_image, s.plan);
+    std::swap(s.cur_image, s.prev_image);
     u = to_mat(s.ctx.download(fr.u));
     v = to_mat(s.ctx.download(fr.v));
-    // Samples for the background fit: the best-textured valid pixel of each grid cell (the
-    // flow is only determined where the image has gradient).
-    std::vector<cv::Point2f> src, dst;
-    for (int y0 = 0; y0 < H; y0 += p.grid)
-      for (int x0 = 0; x0 < W; x0 += p.grid) {
-        float best = 0.02f;  // f units per pixel: below this the flow is smoothing, not data
-        int bx = -1, by = -1;
-        for (int y = y0; y < std::min(H, y0 + p.grid); ++y)
-          for (int x = x0; x < std::min(W, x0 + p.grid); ++x)
-            if (valid.at<std::uint8_t>(y, x) && grad.at<float>(y, x) > best) {
-              best = grad.at<float>(y, x);
-              bx = x;
-              by = y;
-            }
-        if (bx < 0) continue;
-        src.emplace_back(static_cast<float>(bx), static_cast<float>(by));
-        dst.emplace_back(bx + u.at<float>(by, bx), by + v.at<float>(by, bx));
-      }
-    C = cv::Mat::eye(3, 3, CV_64F);
-    if (src.size() >= 8) {
-      if ((p.motion == FlowDetectorParams::Motion::homography)) {
-        cv::Mat h = cv::findHomography(src, dst, cv::RANSAC, p.ransac_px / scale);
-        if (!h.empty()) C = h;
-      } else {
-        cv::Mat a =
-            p.motion == FlowDetectorParams::Motion::similarity
-                ? cv::estimateAffinePartial2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10)
-                : cv::estimateAffine2D(src, dst, cv::noArray(), cv::RANSAC, p.ransac_px / scale, 2000, 0.995, 10);
-        if (!a.empty()) a.copyTo(C.rowRange(0, 2));
-      }
+    valid = valid_under(s.predict, 4);
+    grid_samples(valid, grad, u, v, p.grid, s.sample_gradient, src, dst);
+    C = fit_motion(src, dst, p);  // cur -> prev
+    A = C.inv();
+    if (src.size() < 8) A = s.predict.clone(), C = A.inv();  // no fit: keep the last motion
+  } else {
+    const Image i2 = s.ctx.upload(to_host(cur));
+    for (int pass = 0; pass < 3; ++pass) {
+      cv::Mat warped;
+      const cv::Mat M = (p.motion == FlowDetectorParams::Motion::homography) ? A : A.rowRange(0, 2);
+      if ((p.motion == FlowDetectorParams::Motion::homography))
+        cv::warpPerspective(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      else
+        cv::warpAffine(s.prev, warped, M, cur.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      valid = valid_under(A, 4);
+      const Image i1 = s.ctx.upload(to_host(warped));
+      FlowParams fp = p.flow;
+      fp.want_magnitude = fp.want_mask = false;
+      const FlowResult fr = s.ctx.horn_schunck(i1, i2, fp);
+      u = to_mat(s.ctx.download(fr.u));
+      v = to_mat(s.ctx.download(fr.v));
+      grid_samples(valid, grad, u, v, p.grid, s.sample_gradient, src, dst);
+      C = fit_motion(src, dst, p);
+      A = C * A;
+      // Large correction: the prediction was off by more than K4 measures well; run again.
+      const double shift =
+          std::hypot(C.at<double>(0, 2) + (C.at<double>(0, 0) - 1) * W / 2 + C.at<double>(0, 1) * H / 2,
+                     C.at<double>(1, 2) + C.at<double>(1, 0) * W / 2 + (C.at<double>(1, 1) - 1) * H / 2);
+      if (shift < 0.15 || pass == 2) break;
     }
-    A = C * A;
-    // Large correction: the prediction was off by more than K4 measures well; run again.
-    const double shift = std::hypot(C.at<double>(0, 2) + (C.at<double>(0, 0) - 1) * W / 2 + C.at<double>(0, 1) * H / 2,
-                                    C.at<double>(1, 2) + C.at<double>(1, 0) * W / 2 + (C.at<double>(1, 1) - 1) * H / 2);
-    if (shift < 0.15 || pass == 2) break;
   }
   s.last = A;
   s.predict = A;
 
-  // Residual motion: the flow minus the fitted background correction, where valid.
+  // Residual motion: the flow minus the fitted background correction, where valid and, with
+  // K5, textured: K5 fills untextured sky with an interpolated flow that is no measurement
+  // (K4 on the pre-warp leaves it at the prediction). The texture is the gradient magnitude
+  // smoothed over a blob's size, so a blob's flat centre counts with its flanks.
+  cv::Mat texture;
+  if (s.motion_gradient > 0) cv::GaussianBlur(grad, texture, cv::Size(0, 0), 1.5);
   cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
+      if (s.motion_gradient > 0 && texture.at<float>(y, x) < s.motion_gradient) continue;
       double bx, by;
       const double w = (p.motion == FlowDetectorParams::Motion::homography)
                            ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)

@@ -1,0 +1,129 @@
+// The flow detector on K5 (its default flow) on the synthesiser's moving camera: the
+// background shifts 2, 5 and 10 px per frame (in a random direction) and rolls 2 mrad, far
+// beyond K4's single-scale range, and nothing pre-warps the previous frame on the host. On
+// the reference and every backend built that runs K5: the targets moving against the
+// background are declared (stage 3) from frame 4 with no false declaration, and at 5 and
+// 10 px/frame the background fit misses the true camera motion (worst point over the frame)
+// by less than the K4 + host pre-warp detector's on the same frames.
+//
+// NOT checked: the 0.35 px over the whole frame. On these 400x300 synthetic skies
+// (smooth clouds, texture mostly on the horizon line) the K5 fit's worst point over the
+// frame was measured at 0.07-2.4 px (median ~0.4; the centre half ~0.05-1.9): the roll and
+// zoom of the similarity are poorly held by so few textured samples. See
+// bench/results/2026-12-18-flow-detector-k5/README.md.
+#include "daa/detect.h"
+#include "daa/synth.h"
+#include "tests/harness.h"
+
+namespace daa {
+namespace {
+
+class FlowDetectorK5 : public ::testing::TestWithParam<std::string> {};
+
+// Three dark blobs in the upper sky, 1.5-3 px/frame against the frame (the camera moves the
+// background, not them), kept 30 px apart in every frame so their blobs never merge.
+SynthConfig moving_camera(double shift, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  SynthConfig c;
+  c.width = 400;
+  c.height = 300;
+  c.frames = 6;
+  c.seed = seed;
+  c.dead_pixels = 0;
+  const double heading = 2 * M_PI * u(rng);
+  c.camera_dx = shift * std::cos(heading);
+  c.camera_dy = shift * std::sin(heading);
+  c.camera_rotation = u(rng) < 0.5 ? -0.002 : 0.002;
+  while (c.target_list.size() < 3) {
+    SynthTarget t;
+    t.x = c.width * (0.25 + 0.5 * u(rng));
+    t.y = c.height * (0.15 + 0.35 * u(rng));
+    const double speed = 1.5 + 1.5 * u(rng), dir = 2 * M_PI * u(rng);
+    t.vx = speed * std::cos(dir);
+    t.vy = speed * std::sin(dir);
+    t.sbr = 1.4 + 0.2 * u(rng);
+    t.sigma = 1.5;
+    bool apart = true;
+    for (const SynthTarget& o : c.target_list)
+      for (int k = 0; k < c.frames; ++k)
+        apart = apart && std::hypot(t.x + k * t.vx - o.x - k * o.vx, t.y + k * t.vy - o.y - k * o.vy) >= 30;
+    if (apart) c.target_list.push_back(t);
+  }
+  return c;
+}
+
+// The worst distance over the frame (every 10 px and the corners) between where the fit and
+// the true camera motion take a pixel.
+double fit_error(const std::vector<double>& A, const SynthScene& scene) {
+  const int w = scene.config.width, h = scene.config.height;
+  double worst = 0;
+  for (int y = 0; y < h + 9; y += 10)
+    for (int x = 0; x < w + 9; x += 10) {
+      const double px = std::min(x, w - 1), py = std::min(y, h - 1);
+      double u = 0, v = 0;
+      scene.background_flow(px, py, u, v);
+      worst = std::max(worst, std::hypot(A[0] * px + A[1] * py + A[2] - px - u, A[3] * px + A[4] * py + A[5] - py - v));
+    }
+  return worst;
+}
+
+TEST_P(FlowDetectorK5, MovingCameraTargetsDeclaredBackgroundFitBeatsK4) {
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  for (const double shift : {2.0, 5.0, 10.0}) {
+    const std::uint64_t seed = test::fresh_seed();
+    const SynthConfig config = moving_camera(shift, seed);
+    SCOPED_TRACE(test::trace(GetParam(), seed) + " camera dx " + std::to_string(config.camera_dx) + " dy " +
+                 std::to_string(config.camera_dy) + " rot " + std::to_string(config.camera_rotation));
+    const SynthScene scene = synthesize(config);
+    FlowDetector fd(ctx);
+    if (fd.flow_used() != FlowDetectorParams::Flow::pyramid) {
+      // A backend without K5 falls back to K4 on the host pre-warp and says so.
+      EXPECT_NE(fd.flow_note().find("no K5"), std::string::npos) << fd.flow_note();
+      GTEST_SKIP() << fd.flow_note();
+    }
+    FlowDetectorParams single;
+    single.flow_method = FlowDetectorParams::Flow::single;
+    FlowDetector k4(ctx, single);
+    int stage3_fp = 0;
+    double k5_error = 0, k4_error = 0;
+    for (int k = 0; k < config.frames; ++k) {
+      const FrameDetections f = fd.process(scene.frames[k]);
+      if (shift > 2) k4.process(scene.frames[k]);
+      if (k == 0) {
+        EXPECT_TRUE(f.detections.empty());
+        continue;
+      }
+      ASSERT_EQ(fd.last_background_motion().size(), 6u);
+      k5_error += fit_error(fd.last_background_motion(), scene);
+      if (shift > 2) k4_error += fit_error(k4.last_background_motion(), scene);
+      std::vector<bool> found(config.target_list.size(), false);
+      for (const Detection& d : f.detections) {
+        bool on = false;
+        for (const SynthTruth& t : scene.truth)
+          if (t.frame == k && std::hypot(d.x - t.x, d.y - t.y) < 5) {
+            on = true;
+            if (d.stage >= 3) found[t.id] = true;
+          }
+        stage3_fp += !on && d.stage >= 3;
+      }
+      // The temporal filter needs 3 sightings: from frame 4 on every target is declared.
+      if (k < 4) continue;
+      for (const SynthTruth& t : scene.truth) {
+        if (t.frame != k || !t.visible) continue;
+        EXPECT_TRUE(found[t.id]) << "target " << t.id << " frame " << k << " at " << t.x << "," << t.y;
+      }
+    }
+    EXPECT_EQ(stage3_fp, 0);
+    // K4 measures ~2 px: beyond it the pre-warp chases the motion and its fit misses by
+    // pixels (measured 4-8 px at 5-10 px/frame); K5 carries the motion.
+    if (shift <= 2) continue;
+    EXPECT_LT(k5_error, k4_error) << "mean worst fit error over the frame: K5 " << k5_error / (config.frames - 1)
+                                  << " px, K4 + pre-warp " << k4_error / (config.frames - 1) << " px";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, FlowDetectorK5, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
+
+}  // namespace
+}  // namespace daa
