@@ -44,6 +44,20 @@ python3 -c "import json; j=json.load(open('e.json')); assert j['frames']==14 and
 # flow detector on a moving camera
 expect_code 0 "" -- "$daa" detect --method flow "synth:frames=4,seed=6,width=200,height=150,targets=2,sbr=1.5,dx=1" -o f.jsonl
 [ "$(wc -l < f.jsonl)" -eq 4 ] || fail "flow wrote $(wc -l < f.jsonl) lines"
+grep -qF "flow (K5) on" out.txt || fail "flow summary does not name K5: $(cat out.txt)"
+# K4 + host pre-warp, and --motion: one line per frame pair with the fit and its error
+mspec="synth:frames=4,seed=6,width=200,height=150,targets=2,sbr=1.5,dx=3,rot=0.002"
+expect_code 0 "" -- "$daa" detect --method flow --flow single "$mspec" -o f1.jsonl --motion m.jsonl
+grep -qF "flow (K4, host pre-warp) on" out.txt || fail "--flow single summary: $(cat out.txt)"
+python3 - <<'PY' || fail "--motion lines malformed"
+import json
+lines = [json.loads(l) for l in open("m.jsonl")]
+assert [l["frame"] for l in lines] == [1, 2, 3], lines
+assert all(len(l["motion"]) == 6 and l["max_error_px"] >= 0 for l in lines), lines
+PY
+expect_code 2 "--flow" -- "$daa" detect --method flow --flow k6 "$mspec" -o f2.jsonl
+expect_code 2 "--warps" -- "$daa" detect --method flow --flow single --warps 3 "$mspec" -o f2.jsonl
+expect_code 2 "--motion" -- "$daa" detect --method cascade --model none "$mspec" -o f2.jsonl --motion m2.jsonl
 
 # horizon
 expect_code 0 "" -- "$daa" horizon "$data/drone_detection_airplane/frames/V_AIRPLANE_010/frame_0150.png" -o mask.png
