@@ -163,5 +163,40 @@ TEST(DetectFlow, FrameSizeChangeIsAnError) {
   EXPECT_THROW(FlowDetector(ctx, p), Error);
 }
 
+// Both detectors report where each frame's time went: named stages, consecutive laps of one
+// clock, adding up to the frame's time (daa detect prints their means).
+TEST(DetectStages, StagesAddUpToTheFrameTime) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed));
+  const MovingScene sc = moving_scene(160, 120, 3, 1.0, 0.5, 0.0, 2, 0.25, seed);
+  DAA_OPEN_OR_SKIP(ctx, "reference");
+  auto check = [](const FrameDetections& f, std::initializer_list<const char*> must_have) {
+    double sum = 0;
+    for (const auto& st : f.stages) {
+      EXPECT_GE(st.ms, 0.0) << st.name;
+      sum += st.ms;
+    }
+    EXPECT_NEAR(sum, f.ms, 1e-6 * std::max(1.0, f.ms)) << "frame " << f.frame;
+    for (const char* name : must_have)
+      EXPECT_TRUE(std::any_of(f.stages.begin(), f.stages.end(), [&](const StageTime& st) { return st.name == name; }))
+          << name << " missing in frame " << f.frame;
+  };
+  for (auto method : {FlowDetectorParams::Flow::pyramid, FlowDetectorParams::Flow::single}) {
+    FlowDetectorParams params;
+    params.flow_method = method;
+    FlowDetector fd(ctx, params);
+    for (int k = 0; k < 3; ++k) {
+      const FrameDetections f = fd.process(sc.frames[k]);
+      if (k == 0)
+        check(f, {"prepare"});
+      else
+        check(f, {"prepare", "gradient", "flow", "background_fit", "residual", "labelling", "persistence"});
+    }
+  }
+  CascadeDetector cd(ctx, CascadeModel{});
+  for (int k = 0; k < 3; ++k)
+    check(cd.process(sc.frames[k]), {"horizon", "upload", "morph", "select", "fit", "merge", "classifier", "tracker"});
+}
+
 }  // namespace
 }  // namespace daa

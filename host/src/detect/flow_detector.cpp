@@ -183,7 +183,7 @@ std::vector<double> FlowDetector::last_background_motion() const {
 FrameDetections FlowDetector::process(ConstImageView frame) {
   Impl& s = *impl_;
   const FlowDetectorParams& p = s.params;
-  const auto t0 = std::chrono::steady_clock::now();
+  detail::StageClock clock;
   if (s.frame == 0) {
     s.width = frame.width;
     s.height = frame.height;
@@ -206,10 +206,11 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   out.frame = s.frame;
   out.width = s.width;
   out.height = s.height;
+  clock.lap(out, "prepare");  // to f(I), downscaled, the horizon
   if (s.prev.empty()) {
     s.prev = cur;
     ++s.frame;
-    out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    out.ms = clock.total();
     return out;
   }
   const int W = cur.cols, H = cur.rows;
@@ -218,6 +219,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   cv::Sobel(cur, grad_x, CV_32F, 1, 0, 3, 0.125);
   cv::Sobel(cur, grad_y, CV_32F, 0, 1, 3, 0.125);
   cv::magnitude(grad_x, grad_y, grad);
+  clock.lap(out, "gradient");
 
   // The pixels of the current frame whose background comes from inside the previous one
   // under motion M (prev -> cur), a margin off the edges.
@@ -249,11 +251,13 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     std::swap(s.cur_image, s.prev_image);
     u = to_mat(s.ctx.download(fr.u));
     v = to_mat(s.ctx.download(fr.v));
+    clock.lap(out, "flow");  // upload, K5, download
     valid = valid_under(s.predict, 4);
     grid_samples(valid, grad, u, v, p.grid, s.sample_gradient, src, dst);
     C = fit_motion(src, dst, p);  // cur -> prev
     A = C.inv();
     if (src.size() < 8) A = s.predict.clone(), C = A.inv();  // no fit: keep the last motion
+    clock.lap(out, "background_fit");
   } else {
     const Image i2 = s.ctx.upload(to_host(cur));
     for (int pass = 0; pass < 3; ++pass) {
@@ -270,9 +274,11 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
       const FlowResult fr = s.ctx.horn_schunck(i1, i2, fp);
       u = to_mat(s.ctx.download(fr.u));
       v = to_mat(s.ctx.download(fr.v));
+      clock.lap(out, "flow");  // pre-warp, upload, K4, download (up to 3 passes)
       grid_samples(valid, grad, u, v, p.grid, s.sample_gradient, src, dst);
       C = fit_motion(src, dst, p);
       A = C * A;
+      clock.lap(out, "background_fit");
       // Large correction: the prediction was off by more than K4 measures well; run again.
       const double shift =
           std::hypot(C.at<double>(0, 2) + (C.at<double>(0, 0) - 1) * W / 2 + C.at<double>(0, 1) * H / 2,
@@ -304,6 +310,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
       residual.at<float>(y, x) = r;
       if (r > p.residual_px) mask.at<std::uint8_t>(y, x) = 255;
     }
+  clock.lap(out, "residual");
   if (p.open_px > 0)
     cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * p.open_px + 1, 2 * p.open_px + 1)));
@@ -338,11 +345,13 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     }
     out.detections.push_back(d);
   }
+  clock.lap(out, "labelling");  // opening, closing, connected components, blobs
   // The flow detector's score stays the motion peak; persistence only confirms.
   detail::apply_tracks(out.detections, input_of, s.persist.update(inputs), /*score_from_track=*/false);
   s.prev = cur;
   ++s.frame;
-  out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  clock.lap(out, "persistence");
+  out.ms = clock.total();
   return out;
 }
 
