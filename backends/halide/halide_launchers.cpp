@@ -114,8 +114,10 @@ void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlB
 // ---------------------------------------------------------------- K2
 
 namespace {
-// select_runs' run length (kernels/select/select_generator.cpp, kRun).
+// select_runs' run length and vector width (kernels/select/select_generator.cpp: kRun,
+// kLanes); maps narrower than a vector take the per-pixel test.
 constexpr int kSelectRun = 64;
+constexpr int kSelectLanes = 16;
 // The sparse path when at most this share of the frame lies in marked runs: beyond it the
 // host's window tests cost more than the full per-pixel test of the select pipeline.
 constexpr int kSparseShareInverse = 16;
@@ -124,8 +126,9 @@ constexpr int kSparseShareInverse = 16;
 std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::MemoryCounter& memory,
                                                 const HlBuffer& response, const HlBuffer* mask,
                                                 const detail::SelectArgs& args) {
-  HlBuffer one(memory, PixelType::u8, 1, 1, response.device);  // the mask argument when there is none
-  static_cast<std::uint8_t*>(one.data)[0] = 255;
+  // The mask argument when there is none (16 wide: select_runs reads masks 16 pixels at a time).
+  HlBuffer one(memory, PixelType::u8, kSelectLanes, 1, response.device);
+  std::memset(one.data, 255, kSelectLanes);
   one.host_written();
   // R is >= 0 for integer maps, so clamping the threshold to [-1, 65535] keeps R > T exact
   // and fits the generator's int32.
@@ -133,7 +136,8 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
   Call call;
   // CPU: threshold first. One pass marks the 64-pixel runs of each row where some pixel
   // passes the mask and R > T; where few do (a sky), the host tests the window only there.
-  if (const auto runs_of = pl.select_runs[type_index(response.type)]) {
+  const auto runs_of = pl.select_runs[type_index(response.type)];
+  if (runs_of && response.width >= kSelectLanes) {
     HlBuffer runs(memory, PixelType::u8, (response.width + kSelectRun - 1) / kSelectRun, response.height, nullptr);
     check(
         runs_of(&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr, args.threshold_f32, runs.out()),

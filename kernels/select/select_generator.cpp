@@ -124,11 +124,12 @@ class Select : public Generator<Select> {
 // on the host only inside the marked runs costs about one pass over memory, where the full
 // per-pixel test (Select above) does 2q + 6 operations on every pixel.
 constexpr int kRun = 64;
+constexpr int kLanes = 16;  // pixels per vector load; the map and the mask are >= 16 wide
 
 class SelectRuns : public Generator<SelectRuns> {
  public:
-  Input<Buffer<void, 2>> response{"response"};  // response.type=uint8|uint16|float32
-  Input<Buffer<uint8_t, 2>> mask{"mask"};       // any size >= 1x1 when has_mask is false
+  Input<Buffer<void, 2>> response{"response"};  // response.type=uint8|uint16|float32, width >= 16
+  Input<Buffer<uint8_t, 2>> mask{"mask"};       // width >= 16 (a 16 x 1 dummy when has_mask is false)
   Input<bool> has_mask{"has_mask"};
   Input<int> threshold_int{"threshold_int"};    // integer maps: R > threshold_int
   Input<float> threshold_f32{"threshold_f32"};  // f32 maps: R > threshold_f32
@@ -139,28 +140,30 @@ class SelectRuns : public Generator<SelectRuns> {
   void generate() {
     // ---------------------------------------------------------------- algorithm
     const bool fp = response.type().is_float();
-    // The last run's pixels past W - 1 repeat pixel W - 1 of the same run: an "any" is unchanged.
-    Func R = BoundaryConditions::repeat_edge(response);
-    Func M = BoundaryConditions::repeat_edge(mask);
-    Var x{"x"};
+    Expr W = response.width();
+    // Each run as 16-pixel vectors; a vector past the end of the row starts at W - 16 instead
+    // (it repeats pixels of this run or of the one before: a superset, so no pass is missed,
+    // and the host tests only the run's own pixels). One clamp per vector, not per lane:
+    // dense loads, no gathers.
+    RDom k(0, kRun / kLanes, "k");
+    Expr x = min(b * kRun + k * kLanes, W - kLanes) + l;
+    Expr mx = min(b * kRun + k * kLanes, mask.width() - kLanes) + l;
+    Expr my = min(y, mask.height() - 1);
+    Expr r = response(x, y);
     Expr above;
     if (fp) {
-      above = R(x, y) > threshold_f32;
+      above = r > threshold_f32;
     } else {
       // In the map's own type (R >= 0): T < 0 passes every pixel, T >= the maximum none.
       const Type t = response.type();
-      above = threshold_int < 0 || R(x, y) > cast(t, clamp(threshold_int, 0, t.max()));
+      above = threshold_int < 0 || r > cast(t, clamp(threshold_int, 0, t.max()));
     }
-    Func pass("pass");
-    pass(x, y) = select(above && (!has_mask || M(x, y) != 0), cast<uint8_t>(1), cast<uint8_t>(0));
-    // Each run as `lanes` contiguous columns: a lane-wise max over the run's vectors (dense
-    // loads), then the max across lanes.
-    const int lanes = get_target().natural_vector_size<uint8_t>();
-    RDom k(0, kRun / lanes, "k");
+    Expr pass = select(above && (!has_mask || mask(mx, my) != 0), cast<uint8_t>(1), cast<uint8_t>(0));
     part(l, b, y) = cast<uint8_t>(0);
-    part(l, b, y) = max(part(l, b, y), pass(b * kRun + k * lanes + l, y));
-    RDom across(0, lanes, "across");
-    runs(b, y) = maximum(part(across, b, y));
+    part(l, b, y) = max(part(l, b, y), pass);
+    RDom across(0, kLanes, "across");
+    runs(b, y) = cast<uint8_t>(0);
+    runs(b, y) = max(runs(b, y), part(across, b, y));
 
     // ---------------------------------------------------------------- schedule
     if (using_autoscheduler()) {
@@ -172,9 +175,11 @@ class SelectRuns : public Generator<SelectRuns> {
       runs.set_estimates({{0, 64}, {0, 4096}});
       return;
     }
-    // Rows in parallel, 16 at a time; the lane maxima of one run in a vector register.
+    // Rows in parallel, 16 at a time; a run's lane maxima in one vector register, reduced
+    // across lanes by a vector reduction.
     Var yo{"yo"}, yi{"yi"};
     runs.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo);
+    runs.update().split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).atomic().vectorize(across);
     part.compute_at(runs, b).vectorize(l);
     part.update().vectorize(l);
   }
