@@ -42,10 +42,15 @@ CascadeModel train_model(Context& ctx, std::uint64_t seed) {
   std::vector<bool> y;
   for (int k = 0; k < train.config.frames; ++k) {
     const FrameDetections f = stage1.process(train.frames[k]);
-    int negatives = 0;
+    // At most 40 negatives per polarity and frame: detections come bright first, each in K2
+    // order, so one cap over both let a cloudy frame's bright negatives crowd out every dark
+    // one (stuck-low pixels among them), and the model then kept the test scene's dark false
+    // positives (seen: seeds 14545119750745804341 and others, stage 2 keeping ~70 % of them).
+    int negatives[2] = {0, 0};
     for (std::size_t i = 0; i < f.detections.size(); ++i) {
       const bool on = near_truth(f.detections[i], train.truth, k, 3.0);
-      if (!on && negatives++ >= 40) continue;
+      const int pol = f.detections[i].kind == DetectionKind::dark ? 1 : 0;
+      if (!on && negatives[pol]++ >= 40) continue;
       d.push_back(stage1.last_stage1().fits[i].descriptor);
       y.push_back(on);
     }
