@@ -71,11 +71,46 @@ double fit_error(const std::vector<double>& A, const SynthScene& scene) {
 // The moving camera at 2, 5 and 10 px/frame + 2 mrad roll on `backend`: no false declaration;
 // with `claims`, also at least 2 of the 3 targets declared from frame 4 on and K5's
 // background fit better than K4 + pre-warp's at 5 and 10 px.
-void moving_camera_check(Context& ctx, const std::string& backend, bool claims);
+// `sequences`: (shift, seed) pairs; a seed of 0 draws a fresh one.
+void moving_camera_check(Context& ctx, const std::string& backend, bool claims,
+                         const std::vector<std::pair<double, std::uint64_t>>& sequences);
+
+std::vector<std::pair<double, std::uint64_t>> fresh_sequences(const std::string& backend) {
+  // lavapipe runs K5 ~20x slower than PoCL on CI's 2 cores (all three shifts: 211 s on
+  // vulkan against 10 s on opencl): it gets the 10 px/frame case, K4's hardest, alone.
+  if (backend.starts_with("vulkan")) return {{10.0, 0}};
+  return {{2.0, 0}, {5.0, 0}, {10.0, 0}};
+}
 
 TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
   DAA_OPEN_OR_SKIP(ctx, GetParam());
-  moving_camera_check(ctx, GetParam(), false);
+  moving_camera_check(ctx, GetParam(), false, fresh_sequences(GetParam()));
+}
+
+// Sequences that once declared where no target is, kept as fixed regressions (reference and
+// opencl: on lavapipe these cost minutes):
+// - 14064026046851744461 at 2 px/frame: the straight upper rim of a cloud 15 px above a
+//   target, along which K5's smoothness carried the target's motion (now weighed by the
+//   structure tensor: only the flow across an edge is measured there);
+// - 1679930314391184399 at 10 px/frame (4 px/frame of climb): the horizon of frame 0 was kept
+//   for 10 frames, so ground counted as sky (now carried by the background motion);
+// - 11319549418947752117 and 17503825002636689561 at 10 px/frame: thin strips in the rows
+//   just above the horizon, where the flow across the sky/ground edge misses by ~1 px (now
+//   the horizon margin);
+// - 7020476377533963916 at 5 px/frame and 11190016035628854512 at 10 px/frame: small patches of
+//   textured cloud (one 10 px from a target) whose flow erred by 0.75-0.95 px, tracked for 3
+//   frames (now a blob must peak at residual_core_px, 1.0 with K5).
+TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
+  if (GetParam() != "reference" && GetParam() != "opencl")
+    GTEST_SKIP() << "the fixed sequences run on reference and opencl (time); fresh ones run here";
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  moving_camera_check(ctx, GetParam(), false,
+                      {{2.0, 14064026046851744461ull},
+                       {10.0, 1679930314391184399ull},
+                       {10.0, 11319549418947752117ull},
+                       {10.0, 17503825002636689561ull},
+                       {5.0, 7020476377533963916ull},
+                       {10.0, 11190016035628854512ull}});
 }
 
 // Not met on every sequence yet (issue 14), so disabled rather than weakened (run it with
@@ -88,16 +123,13 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
 // (bench/results/2026-12-18-flow-detector-k5/).
 TEST_P(FlowDetectorK5, DISABLED_MovingCameraTargetsDeclaredBackgroundFitBeatsK4) {
   DAA_OPEN_OR_SKIP(ctx, GetParam());
-  moving_camera_check(ctx, GetParam(), true);
+  moving_camera_check(ctx, GetParam(), true, fresh_sequences(GetParam()));
 }
 
-void moving_camera_check(Context& ctx, const std::string& backend, bool claims) {
-  // lavapipe runs K5 ~20x slower than PoCL on CI's 2 cores (all three shifts: 211 s on
-  // vulkan against 10 s on opencl): it gets the 10 px/frame case, K4's hardest, alone.
-  const std::vector<double> shifts =
-      backend.starts_with("vulkan") ? std::vector<double>{10.0} : std::vector<double>{2.0, 5.0, 10.0};
-  for (const double shift : shifts) {
-    const std::uint64_t seed = test::fresh_seed();
+void moving_camera_check(Context& ctx, const std::string& backend, bool claims,
+                         const std::vector<std::pair<double, std::uint64_t>>& sequences) {
+  for (const auto& [shift, fixed_seed] : sequences) {
+    const std::uint64_t seed = fixed_seed ? fixed_seed : test::fresh_seed();
     const SynthConfig config = moving_camera(shift, seed);
     SCOPED_TRACE(test::trace(backend, seed) + " camera dx " + std::to_string(config.camera_dx) + " dy " +
                  std::to_string(config.camera_dy) + " rot " + std::to_string(config.camera_rotation));
@@ -112,6 +144,7 @@ void moving_camera_check(Context& ctx, const std::string& backend, bool claims) 
     single.flow_method = FlowDetectorParams::Flow::single;
     FlowDetector k4(ctx, single);
     int stage3_fp = 0;
+    std::string false_declared;  // where, for the failure message
     double k5_error = 0, k4_error = 0;
     for (int k = 0; k < config.frames; ++k) {
       const FrameDetections f = fd.process(scene.frames[k]);
@@ -131,7 +164,11 @@ void moving_camera_check(Context& ctx, const std::string& backend, bool claims) 
             on = true;
             if (d.stage >= 3) found[t.id] = true;
           }
-        stage3_fp += !on && d.stage >= 3;
+        if (!on && d.stage >= 3) {
+          ++stage3_fp;
+          false_declared += " frame " + std::to_string(k) + " at " + std::to_string(d.x) + "," + std::to_string(d.y) +
+                            " (residual " + std::to_string(d.response) + " px)";
+        }
       }
       // The temporal filter needs 3 sightings: from frame 4 on the targets are declared. Not
       // every one: coarse-to-fine K5 can lose a 1.5 px blob whose own motion differs from the
@@ -149,7 +186,7 @@ void moving_camera_check(Context& ctx, const std::string& backend, bool claims) 
       }
       EXPECT_GE(declared, std::min(visible, 2)) << "frame " << k << ":" << missed;
     }
-    EXPECT_EQ(stage3_fp, 0);
+    EXPECT_EQ(stage3_fp, 0) << "declared where no target is:" << false_declared;
     // K4 measures ~2 px: beyond it the pre-warp chases the motion and its fit misses by
     // pixels (measured 4-8 px at 5-10 px/frame); K5 carries the motion.
     if (shift <= 2 || !claims) continue;

@@ -32,6 +32,7 @@ const char* kDetectorOptionsHelp =
     "                   K5 runs single and says so); single: K4 on the previous frame pre-warped\n"
     "                   on the host by the last background fit\n"
     "  --residual R     residual motion threshold, px/frame (0.6)\n"
+    "  --residual-core C  a blob's peak residual must reach C, px/frame (K5 1.0, K4 = R)\n"
     "  --downscale S    flow on frames reduced by 1, 2 or 4 (1)\n"
     "  --iterations N   sweeps: K5 per warp (40), K4 (60)     --alpha A  smoothness: K5 0.0275, K4 0.02\n"
     "  --warps W        K5 warps per level (5)                --levels L  K5 pyramid levels (0: all)\n"
@@ -48,7 +49,8 @@ void add_detector_options(std::map<std::string, bool>& spec) {
   for (const char* o :
        {"model",       "threshold", "max",       "w",          "radius",          "p-min",   "min-track",
         "dead-pixels", "residual",  "downscale", "iterations", "alpha",           "persist", "margin",
-        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid"})
+        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid",
+        "residual-core"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -81,6 +83,7 @@ CascadeParams cascade_params(const Args& a) {
 FlowDetectorParams flow_params(const Args& a) {
   FlowDetectorParams p;
   p.residual_px = a.number("residual", p.residual_px);
+  p.residual_core_px = a.number("residual-core", p.residual_core_px);
   p.downscale = a.integer("downscale", p.downscale);
   const std::string flow = a.str("flow", "pyramid");
   if (flow != "pyramid" && flow != "single") throw UsageError("--flow = '" + flow + "' is not one of pyramid, single");

@@ -263,6 +263,13 @@ class CascadeDetector {
 
 // ---------------------------------------------------------------- the flow detector
 
+/// The flow detector's horizon parameters: HorizonParams{} with a 6 px margin.
+inline HorizonParams flow_horizon_defaults() {
+  HorizonParams h;
+  h.margin = 6;
+  return h;
+}
+
 /// Flow detector parameters.
 struct FlowDetectorParams {
   /// The flow between consecutive frames: K5 (coarse-to-fine with warping, which carries the
@@ -288,6 +295,12 @@ struct FlowDetectorParams {
   /// coarse levels measure weak texture (0.02 leaves only the horizon of a synthetic sky).
   double sample_gradient = -1;
   double residual_px = 0.6;  ///< residual motion magnitude threshold, pixels per frame
+  /// A blob is an object only where its peak residual reaches this (hysteresis: residual_px
+  /// draws the blob, this decides it). < 0: 1.0 with K5, whose flow on textured cloud at
+  /// 5-10 px/frame of background motion errs by up to ~0.95 px in small patches (measured on
+  /// the synthesiser's moving camera; every planted target peaked at >= 4 px), residual_px
+  /// with K4.
+  double residual_core_px = -1;
   /// Residual motion counts only where the gradient, smoothed over sigma 1.5 px, exceeds
   /// this (f(I) units per px): K5 interpolates a flow into untextured sky that is no
   /// measurement. < 0: 0.01 with K5, 0 (everywhere) with K4.
@@ -297,8 +310,11 @@ struct FlowDetectorParams {
   int min_area = 3;     ///< smallest blob kept, pixels (at K4 resolution)
   int max_area = 2000;  ///< largest blob kept
   bool use_horizon = true;
-  HorizonParams horizon;
-  int horizon_every = 10;
+  /// The horizon's estimate; its `margin` (here 6 px by default) counts blobs whose centre is
+  /// that close above the line as ground: the sky/ground edge is the frame's strongest, and
+  /// the flow across it misses by ~1 px in the rows just above it.
+  HorizonParams horizon = flow_horizon_defaults();
+  int horizon_every = 10;  ///< estimated every this many frames, carried by the background motion between
   bool below_horizon = false;  ///< also report objects below the horizon (stage 1 only)
   int persist_frames = 3;      ///< temporal filter: seen in this many of the last window
   int persist_window = 5;

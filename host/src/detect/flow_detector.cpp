@@ -108,6 +108,26 @@ cv::Mat fit_motion(const std::vector<cv::Point2f>& src, const std::vector<cv::Po
   return C;
 }
 
+// The horizon after the background motion A (prev -> cur, 3x3, in K4 coordinates of a frame
+// reduced by `scale`): the line's two end points moved, in frame coordinates.
+Horizon moved_horizon(const Horizon& h, const cv::Mat& A, double scale, int width) {
+  const double o = (scale - 1) / 2;
+  auto move = [&](double x, double y, double& mx, double& my) {
+    const double xs = (x - o) / scale, ys = (y - o) / scale;
+    const double w = A.at<double>(2, 0) * xs + A.at<double>(2, 1) * ys + A.at<double>(2, 2);
+    mx = (A.at<double>(0, 0) * xs + A.at<double>(0, 1) * ys + A.at<double>(0, 2)) / w * scale + o;
+    my = (A.at<double>(1, 0) * xs + A.at<double>(1, 1) * ys + A.at<double>(1, 2)) / w * scale + o;
+  };
+  double x0, y0, x1, y1;
+  move(0, h.row(0), x0, y0);
+  move(width - 1, h.row(width - 1), x1, y1);
+  if (!(std::abs(x1 - x0) > 1)) return h;  // turned a quarter: keep the last line
+  Horizon m = h;
+  m.slope = (y1 - y0) / (x1 - x0);
+  m.intercept = y0 - m.slope * x0;
+  return m;
+}
+
 }  // namespace
 
 struct FlowDetector::Impl {
@@ -127,6 +147,7 @@ struct FlowDetector::Impl {
   Image cur_image, prev_image;  ///< K5's frames on the device, swapped each frame
   float sample_gradient = 0;    ///< params.sample_gradient resolved
   float motion_gradient = 0;    ///< params.motion_gradient resolved
+  float residual_core = 0;      ///< params.residual_core_px resolved
 
   Impl(Context& c, const FlowDetectorParams& p)
       : ctx(c), params(p), persist(persistence_tracker(p)), flow(p.flow_method) {
@@ -138,6 +159,9 @@ struct FlowDetector::Impl {
     if (!(p.ransac_px > 0)) bad("ransac_px must be > 0");
     if (p.grid < 2 || p.grid > 512) bad("grid = " + std::to_string(p.grid) + ", allowed range [2, 512]");
     if (!(p.residual_px > 0)) bad("residual_px must be > 0");
+    if (!(p.residual_core_px < 0 || p.residual_core_px >= p.residual_px))
+      bad("residual_core_px = " + std::to_string(p.residual_core_px) + ", must be >= residual_px (" +
+          std::to_string(p.residual_px) + ") or < 0 (automatic)");
     if (!(p.motion_gradient < 1)) bad("motion_gradient = " + std::to_string(p.motion_gradient) + ", must be < 1");
     if (!(p.sample_gradient < 1)) bad("sample_gradient = " + std::to_string(p.sample_gradient) + ", must be < 1");
     if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
@@ -146,6 +170,7 @@ struct FlowDetector::Impl {
     if (p.persist_frames < 1 || p.persist_window < p.persist_frames)
       bad("persist_frames/persist_window: need 1 <= frames <= window");
     if (p.horizon_every < 1) bad("horizon_every must be >= 1");
+    if (p.horizon.margin < 0) bad("horizon.margin = " + std::to_string(p.horizon.margin) + ", must be >= 0");
     if (p.flow_method != FlowDetectorParams::Flow::pyramid && p.flow_method != FlowDetectorParams::Flow::single)
       bad("flow_method = " + std::to_string(static_cast<int>(p.flow_method)) + ", must be pyramid or single");
     if (flow == FlowDetectorParams::Flow::pyramid && !runs_pyramid_flow(ctx)) {
@@ -157,6 +182,8 @@ struct FlowDetector::Impl {
     sample_gradient = static_cast<float>(p.sample_gradient < 0 ? automatic : p.sample_gradient);
     const double gate = flow == FlowDetectorParams::Flow::pyramid ? 0.01 : 0.0;
     motion_gradient = static_cast<float>(p.motion_gradient < 0 ? gate : p.motion_gradient);
+    const double core = flow == FlowDetectorParams::Flow::pyramid ? std::max(1.0, p.residual_px) : p.residual_px;
+    residual_core = static_cast<float>(p.residual_core_px < 0 ? core : p.residual_core_px);
   }
 };
 
@@ -200,7 +227,8 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     cv::resize(cur, small, cv::Size(cur.cols / p.downscale, cur.rows / p.downscale), 0, 0, cv::INTER_AREA);
     cur = small;
   }
-  if (p.use_horizon && s.frame % p.horizon_every == 0) s.horizon = estimate_horizon(frame, p.horizon);
+  const bool horizon_estimated = p.use_horizon && s.frame % p.horizon_every == 0;
+  if (horizon_estimated) s.horizon = estimate_horizon(frame, p.horizon);
 
   FrameDetections out;
   out.frame = s.frame;
@@ -288,13 +316,27 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   }
   s.last = A;
   s.predict = A;
+  // Between estimates the camera moves the horizon (at 4 px/frame of climb a 10-frame-old
+  // line is 40 px off and ground counts as sky): carry it by the background motion.
+  if (s.horizon.found && !horizon_estimated) s.horizon = moved_horizon(s.horizon, A, scale, s.width);
 
   // Residual motion: the flow minus the fitted background correction, where valid and, with
-  // K5, textured: K5 fills untextured sky with an interpolated flow that is no measurement
+  // K5, measured: K5 fills untextured sky with an interpolated flow that is no measurement
   // (K4 on the pre-warp leaves it at the prediction). The texture is the gradient magnitude
   // smoothed over a blob's size, so a blob's flat centre counts with its flanks.
-  cv::Mat texture;
-  if (s.motion_gradient > 0) cv::GaussianBlur(grad, texture, cv::Size(0, 0), 1.5);
+  // On an edge only the flow across it is measured (the aperture problem): along a cloud's
+  // straight rim K5's smoothness carries a nearby target's motion, which counted as residual
+  // there and was declared (seed 14064026046851744461). So the residual is weighed by the
+  // structure tensor J (the gradient's outer product, smoothed the same way):
+  // |d|_J = sqrt(d' J d / lambda_max(J)), |d| where the texture has every direction (a blob,
+  // a corner), the component across the edge on an edge.
+  cv::Mat texture, jxx, jxy, jyy;
+  if (s.motion_gradient > 0) {
+    cv::GaussianBlur(grad, texture, cv::Size(0, 0), 1.5);
+    cv::GaussianBlur(grad_x.mul(grad_x), jxx, cv::Size(0, 0), 1.5);
+    cv::GaussianBlur(grad_x.mul(grad_y), jxy, cv::Size(0, 0), 1.5);
+    cv::GaussianBlur(grad_y.mul(grad_y), jyy, cv::Size(0, 0), 1.5);
+  }
   cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
@@ -306,7 +348,14 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
                            : 1.0;
       bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
       by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
-      const float r = static_cast<float>(std::hypot(u.at<float>(y, x) - bx, v.at<float>(y, x) - by) * scale);
+      const double dx = u.at<float>(y, x) - bx, dy = v.at<float>(y, x) - by;
+      double d = std::hypot(dx, dy);
+      if (s.motion_gradient > 0) {
+        const double a = jxx.at<float>(y, x), b = jxy.at<float>(y, x), c = jyy.at<float>(y, x);
+        const double lambda_max = (a + c) / 2 + std::hypot((a - c) / 2, b);
+        d = lambda_max > 0 ? std::sqrt(std::max(0.0, a * dx * dx + 2 * b * dx * dy + c * dy * dy) / lambda_max) : 0;
+      }
+      const float r = static_cast<float>(d * scale);
       residual.at<float>(y, x) = r;
       if (r > p.residual_px) mask.at<std::uint8_t>(y, x) = 255;
     }
@@ -330,6 +379,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     for (int y = by; y < by + bh; ++y)
       for (int x = bx; x < bx + bw; ++x)
         if (labels.at<int>(y, x) == i) peak = std::max(peak, residual.at<float>(y, x));
+    if (peak < s.residual_core) continue;
     Detection d;
     d.x = centroids.at<double>(i, 0) * scale + off;
     d.y = centroids.at<double>(i, 1) * scale + off;
@@ -337,7 +387,9 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     d.kind = DetectionKind::motion;
     d.response = d.score = peak;
     d.stage = 1;
-    d.above_horizon = !s.horizon.found || d.y < s.horizon.row(d.x);
+    // The margin (FlowDetectorParams::horizon.margin): the sky/ground edge is the strongest
+    // in the frame, and K5's flow across it misses by ~1 px in the few rows above it.
+    d.above_horizon = !s.horizon.found || d.y < s.horizon.row(d.x) - p.horizon.margin;
     if (!d.above_horizon && !p.below_horizon) continue;
     if (d.above_horizon) {
       inputs.push_back({d.x, d.y, {}, 0.0});
