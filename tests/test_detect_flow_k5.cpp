@@ -87,8 +87,9 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
   moving_camera_check(ctx, GetParam(), false, fresh_sequences(GetParam()));
 }
 
-// Sequences that once declared where no target is, kept as fixed regressions (reference and
-// opencl: on lavapipe these cost minutes):
+// Sequences that once declared where no target is, kept as fixed regressions. On opencl only:
+// what they check is the detector's host code, the same on every backend, and the float64
+// reference (80 s for these six) and lavapipe (minutes) run fresh sequences above.
 // - 14064026046851744461 at 2 px/frame: the straight upper rim of a cloud 15 px above a
 //   target, along which K5's smoothness carried the target's motion (now weighed by the
 //   structure tensor: only the flow across an edge is measured there);
@@ -101,8 +102,7 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
 //   textured cloud (one 10 px from a target) whose flow erred by 0.75-0.95 px, tracked for 3
 //   frames (now a blob must peak at residual_core_px, 1.0 with K5).
 TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
-  if (GetParam() != "reference" && GetParam() != "opencl")
-    GTEST_SKIP() << "the fixed sequences run on reference and opencl (time); fresh ones run here";
+  if (GetParam() != "opencl") GTEST_SKIP() << "the fixed sequences run on opencl (time); fresh ones run here";
   DAA_OPEN_OR_SKIP(ctx, GetParam());
   moving_camera_check(ctx, GetParam(), false,
                       {{2.0, 14064026046851744461ull},
