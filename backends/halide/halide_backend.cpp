@@ -45,8 +45,10 @@ bool WholeAllocation::needed(const halide_device_interface_t* device) {
 #endif
 }
 
-int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call) {
+int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call,
+                            FaultHook* hook) {
   release();
+  hook_ = hook;
   const std::size_t bytes = padded(alias->size_in_bytes());
   const int elem = alias->type.bytes();  // 1, 2 or 4: divides 64
   dim_ = halide_dimension_t(0, static_cast<std::int32_t>(bytes / elem), 1);
@@ -55,7 +57,8 @@ int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interfac
   parent_.dimensions = 1;
   parent_.dim = &dim_;
   parent_.host = alias->host;
-  const int rc = halide_device_malloc(&call, &parent_, device);
+  const int rc = hooked(hook_, detail::FaultKind::allocation, halide_error_code_device_malloc_failed, call,
+                        [&] { return halide_device_malloc(&call, &parent_, device); });
   if (rc != 0) return rc;
   alias->device = parent_.device;
   alias->device_interface = parent_.device_interface;
@@ -65,18 +68,22 @@ int WholeAllocation::attach(halide_buffer_t* alias, const halide_device_interfac
 
 int WholeAllocation::to_device(Call& call) {
   if (!alias_ || !alias_->host_dirty()) return 0;
-  parent_.set_host_dirty(true);
-  parent_.set_device_dirty(false);
-  const int rc = halide_copy_to_device(&call, &parent_, parent_.device_interface);
+  const int rc = hooked(hook_, detail::FaultKind::transfer, halide_error_code_copy_to_device_failed, call, [&] {
+    parent_.set_host_dirty(true);
+    parent_.set_device_dirty(false);
+    return halide_copy_to_device(&call, &parent_, parent_.device_interface);
+  });
   if (rc == 0) alias_->set_host_dirty(false);
   return rc;
 }
 
 int WholeAllocation::to_host(Call& call) {
   if (!alias_ || !alias_->device_dirty()) return 0;
-  parent_.set_host_dirty(false);
-  parent_.set_device_dirty(true);
-  const int rc = halide_copy_to_host(&call, &parent_);
+  const int rc = hooked(hook_, detail::FaultKind::transfer, halide_error_code_copy_to_host_failed, call, [&] {
+    parent_.set_host_dirty(false);
+    parent_.set_device_dirty(true);
+    return halide_copy_to_host(&call, &parent_);
+  });
   if (rc == 0) alias_->set_device_dirty(false);
   return rc;
 }
@@ -93,6 +100,7 @@ void WholeAllocation::release() {
 }
 
 void WholeAllocation::swap(WholeAllocation& o) {
+  std::swap(hook_, o.hook_);
   std::swap(dim_, o.dim_);
   std::swap(parent_, o.parent_);
   parent_.dim = &dim_;
@@ -104,8 +112,9 @@ void WholeAllocation::swap(WholeAllocation& o) {
 
 // ---------------------------------------------------------------- images
 
-HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const halide_device_interface_t* d)
-    : counter(c), device(d) {
+HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const halide_device_interface_t* d,
+                   FaultHook* f)
+    : counter(c), device(d), hook(f) {
   type = t;
   width = w;
   height = h;
@@ -120,8 +129,10 @@ HlBuffer::HlBuffer(detail::MemoryCounter& c, PixelType t, int w, int h, const ha
   buf_ = Halide::Runtime::Buffer<void, 2>(halide_type(t), data, w, h);
   if (device) {
     Call call;
-    const int rc = WholeAllocation::needed(device) ? whole_.attach(buf_.raw_buffer(), device, call)
-                                                   : buf_.device_malloc(device, &call);
+    const int rc = WholeAllocation::needed(device)
+                       ? whole_.attach(buf_.raw_buffer(), device, call, hook)
+                       : hooked(hook, detail::FaultKind::allocation, halide_error_code_device_malloc_failed, call,
+                                [&] { return buf_.device_malloc(device, &call); });
     if (rc != 0) {
       std::free(data);
       check(rc, call, "halide device allocation of " + std::to_string(size) + " bytes (" + shape(t, w, h) + ")");
@@ -143,9 +154,13 @@ HlBuffer::~HlBuffer() {
 }
 
 halide_buffer_t* HlBuffer::in() const {
-  if (whole_.attached() && buf_.host_dirty()) {
+  if (device && buf_.host_dirty()) {
     Call call;
-    check(whole_.to_device(call), call, "halide copy to the device (" + shape(type, width, height) + ")");
+    const int rc = whole_.attached()
+                       ? whole_.to_device(call)
+                       : hooked(hook, detail::FaultKind::transfer, halide_error_code_copy_to_device_failed, call,
+                                [&] { return buf_.copy_to_device(device, &call); });
+    check(rc, call, "halide copy to the device (" + shape(type, width, height) + ")");
   }
   return buf_.raw_buffer();
 }
@@ -153,7 +168,9 @@ halide_buffer_t* HlBuffer::in() const {
 void HlBuffer::to_host() const {
   if (!buf_.device_dirty()) return;
   Call call;
-  const int rc = whole_.attached() ? whole_.to_host(call) : buf_.copy_to_host(&call);
+  const int rc = whole_.attached() ? whole_.to_host(call)
+                                   : hooked(hook, detail::FaultKind::transfer, halide_error_code_copy_to_host_failed,
+                                            call, [&] { return buf_.copy_to_host(&call); });
   check(rc, call, "halide copy to the host (" + shape(type, width, height) + ")");
 }
 
@@ -191,8 +208,24 @@ void check(int rc, const Call& call, const std::string& what) {
   std::string msg = call.message;
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
   if (msg.empty()) msg = "(no message)";
-  const auto cat = rc == halide_error_code_out_of_memory ? ErrorCategory::out_of_memory : ErrorCategory::device;
+  const auto cat = rc == halide_error_code_out_of_memory || rc == halide_error_code_device_malloc_failed
+                       ? ErrorCategory::out_of_memory
+                       : ErrorCategory::device;
   throw Error(cat, what + " failed (error " + std::to_string(rc) + "): " + msg);
+}
+
+int FaultHook::injected(detail::FaultKind kind, detail::FaultPlan::Outcome outcome, int failure, Call& call) {
+  if (outcome == detail::FaultPlan::Outcome::lose) {
+    lost_.store(true, std::memory_order_relaxed);
+    call.message += "the device was lost (injected by the test hook: lose_device)";
+  } else {
+    call.message += std::string("the ") + detail::to_string(kind) + " failed (injected by the test hook: " +
+                    (kind == detail::FaultKind::allocation ? "fail_alloc"
+                     : kind == detail::FaultKind::launch   ? "fail_launch"
+                                                           : "fail_transfer") +
+                    ")";
+  }
+  return failure;
 }
 
 // ---------------------------------------------------------------- the backends
@@ -343,16 +376,18 @@ DeviceInfo info(const TargetRow& row) {
 
 class HalideBackend final : public detail::Backend {
  public:
-  HalideBackend(const TargetRow& row, const Pipelines& pl, bool untiled)
-      : row_(row), pl_(pl), device_(device_interface(pl)), untiled_(untiled) {
+  HalideBackend(const TargetRow& row, const Pipelines& pl, bool untiled, std::unique_ptr<FaultHook> hook)
+      : row_(row), pl_(pl), device_(device_interface(pl)), untiled_(untiled), hook_(std::move(hook)) {
     install_error_handler();
   }
 
   std::string name() const override { return row_.name; }
   DeviceInfo device() const override { return info(row_); }
+  bool usable() const override { return !hook_ || !hook_->lost(); }
+  detail::FaultPlan* faults() override { return hook_ ? &hook_->plan() : nullptr; }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override {
-    return std::make_unique<HlBuffer>(memory_, type, width, height, device_);
+    return std::make_unique<HlBuffer>(memory_, type, width, height, device_, hook_.get());
   }
   void upload(ConstImageView src, detail::Buffer& dst) override {
     copy_image(src, hl(dst).view());
@@ -364,22 +399,22 @@ class HalideBackend final : public detail::Backend {
   }
 
   void morph(const detail::Buffer& in, detail::Buffer& bright, detail::Buffer& dark, const MorphParams& p) override {
-    launch_morph(pl_, hl(in), hl(bright), hl(dark), p);
+    launch_morph(pl_, hook_.get(), hl(in), hl(bright), hl(dark), p);
   }
   std::vector<detail::RawCandidate> select(const detail::Buffer& response, const detail::Buffer* mask,
                                            const detail::SelectArgs& args) override {
-    return launch_select(pl_, memory_, hl(response), mask ? &hl(*mask) : nullptr, args);
+    return launch_select(pl_, hook_.get(), memory_, hl(response), mask ? &hl(*mask) : nullptr, args);
   }
   std::shared_ptr<const void> make_fit_plan(std::shared_ptr<const detail::FitTemplates> t) override {
     return halide::make_fit_plan(*t);
   }
   std::vector<Fit> fit(const detail::Buffer& frame, std::span<const Point> at, const detail::FitTemplates& t,
                        const void* plan) override {
-    return launch_fit(pl_, hl(frame), at, t, *static_cast<const FitPlan*>(plan));
+    return launch_fit(pl_, hook_.get(), hl(frame), at, t, *static_cast<const FitPlan*>(plan));
   }
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    launch_horn_schunck(pl_, memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, untiled_);
+    launch_horn_schunck(pl_, hook_.get(), memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, untiled_);
   }
 
  private:
@@ -387,6 +422,7 @@ class HalideBackend final : public detail::Backend {
   const Pipelines& pl_;
   const halide_device_interface_t* device_;
   bool untiled_;
+  std::unique_ptr<FaultHook> hook_;  // GPU targets (null: the host CPU); before the buffers using it
   std::unique_ptr<FlowScratch> flow_scratch_;
 };
 
@@ -403,12 +439,12 @@ void call_pipeline_with_bad_argument(const std::string& backend) {
     if (device) require_device(row, device);
     install_error_handler();
     detail::MemoryCounter memory;
-    HlBuffer in(memory, PixelType::u8, 1, 1, device), b(memory, PixelType::u8, 1, 1, device),
-        d(memory, PixelType::u8, 1, 1, device);
+    HlBuffer in(memory, PixelType::u8, 1, 1, device, nullptr), b(memory, PixelType::u8, 1, 1, device, nullptr),
+        d(memory, PixelType::u8, 1, 1, device, nullptr);
     in.host_written();
     MorphParams p;
     p.w = 0;  // below the generator's minimum 1; the host's validation is bypassed here
-    launch_morph(*pl, in, b, d, p);
+    launch_morph(*pl, nullptr, in, b, d, p);
     return;
   }
   throw Error(ErrorCategory::invalid_argument, "backend = '" + backend + "' is not a Halide backend");
@@ -428,11 +464,23 @@ std::vector<detail::BackendEntry> registry_entries() {
       return std::vector<DeviceInfo>{info(row)};
     };
     e.options = {{"k4", "K4", {"fused", "untiled"}, "K4 path: fused tiles (default), or one sweep per call"}};
-    e.open = [&row, pl](const std::string& selector, const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
-      detail::pick_device(row.name, {row.api == Api::cpu ? "cpu" : "gpu"}, 0, selector);
+    // The test-only fault hook (backends/faults.h) on the GPU targets, whose device
+    // allocations, copies and launches a driver can fail. The host CPU row declares none: it
+    // has no device memory and no transfers to fail, no device to lose, and a pipeline call
+    // there is a function call on the host's threads (it fails only as host code does: an
+    // argument, host memory). Its launchers are the GPU rows' own code, so the error path an
+    // injected launch fault takes is tested there; a CPU fail_launch would add nothing, and
+    // options that inject nothing (fail_alloc, fail_transfer) would mislead.
+    const bool gpu = row.api != Api::cpu;
+    if (gpu)
+      for (auto& spec : detail::fault_options()) e.options.push_back(std::move(spec));
+    e.open = [&row, pl, gpu](const std::string& selector,
+                             const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
+      detail::pick_device(row.name, {gpu ? "gpu" : "cpu"}, 0, selector);
       const bool untiled = o.choice("k4", {"fused", "untiled"}, "fused") == "untiled";
+      auto hook = gpu ? std::make_unique<FaultHook>(detail::FaultPlan(o)) : nullptr;
       if (const auto* device = device_interface(*pl)) require_device(row, device);
-      return std::make_unique<HalideBackend>(row, *pl, untiled);
+      return std::make_unique<HalideBackend>(row, *pl, untiled, std::move(hook));
     };
     out.push_back(std::move(e));
   }

@@ -93,6 +93,14 @@ int type_index(PixelType t) { return t == PixelType::u8 ? 0 : t == PixelType::u1
 std::string what(const Pipelines& pl, const char* pipeline) {
   return std::string(pl.backend) + " pipeline " + pipeline;
 }
+// One pipeline call, a launch for the fault hook (however many kernels it runs), checked.
+// The caller takes its inputs' in() first, so that their copies to the device come before it.
+template <class Run>
+void run_pipeline(const Pipelines& pl, FaultHook* hook, const char* pipeline, Run&& run) {
+  Call call;
+  check(hooked(hook, detail::FaultKind::launch, halide_error_code_device_run_failed, call, [&] { return run(call); }),
+        call, what(pl, pipeline));
+}
 // A GPU pipeline returns with its kernels queued; a call of this library returns with its
 // work done (as the OpenCL and Vulkan backends do), so a kernel's failure is reported by the
 // call that launched it and timings measure the kernel, not the enqueue.
@@ -105,9 +113,11 @@ void wait_for_device(const Pipelines& pl, const HlBuffer& out, const char* pipel
 
 // ---------------------------------------------------------------- K1
 
-void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark, const MorphParams& p) {
-  Call call;
-  check(pl.morph[type_index(in.type)](&call, in.in(), p.w, bright.out(), dark.out()), call, what(pl, "morph"));
+void launch_morph(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark,
+                  const MorphParams& p) {
+  halide_buffer_t* src = in.in();
+  run_pipeline(pl, hook, "morph",
+               [&](Call& call) { return pl.morph[type_index(in.type)](&call, src, p.w, bright.out(), dark.out()); });
   wait_for_device(pl, dark, "morph");
 }
 
@@ -123,25 +133,27 @@ constexpr int kSelectLanes = 16;
 constexpr int kSparseShareInverse = 16;
 }  // namespace
 
-std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::MemoryCounter& memory,
+std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
                                                 const HlBuffer& response, const HlBuffer* mask,
                                                 const detail::SelectArgs& args) {
   // The mask argument when there is none (16 wide: select_runs reads masks 16 pixels at a time).
-  HlBuffer one(memory, PixelType::u8, kSelectLanes, 1, response.device);
+  HlBuffer one(memory, PixelType::u8, kSelectLanes, 1, response.device, hook);
   std::memset(one.data, 255, kSelectLanes);
   one.host_written();
   // R is >= 0 for integer maps, so clamping the threshold to [-1, 65535] keeps R > T exact
   // and fits the generator's int32.
   const int thr = static_cast<int>(std::clamp<std::int64_t>(args.threshold_int, -1, 65535));
-  Call call;
   // CPU: threshold first. One pass marks the 64-pixel runs of each row where some pixel
   // passes the mask and R > T; where few do (a sky), the host tests the window only there.
   const auto runs_of = pl.select_runs[type_index(response.type)];
   if (runs_of && response.width >= kSelectLanes) {
-    HlBuffer runs(memory, PixelType::u8, (response.width + kSelectRun - 1) / kSelectRun, response.height, nullptr);
-    check(
-        runs_of(&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr, args.threshold_f32, runs.out()),
-        call, what(pl, "select_runs"));
+    HlBuffer runs(memory, PixelType::u8, (response.width + kSelectRun - 1) / kSelectRun, response.height, nullptr,
+                  nullptr);
+    halide_buffer_t* r = response.in();
+    halide_buffer_t* m = (mask ? *mask : one).in();
+    run_pipeline(pl, hook, "select_runs", [&](Call& call) {
+      return runs_of(&call, r, m, mask != nullptr, thr, args.threshold_f32, runs.out());
+    });
     const auto* marks = static_cast<const std::uint8_t*>(runs.data);
     const std::size_t n_runs = static_cast<std::size_t>(runs.width) * runs.height;
     const std::size_t marked = n_runs - static_cast<std::size_t>(std::count(marks, marks + n_runs, 0));
@@ -154,10 +166,13 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::Mem
     }
   }
   // The per-pixel test: a map of 1 byte per pixel, a scratch buffer of this call.
-  HlBuffer map(memory, PixelType::u8, response.width, response.height, response.device);
-  check(pl.select[type_index(response.type)](&call, response.in(), (mask ? *mask : one).in(), mask != nullptr, thr,
-                                             args.threshold_f32, args.radius, map.out()),
-        call, what(pl, "select"));
+  HlBuffer map(memory, PixelType::u8, response.width, response.height, response.device, hook);
+  halide_buffer_t* r = response.in();
+  halide_buffer_t* m = (mask ? *mask : one).in();
+  run_pipeline(pl, hook, "select", [&](Call& call) {
+    return pl.select[type_index(response.type)](&call, r, m, mask != nullptr, thr, args.threshold_f32, args.radius,
+                                                map.out());
+  });
   // The host collects and orders: it reads the map, and R at the marked pixels.
   map.to_host();
   response.to_host();
@@ -202,7 +217,7 @@ std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t) {
   return plan;
 }
 
-std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::span<const Point> at,
+std::vector<Fit> launch_fit(const Pipelines& pl, FaultHook* hook, const HlBuffer& frame, std::span<const Point> at,
                             const detail::FitTemplates& t, const FitPlan& plan) {
   std::vector<Fit> fits(at.size());
   if (at.empty()) return fits;
@@ -229,8 +244,8 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
     tpl_data = tpl.data();
     sig_data = sig.data();
   }
-  // Host buffers: on a GPU target the pipeline copies the inputs to the device and leaves
-  // the output there (its device allocations are freed with these wrappers).
+  // Host buffers, and on a GPU target a device allocation each (freed with these wrappers):
+  // the inputs copied there before the pipeline runs, the output left there by it.
   Halide::Runtime::Buffer<std::int32_t, 2> bp(pts.data(), 2, n);
   Halide::Runtime::Buffer<const float, 2> bt(tpl_data, t.span(), K);
   Halide::Runtime::Buffer<const float, 1> bs(sig_data, K);
@@ -241,16 +256,35 @@ std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::spa
   Call call;
   // Declared after the buffers: they give the device handles back before the buffers go.
   WholeAllocation wp, wt, ws, wo;
-  if (whole) {
+  if (frame.device) {
+    // Allocated and copied here, not inside the pipeline, so that each allocation and copy is
+    // the backend's own (counted by the fault hook, checked as one); on Vulkan through a
+    // WholeAllocation each.
     const std::pair<WholeAllocation*, halide_buffer_t*> each[] = {
         {&wp, bp.raw_buffer()}, {&wt, bt.raw_buffer()}, {&ws, bs.raw_buffer()}, {&wo, bo.raw_buffer()}};
-    for (const auto& [w, b] : each) {
-      check(w->attach(b, frame.device, call), call, what(pl, "fit (device allocation)"));
-      check(w->to_device(call), call, what(pl, "fit (copy to the device)"));
+    for (const auto& one : each) {
+      WholeAllocation& w = *one.first;
+      halide_buffer_t* b = one.second;
+      const std::string bytes = std::to_string(b->size_in_bytes()) + " bytes";
+      check(whole ? w.attach(b, frame.device, call, hook)
+                  : hooked(hook, detail::FaultKind::allocation, halide_error_code_device_malloc_failed, call,
+                           [&] { return halide_device_malloc(&call, b, frame.device); }),
+            call, what(pl, "fit") + " (device allocation of " + bytes + ")");
+      if (!b->host_dirty()) continue;  // the output
+      check(whole ? w.to_device(call)
+                  : hooked(hook, detail::FaultKind::transfer, halide_error_code_copy_to_device_failed, call,
+                           [&] { return halide_copy_to_device(&call, b, frame.device); }),
+            call, what(pl, "fit") + " (copy to the device, " + bytes + ")");
     }
   }
-  check(pl.fit[type_index(frame.type)](&call, frame.in(), bp, bt, bs, t.params.r, bo), call, what(pl, "fit"));
-  check(whole ? wo.to_host(call) : bo.copy_to_host(&call), call, what(pl, "fit (copy of the results)"));
+  halide_buffer_t* src = frame.in();
+  run_pipeline(pl, hook, "fit",
+               [&](Call& c) { return pl.fit[type_index(frame.type)](&c, src, bp, bt, bs, t.params.r, bo); });
+  if (frame.device)
+    check(whole ? wo.to_host(call)
+                : hooked(hook, detail::FaultKind::transfer, halide_error_code_copy_to_host_failed, call,
+                         [&] { return bo.copy_to_host(&call); }),
+          call, what(pl, "fit") + " (copy to the host, " + std::to_string(bo.size_in_bytes()) + " bytes)");
   for (int k = 0; k < n; ++k) fits[k] = detail::decode_fit_record(&res[static_cast<std::size_t>(kCols) * k], at[k]);
   return fits;
 }
@@ -265,9 +299,9 @@ constexpr int kFusedColour = 2;
 
 }  // namespace
 
-void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch,
-                         const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u, HlBuffer& v, const detail::FlowArgs& args,
-                         bool untiled) {
+void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
+                         std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
+                         HlBuffer& v, const detail::FlowArgs& args, bool untiled) {
   const FlowParams& p = args.params;
   int variant = 0, per_call = 1;
   switch (p.variant) {
@@ -286,17 +320,19 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   if (untiled) per_call = 1;
   const int w = u.width, h = u.height;
-  Call call;
 
   // Coefficients once per frame pair.
   if (!scratch || scratch->ix.width != w || scratch->ix.height != h) {
     scratch.reset();
-    scratch = std::make_unique<FlowScratch>(memory, w, h, u.device);
+    scratch = std::make_unique<FlowScratch>(memory, w, h, u.device, hook);
   }
   HlBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
-  check(pl.derivs[type_index(i1.type)](&call, i1.in(), i2.in(), static_cast<float>(p.alpha), ix.out(), iy.out(),
-                                       it.out(), rden.out()),
-        call, what(pl, "hs_derivs"));
+  halide_buffer_t* f1 = i1.in();
+  halide_buffer_t* f2 = i2.in();
+  run_pipeline(pl, hook, "hs_derivs", [&](Call& call) {
+    return pl.derivs[type_index(i1.type)](&call, f1, f2, static_cast<float>(p.alpha), ix.out(), iy.out(), it.out(),
+                                          rden.out());
+  });
 
   // Ping-pong between the caller's u, v and a second pair (a sweep reads its neighbours, so
   // it cannot write in place); an odd number of calls ends in the second pair, whose
@@ -306,9 +342,10 @@ void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std
   int left = p.iterations;
   while (left > 0) {
     const bool use_fused = left >= per_call && per_call > 1;
-    check((use_fused ? fused : one)(&call, ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in(), omega, du->out(),
-                                    dv->out()),
-          call, what(pl, "hs_iterate"));
+    halide_buffer_t* in[] = {ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in()};
+    run_pipeline(pl, hook, "hs_iterate", [&](Call& call) {
+      return (use_fused ? fused : one)(&call, in[0], in[1], in[2], in[3], in[4], in[5], omega, du->out(), dv->out());
+    });
     left -= use_fused ? per_call : 1;
     std::swap(su, du);
     std::swap(sv, dv);

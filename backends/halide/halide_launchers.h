@@ -18,8 +18,11 @@ const Pipelines* pipelines(Api api);
 /// The device interface of the target's runtime; null for the host CPU.
 const halide_device_interface_t* device_interface(const Pipelines& pl);
 
-void launch_morph(const Pipelines& pl, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark, const MorphParams& p);
-std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, detail::MemoryCounter& memory,
+// Every launcher's pipeline calls, and the device allocations and copies of its scratch
+// buffers, go through `hook` (the backend's test-only fault hook; null: none).
+void launch_morph(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& bright, HlBuffer& dark,
+                  const MorphParams& p);
+std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
                                                 const HlBuffer& response, const HlBuffer* mask,
                                                 const detail::SelectArgs& args);
 /// K3 grid search and descriptor (refine = 0); templates converted to float once per plan.
@@ -28,23 +31,23 @@ struct FitPlan {
   std::vector<float> sigmas;
 };
 std::shared_ptr<const FitPlan> make_fit_plan(const detail::FitTemplates& t);
-std::vector<Fit> launch_fit(const Pipelines& pl, const HlBuffer& frame, std::span<const Point> at,
+std::vector<Fit> launch_fit(const Pipelines& pl, FaultHook* hook, const HlBuffer& frame, std::span<const Point> at,
                             const detail::FitTemplates& t, const FitPlan& plan);
 /// K4 scratch: the coefficients and the second u, v of the ping-pong. Kept by the backend
 /// between calls of one frame size (a fresh 6 x 4 x W x H bytes per call cost more in page
 /// faults than a few sweeps), counted in its memory.
 struct FlowScratch {
-  FlowScratch(detail::MemoryCounter& m, int w, int h, const halide_device_interface_t* d)
-      : ix(m, PixelType::f32, w, h, d),
-        iy(m, PixelType::f32, w, h, d),
-        it(m, PixelType::f32, w, h, d),
-        rden(m, PixelType::f32, w, h, d),
-        u2(m, PixelType::f32, w, h, d),
-        v2(m, PixelType::f32, w, h, d) {}
+  FlowScratch(detail::MemoryCounter& m, int w, int h, const halide_device_interface_t* d, FaultHook* f)
+      : ix(m, PixelType::f32, w, h, d, f),
+        iy(m, PixelType::f32, w, h, d, f),
+        it(m, PixelType::f32, w, h, d, f),
+        rden(m, PixelType::f32, w, h, d, f),
+        u2(m, PixelType::f32, w, h, d, f),
+        v2(m, PixelType::f32, w, h, d, f) {}
   HlBuffer ix, iy, it, rden, u2, v2;
 };
-void launch_horn_schunck(const Pipelines& pl, detail::MemoryCounter& memory, std::unique_ptr<FlowScratch>& scratch,
-                         const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u, HlBuffer& v, const detail::FlowArgs& args,
-                         bool untiled);
+void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
+                         std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
+                         HlBuffer& v, const detail::FlowArgs& args, bool untiled);
 
 }  // namespace daa::halide

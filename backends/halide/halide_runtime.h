@@ -6,9 +6,11 @@
 #include <HalideBuffer.h>
 #include <HalideRuntime.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "../backend.h"
 
@@ -23,8 +25,46 @@ struct Call {
 
 /// Installs the error handler (once per process).
 void install_error_handler();
-/// Throws daa::Error with Halide's message when a pipeline or device call returned rc != 0.
+/// Throws daa::Error with Halide's message when a pipeline or device call returned rc != 0:
+/// out_of_memory where the runtime could not allocate (halide_error_code_out_of_memory, or
+/// halide_error_code_device_malloc_failed: its device allocation failed), else device.
 void check(int rc, const Call& call, const std::string& what);
+
+/// The test-only fault hook of a GPU backend (backends/faults.h): the plan its open spec asks
+/// for, and whether it has lost its device. Every device allocation (halide_device_malloc),
+/// host<->device copy (halide_copy_to_device, halide_copy_to_host) and pipeline call (a
+/// launch, however many kernels it runs) the backend makes goes through hooked(); the device
+/// allocations and copies a GPU pipeline makes inside itself (its intermediates) are the
+/// generated code's and are not counted. The host CPU backend has none (null).
+class FaultHook {
+ public:
+  explicit FaultHook(const detail::FaultPlan& plan) : plan_(plan) {}
+  detail::FaultPlan& plan() { return plan_; }
+  /// True once lose_device has struck: the backend is unusable (the host refuses every call).
+  bool lost() const { return lost_.load(std::memory_order_relaxed); }
+
+  /// `op()` (a runtime or pipeline call returning a Halide error code), unless the plan fails
+  /// this operation: then `failure`, the code the runtime returns when that call fails, with
+  /// the reason in `call` (as the error handler would have put the runtime's).
+  template <class Op>
+  int run(detail::FaultKind kind, int failure, Call& call, Op&& op) {
+    const detail::FaultPlan::Outcome outcome = plan_.next(kind);
+    if (outcome == detail::FaultPlan::Outcome::run) return std::forward<Op>(op)();
+    return injected(kind, outcome, failure, call);
+  }
+
+ private:
+  int injected(detail::FaultKind kind, detail::FaultPlan::Outcome outcome, int failure, Call& call);
+
+  detail::FaultPlan plan_;
+  std::atomic<bool> lost_{false};
+};
+
+/// `op()` through `hook` (FaultHook::run), or straight where there is none.
+template <class Op>
+int hooked(FaultHook* hook, detail::FaultKind kind, int failure, Call& call, Op&& op) {
+  return hook ? hook->run(kind, failure, call, std::forward<Op>(op)) : std::forward<Op>(op)();
+}
 
 /// Vulkan only (Halide 21.0.0): a device allocation whose size is a multiple of 64 bytes,
 /// for a buffer of any size. The runtime's allocator cuts a region below the requested size
@@ -48,8 +88,9 @@ class WholeAllocation {
   ~WholeAllocation() { release(); }
 
   /// Allocates device memory for `alias` (dense; host memory of padded(bytes) bytes) and
-  /// lends it; returns the runtime's error code.
-  int attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call);
+  /// lends it; returns the runtime's error code. The allocation and every later copy go
+  /// through `hook` (null: none).
+  int attach(halide_buffer_t* alias, const halide_device_interface_t* device, Call& call, FaultHook* hook);
   bool attached() const { return alias_ != nullptr; }
   /// If the alias's host copy is newer: copies it (padded) to the device.
   int to_device(Call& call);
@@ -62,6 +103,7 @@ class WholeAllocation {
 
  private:
   halide_buffer_t* alias_ = nullptr;
+  FaultHook* hook_ = nullptr;
   halide_dimension_t dim_{};
   halide_buffer_t parent_{};
 };
@@ -70,11 +112,13 @@ class WholeAllocation {
 /// memory, and on a GPU target (device != nullptr) a device allocation of the same size made
 /// up front through that target's device interface. One halide_buffer_t describes both for
 /// the buffer's lifetime, so its host/device dirty bits say where the current pixels are:
-/// a pipeline copies a host-dirty input to the device itself, and leaves its outputs
-/// device-dirty; host code calls to_host() before it reads and host_written() after it writes.
+/// in() copies a host-dirty input to the device before the pipeline runs, a pipeline leaves
+/// its outputs device-dirty; host code calls to_host() before it reads and host_written()
+/// after it writes. The device allocation and every copy go through `hook` (the backend's;
+/// null: none).
 struct HlBuffer final : detail::Buffer {
-  HlBuffer(detail::MemoryCounter& counter, PixelType t, int w, int h,
-           const halide_device_interface_t* device = nullptr);
+  HlBuffer(detail::MemoryCounter& counter, PixelType t, int w, int h, const halide_device_interface_t* device,
+           FaultHook* hook);
   ~HlBuffer() override;
   HlBuffer(const HlBuffer&) = delete;
   HlBuffer& operator=(const HlBuffer&) = delete;
@@ -83,8 +127,10 @@ struct HlBuffer final : detail::Buffer {
   std::size_t size = 0;  ///< bytes counted in `counter` (the device allocation's, or the host's)
   void* data = nullptr;  ///< host memory
   const halide_device_interface_t* device = nullptr;
+  FaultHook* hook = nullptr;
 
-  /// The buffer as a pipeline input (on Vulkan its host copy goes to the device here).
+  /// The buffer as a pipeline input: a newer host copy goes to the device here (not inside
+  /// the pipeline, so that the copy is the backend's own, counted and checked as one).
   halide_buffer_t* in() const;
   /// The buffer as a pipeline output that the call overwrites whole: stale host writes (a
   /// poison pattern, an earlier upload) must not count as newer than the result.
