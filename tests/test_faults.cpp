@@ -10,6 +10,7 @@
 #include <cstring>
 #include <functional>
 #include <iostream>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <random>
@@ -31,8 +32,13 @@ const char* option_of(FaultKind kind) {
   return kind == FaultKind::allocation ? "fail_alloc" : kind == FaultKind::launch ? "fail_launch" : "fail_transfer";
 }
 
-// What a failing operation of `kind` must be named as in the error (the driver call).
+// What a failing operation of `kind` must be named as in the error (the driver call; on
+// Halide the backend's own call of its runtime, or the pipeline).
 std::regex operation_name(const std::string& backend, FaultKind kind) {
+  if (backend.rfind("halide", 0) == 0)
+    return std::regex(kind == FaultKind::allocation ? "device allocation of \\d+ bytes"
+                      : kind == FaultKind::launch   ? "halide-\\w+ pipeline \\w+ failed"
+                                                    : "copy to the (device|host)");
   if (backend.rfind("opencl", 0) == 0)
     return std::regex(kind == FaultKind::allocation ? "clCreateBuffer"
                       : kind == FaultKind::launch   ? "clEnqueueNDRangeKernel\\(\\w+\\)"
@@ -401,14 +407,25 @@ TEST_P(Faults, LostDeviceAtEachLaunchOfAPipelineFrame) { lose_each(pipeline_fram
 TEST_P(Faults, LostDeviceAtEachLaunchOfAHornSchunckCall) { lose_each(flow_call(test::fresh_seed())); }
 
 // vulkan,force_staging=1: transfers through staging buffers and copy submissions (lavapipe's
-// memory is unified, so the plain spec copies through mapped memory).
-INSTANTIATE_TEST_SUITE_P(DeviceBackends, Faults, ::testing::Values("opencl", "vulkan", "vulkan,force_staging=1"),
+// memory is unified, so the plain spec copies through mapped memory). halide-opencl and
+// halide-vulkan: the Halide GPU targets CI runs (on PoCL and lavapipe); halide-cuda has the
+// same hook (FaultOptions below) but no device here.
+INSTANTIATE_TEST_SUITE_P(DeviceBackends, Faults,
+                         ::testing::Values("opencl", "vulkan", "vulkan,force_staging=1", "halide-opencl",
+                                           "halide-vulkan"),
                          test::backend_test_name);
 
-// The options are declared (daa info lists them) and refuse what is not a count.
+// The options are declared (daa info lists them) and refuse what is not a count. The host CPU
+// Halide backend declares none (halide_backend.cpp: it has no device to fail).
 TEST(FaultOptions, DeclaredAndChecked) {
+  const char* const kHooked[] = {"opencl", "vulkan", "halide-opencl", "halide-vulkan", "halide-cuda"};
   for (const auto& b : list_backends()) {
-    if (b.name != "opencl" && b.name != "vulkan") continue;
+    if (b.name == "halide") {
+      for (const auto& o : b.options) {
+        EXPECT_TRUE(o.rfind("fail_", 0) != 0 && o.rfind("lose_", 0) != 0) << "halide lists " << o;
+      }
+    }
+    if (std::find(std::begin(kHooked), std::end(kHooked), b.name) == std::end(kHooked)) continue;
     for (const char* key : {"fail_alloc", "fail_launch", "fail_transfer", "lose_device"}) {
       bool listed = false;
       for (const auto& o : b.options) listed = listed || o.rfind(key, 0) == 0;
