@@ -18,6 +18,12 @@ if(DAA_KERNELS_ONLY)
   # check DAA_KERNELS_ONLY.
   list(FILTER DAA_TEST_SOURCES EXCLUDE REGEX "/test_detect_[^/]*$")
 endif()
+# A build may compile only some suites (scripts/test-sanitizers: those it runs, to save CI
+# the instrumented compile of the rest).
+set(DAA_TEST_SOURCE_REGEX "" CACHE STRING "Only the tests/test_*.cpp whose path matches this regex (empty: all)")
+if(DAA_TEST_SOURCE_REGEX)
+  list(FILTER DAA_TEST_SOURCES INCLUDE REGEX "${DAA_TEST_SOURCE_REGEX}")
+endif()
 add_executable(daa_tests harness.cpp ${DAA_TEST_SOURCES})
 target_include_directories(daa_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(daa_tests PRIVATE DAA_DATA_DIR="${CMAKE_SOURCE_DIR}/data" DAA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -49,8 +49,7 @@ void add_detector_options(std::map<std::string, bool>& spec) {
   for (const char* o :
        {"model",       "threshold", "max",       "w",          "radius",          "p-min",   "min-track",
         "dead-pixels", "residual",  "downscale", "iterations", "alpha",           "persist", "margin",
-        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid",
-        "residual-core"})
+        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid",    "residual-core"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;

@@ -51,7 +51,11 @@ class VideoSource : public FrameSource {
     // OpenCV would probe every capture backend on a folder (GStreamer, then camera drivers).
     if (!std::filesystem::is_regular_file(path, ec))
       throw Error(ErrorCategory::io, "cannot open video '" + path + "': not a file");
-    cap_.open(path);
+    // Only the backends that read files: with CAP_ANY OpenCV also asks camera drivers, and
+    // gphoto2 lists every USB device looking for a camera and keeps the lists (LeakSanitizer
+    // under the cli_args fuzzer: 2,505 of them in 12,494 runs).
+    for (const int api : {cv::CAP_FFMPEG, cv::CAP_OPENCV_MJPEG, cv::CAP_GSTREAMER})
+      if (cap_.open(path, api)) break;
     if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
     const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
     count_ = n > 0 && n < 1e9 ? static_cast<int>(n) : 0;
