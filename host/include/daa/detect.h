@@ -314,7 +314,7 @@ struct FlowDetectorParams {
   /// that close above the line as ground: the sky/ground edge is the frame's strongest, and
   /// the flow across it misses by ~1 px in the rows just above it.
   HorizonParams horizon = flow_horizon_defaults();
-  int horizon_every = 10;  ///< estimated every this many frames, carried by the background motion between
+  int horizon_every = 10;      ///< estimated every this many frames, carried by the background motion between
   bool below_horizon = false;  ///< also report objects below the horizon (stage 1 only)
   int persist_frames = 3;      ///< temporal filter: seen in this many of the last window
   int persist_window = 5;
