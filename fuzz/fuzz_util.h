@@ -14,13 +14,18 @@
 namespace daa::fuzz {
 
 /// This process's scratch folder (one per fuzzing process; libFuzzer -jobs run several).
+/// Removed at exit (libFuzzer ends a timed run with exit()).
 inline const std::filesystem::path& scratch() {
-  static const std::filesystem::path dir = [] {
-    auto d = std::filesystem::temp_directory_path() / ("daa-fuzz-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(d);
-    return d;
-  }();
-  return dir;
+  struct Folder {
+    std::filesystem::path dir = std::filesystem::temp_directory_path() / ("daa-fuzz-" + std::to_string(::getpid()));
+    Folder() { std::filesystem::create_directories(dir); }
+    ~Folder() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  };
+  static const Folder folder;
+  return folder.dir;
 }
 
 /// Writes the input to scratch()/NAME and returns the path.

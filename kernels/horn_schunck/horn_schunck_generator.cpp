@@ -96,10 +96,17 @@ class HsIterate : public Generator<HsIterate> {
   Output<Func> flow{"flow", {Float(32), Float(32)}, 2};
 
   Var x{"x"}, y{"y"};
+  Region image;  // the frame, [0, width) x [0, height)
 
   // One update of (u, v) at (x, y) from the sweep `prev` (clamped at the image bounds).
+  // sor's centre pixel is read through the clamp too, though inside the image that changes
+  // nothing and outside it a stage's values are never read back: read unclamped beside the
+  // clamped neighbours, bounds inference nested min/max expressions stage after stage and
+  // the fused sor pipeline took 18 min to compile (3.5 min now). (The copy of the other
+  // colours in `generate` stays unclamped: clamped, gauss_seidel compiled in a quarter of the
+  // time but ran 1.5x slower.)
   Tuple update(Func prev, bool relax) {
-    Func p = BoundaryConditions::repeat_edge(prev, {{0, u_in.width()}, {0, u_in.height()}});
+    Func p = BoundaryConditions::repeat_edge(prev, image);
     Func ix = coef[0], iy = coef[1], it = coef[2], rden = coef[3];
     Expr ub[2];
     for (int k = 0; k < 2; ++k) {
@@ -110,14 +117,15 @@ class HsIterate : public Generator<HsIterate> {
     Expr tt = (ix(x, y) * ub[0] + iy(x, y) * ub[1] + it(x, y)) * rden(x, y);
     Expr un = ub[0] - ix(x, y) * tt, vn = ub[1] - iy(x, y) * tt;
     if (relax) {
-      un = (1.0f - omega) * prev(x, y)[0] + omega * un;
-      vn = (1.0f - omega) * prev(x, y)[1] + omega * vn;
+      un = (1.0f - omega) * p(x, y)[0] + omega * un;
+      vn = (1.0f - omega) * p(x, y)[1] + omega * vn;
     }
     return Tuple(un, vn);
   }
 
   void generate() {
     // ---------------------------------------------------------------- algorithm
+    image = {{0, u_in.width()}, {0, u_in.height()}};
     coef[0] = BoundaryConditions::repeat_edge(ix);
     coef[1] = BoundaryConditions::repeat_edge(iy);
     coef[2] = BoundaryConditions::repeat_edge(it);

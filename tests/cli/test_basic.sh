@@ -92,7 +92,7 @@ expect_code 2 "" -- "$daa"
 expect_code 1 "no such file" -- "$daa" morph missing.png --bright x.png --dark y.png
 expect_code 1 "truncated" -- "$daa" candidates truncated.png
 expect_code 1 "cannot write image" -- "$daa" morph frame8.pgm --bright nodir/x.png --dark y.png
-ls -a | grep -q tmp && fail "temporary files left behind: $(ls -a)"
+ls -a | grep tmp >/dev/null && fail "temporary files left behind: $(ls -a)"
 expect_code 1 "not valid JSON" -- "$daa" fit frame8.pgm --candidates frame8.pgm
 expect_code 2 "backend = 'nope' is unknown" -- "$daa" morph --backend nope frame8.pgm --bright x.png --dark y.png
 

@@ -1,19 +1,19 @@
 #!/usr/bin/env bash
 # No frame source holds more than a few frames: `daa detect` over a long input peaks at about
 # the RSS of a short one. Each source (synth:, image sequence, video) runs over 30 frames and
-# over 130 frames of 1024x768 u8 (768 KiB each); the peak may grow by at most 10 frames'
+# over 130 frames of 640x480 u8 (300 KiB each); the peak may grow by at most 10 frames'
 # bytes. The runs use the reference backend (single-threaded, so its peak is repeatable: with
 # halide's thread pool the peak varied by +-6 MiB between runs) and the short run is past the
 # heap's warm-up, so the difference is what a source keeps per frame: one that kept every frame
-# (the synth: source did) grows by ~75 MiB.
+# (the synth: source did) grows by ~30 MiB.
 set -euo pipefail
 daa="$1"
 . "$(dirname "$0")/lib.sh"
 cd "$work"
 
-frame_kib=768
+frame_kib=300
 allowed_kib=$((10 * frame_kib))
-size="width=1024,height=768,targets=3"
+size="width=640,height=480,targets=3"
 
 # peak_kib ARGS...: peak RSS in KiB of `daa detect --method cascade --model none ARGS`.
 peak_kib() {
@@ -40,7 +40,7 @@ check() {
 check synth "$(peak_kib "synth:frames=30,$size")" "$(peak_kib "synth:frames=130,$size")"
 
 # An image sequence of the same scene, and a video of it (MJPG, written by --annotate).
-"$daa" synth --width 1024 --height 768 --frames 130 --targets 3 -o seq >/dev/null 2>&1
+"$daa" synth --width 640 --height 480 --frames 130 --targets 3 -o seq >/dev/null 2>&1
 check sequence "$(peak_kib --frames 30 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
 "$daa" detect --backend reference --method cascade --model none --quiet -o a.jsonl --annotate clip.avi 'seq/frame_%04d.png' >/dev/null
 [ -s clip.avi ] || fail "no video written by --annotate clip.avi"

@@ -11,7 +11,7 @@ cd "$work"
 if command -v readelf >/dev/null; then
   lib="$(ldd "$daa" | awk '/libdaa/ {print $3}')"
   for f in "$daa" ${lib:+"$lib"}; do
-    if readelf -d "$f" | grep -q 'NEEDED.*libvulkan'; then fail "$f links libvulkan"; fi
+    if readelf -d "$f" | grep 'NEEDED.*libvulkan' >/dev/null; then fail "$f links libvulkan"; fi
   done
 fi
 
