@@ -158,7 +158,9 @@ TEST(Synth, RandomTargetsAreWhereTheTruthSays) {
 TEST(Synth, TargetSignalAloneOverCloudsAndNoise) {
   // With clouds and noise the frame minus the same scene without targets is the targets'
   // signal alone (the noise stream does not depend on the targets): its extremum is the
-  // pixel nearest a blob's centre (<= sqrt(2)/2 px) and peaks at (sbr - 1) b.
+  // pixel nearest a blob's centre (<= sqrt(2)/2 px) and peaks at (sbr - 1) b. No dead pixels:
+  // they keep clear of the targets, so the scene without targets has them elsewhere (seen:
+  // seed 5253104010690220304 put one 4 px from a target in the target-free scene only).
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(where(seed, "f32 400x300, 10 random targets"));
   SynthConfig c;
@@ -169,6 +171,7 @@ TEST(Synth, TargetSignalAloneOverCloudsAndNoise) {
   c.frames = 2;
   c.targets = 10;
   c.noise = 0.01;
+  c.dead_pixels = 0;
   const SynthScene with = synthesize(c);
   c.targets = 0;
   const SynthScene without = synthesize(c);
