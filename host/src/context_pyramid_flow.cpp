@@ -13,7 +13,15 @@ using detail::fail;
 
 PyramidFlowPlan::PyramidFlowPlan() = default;
 PyramidFlowPlan::PyramidFlowPlan(PyramidFlowPlan&&) noexcept = default;
-PyramidFlowPlan& PyramidFlowPlan::operator=(PyramidFlowPlan&&) noexcept = default;
+// impl_ is released before owner_ (a defaulted assignment would replace owner_ first, and
+// the backend could be destroyed under impl_'s buffers).
+PyramidFlowPlan& PyramidFlowPlan::operator=(PyramidFlowPlan&& other) noexcept {
+  if (this == &other) return *this;
+  impl_.reset();
+  impl_ = std::move(other.impl_);
+  owner_ = std::move(other.owner_);
+  return *this;
+}
 PyramidFlowPlan::~PyramidFlowPlan() = default;
 
 static const detail::PyramidFlowState& state_of(const std::unique_ptr<detail::PyramidFlowState>& impl) {

@@ -356,7 +356,15 @@ void Backend::copy_rows(const Buffer& src, int, int, Buffer&, int) {
 
 FramePipeline::FramePipeline() = default;
 FramePipeline::FramePipeline(FramePipeline&&) noexcept = default;
-FramePipeline& FramePipeline::operator=(FramePipeline&&) noexcept = default;
+// impl_ is released before owner_ (a defaulted assignment would replace owner_ first, and
+// the backend could be destroyed under impl_'s buffers).
+FramePipeline& FramePipeline::operator=(FramePipeline&& other) noexcept {
+  if (this == &other) return *this;
+  impl_.reset();
+  impl_ = std::move(other.impl_);
+  owner_ = std::move(other.owner_);
+  return *this;
+}
 FramePipeline::~FramePipeline() = default;
 
 const PipelineConfig& FramePipeline::config() const {

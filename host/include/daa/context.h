@@ -7,6 +7,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "daa/image.h"
@@ -61,6 +62,16 @@ const char* version();
 class Image {
  public:
   Image() = default;
+  Image(const Image&) = default;
+  Image(Image&&) noexcept = default;
+  // By value and swap: the old buffer is released before its owner (a defaulted assignment
+  // replaces owner_ first, and the backend could be destroyed under the buffer).
+  Image& operator=(Image other) noexcept {
+    buffer_.swap(other.buffer_);
+    owner_.swap(other.owner_);
+    return *this;
+  }
+  ~Image() = default;
   PixelType type() const;
   int width() const;
   int height() const;
@@ -71,7 +82,8 @@ class Image {
   friend class FramePipeline;
   friend detail::Buffer& detail::buffer_of(const Image& image);
   // owner_ first: members are destroyed in reverse order, so the buffer is released while
-  // its backend still exists, even when the image outlives its Context.
+  // its backend still exists, even when the image outlives its Context (assignment keeps
+  // that order too, see operator=).
   std::shared_ptr<detail::ContextState> owner_;
   std::shared_ptr<detail::Buffer> buffer_;
 };
@@ -172,6 +184,15 @@ class FrameStream {
 class FitPlan {
  public:
   FitPlan() = default;
+  FitPlan(const FitPlan&) = default;
+  FitPlan(FitPlan&&) noexcept = default;
+  FitPlan& operator=(FitPlan other) noexcept {  // impl_ released before owner_ (see Image)
+    std::swap(params_, other.params_);
+    impl_.swap(other.impl_);
+    owner_.swap(other.owner_);
+    return *this;
+  }
+  ~FitPlan() = default;
   const FitParams& params() const { return params_; }
 
  private:
