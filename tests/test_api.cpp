@@ -302,49 +302,76 @@ TEST(Lifetime, HandlesOutliveTheirContext) {
   pipe = FramePipeline{};
 }
 
-// Handles whose context has closed are reassigned: each releases its old memory into the
-// old backend before that backend goes (a defaulted assignment replaced the owner first, and
-// the halide backend's buffers then wrote into the freed backend: heap corruption in CI's
-// fault suite on halide-opencl, a use after free under ASan). Every backend, because what a
-// buffer's release touches is the backend's own.
+// A handle that is the last owner of a closed context is reassigned: it releases its old
+// memory into the old backend before that backend goes (a defaulted assignment replaced
+// the owner first, and the halide backend's buffers then wrote into the freed backend: heap
+// corruption in CI's fault suite on halide-opencl, a use after free under ASan and
+// valgrind). Each kind of handle on its own, so that it is the last owner; every backend,
+// because what a buffer's release touches is the backend's own.
 class LifetimeBackend : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(LifetimeBackend, HandlesReassignedAfterTheirContextCloses) {
+  DAA_OPEN_OR_SKIP(probe, GetParam());  // skips where the backend cannot run
+  (void)probe;
   const HostImage frame(PixelType::u8, 24, 20);
   PipelineConfig cfg;
   cfg.width = frame.width();
   cfg.height = frame.height();
-  Image img, copy;
-  FramePipeline pipe;
-  FitPlan plan;
-  PyramidFlowPlan pyramid;
-  bool has_pyramid = false;
   {
-    DAA_OPEN_OR_SKIP(old_ctx, GetParam());
-    img = old_ctx.upload(frame);
-    copy = img;
-    pipe = old_ctx.make_pipeline(cfg);
-    plan = old_ctx.make_fit_plan();
-    try {
-      pyramid = old_ctx.make_pyramid_flow_plan(PixelType::u8, frame.width(), frame.height());
-      has_pyramid = true;
-    } catch (const Error& e) {
-      if (e.category() != ErrorCategory::unsupported) throw;
+    SCOPED_TRACE("Image, move-assigned");
+    Image img;
+    {
+      Context old_ctx = test::open(GetParam());
+      img = old_ctx.upload(frame);
     }
+    Context ctx = test::open(GetParam());
+    img = ctx.upload(frame);
+    EXPECT_EQ(ctx.download(img).width(), frame.width());
   }
-  DAA_OPEN_OR_SKIP(ctx, GetParam());
-  img = ctx.upload(frame);  // move: the old image's buffer, then its context
-  copy = img;               // copy: the last handle on the old context
-  pipe = ctx.make_pipeline(cfg);
-  plan = ctx.make_fit_plan();
-  if (has_pyramid) pyramid = ctx.make_pyramid_flow_plan(PixelType::u8, frame.width(), frame.height());
-  EXPECT_EQ(ctx.download(copy).width(), frame.width());
-  EXPECT_NO_THROW(pipe.run(frame));
-  img = Image{};
-  copy = Image{};
-  pipe = FramePipeline{};
-  plan = FitPlan{};
-  pyramid = PyramidFlowPlan{};
+  {
+    SCOPED_TRACE("Image, copy-assigned");
+    Image img;
+    {
+      Context old_ctx = test::open(GetParam());
+      img = old_ctx.upload(frame);
+    }
+    const Image empty;
+    img = empty;
+    EXPECT_FALSE(img.valid());
+  }
+  {
+    SCOPED_TRACE("FramePipeline");
+    FramePipeline pipe;
+    {
+      Context old_ctx = test::open(GetParam());
+      pipe = old_ctx.make_pipeline(cfg);
+    }
+    Context ctx = test::open(GetParam());
+    pipe = ctx.make_pipeline(cfg);
+    EXPECT_NO_THROW(pipe.run(frame));
+  }
+  {
+    SCOPED_TRACE("FitPlan");
+    FitPlan plan;
+    {
+      Context old_ctx = test::open(GetParam());
+      plan = old_ctx.make_fit_plan();
+    }
+    plan = FitPlan{};
+  }
+  {
+    SCOPED_TRACE("PyramidFlowPlan");
+    PyramidFlowPlan plan;
+    {
+      Context old_ctx = test::open(GetParam());
+      try {
+        plan = old_ctx.make_pyramid_flow_plan(PixelType::u8, frame.width(), frame.height());
+      } catch (const Error& e) {
+        if (e.category() != ErrorCategory::unsupported) throw;
+      }
+    }
+    plan = PyramidFlowPlan{};
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, LifetimeBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
