@@ -27,6 +27,13 @@ expect_code 2 "is not valid UTF-8" -- "$daa" train synth:frames=4,width=48,heigh
 mkdir folder
 expect_code 1 "cannot open video 'folder': not a file" -- "$daa" detect --method cascade --model none -o d.jsonl folder
 
+# fuzz_cli_args: a file OpenCV cannot read went to VideoCapture with CAP_ANY, which also asked
+# the camera drivers (gphoto2 kept the USB device lists it made: LeakSanitizer, 2,505 of
+# 12,494 runs); only the file readers (FFmpeg, MJPEG, GStreamer) are asked now. Under
+# scripts/test-sanitizers a leak here fails the run.
+printf 'not a video at all' > junk.avi
+expect_code 1 "cannot open video 'junk.avi' (OpenCV VideoCapture)" -- "$daa" detect --method cascade --model none -o d.jsonl junk.avi
+
 # fuzz_cli_args: a sequence pattern with %s went to snprintf with an int (SEGV); a pattern
 # must hold exactly one %d / %0Nd, else it matches no file.
 expect_code 1 "image sequence 'a%s.png' matches no file" -- "$daa" detect --method cascade --model none -o d.jsonl 'a%s.png'
