@@ -8,12 +8,16 @@
 //               t = (Ix ū + Iy v̄ + It) rden;  u <- ū - Ix t;  v <- v̄ - Iy t
 //     jacobi        one stage per sweep, every pixel reads the previous sweep
 //     gauss_seidel  four stages per sweep, colour c = (x mod 2) + 2 (y mod 2) in order 0..3,
-//                   a stage updates its colour from the newest values, copies the others
+//                   a stage updates its colour from the newest values of the others; the
+//                   colours are held as four deinterleaved planes (update_colour)
 //     sor           as gauss_seidel with u <- (1 - omega) u + omega u_GS
 //
-// Every stage reads the previous one through repeat_edge at the image bounds, so a tile's
-// intermediate sweeps are clamped where the definition clamps, and nowhere else: the fused
-// result is the untiled one (the halo, fused or 4*fused pixels, comes from bounds inference).
+// Every stage reads the previous one clamped at the image bounds (repeat_edge, or its plane
+// form in `neighbour`), so a tile's intermediate sweeps are clamped where the definition
+// clamps, and nowhere else: the fused result is the untiled one (the halo, fused or 4*fused
+// pixels, comes from bounds inference).
+#include <array>
+
 #include "../halide_gpu_schedule.h"
 #include "Halide.h"
 
@@ -95,32 +99,79 @@ class HsIterate : public Generator<HsIterate> {
   Input<float> omega{"omega"};  // sor only
   Output<Func> flow{"flow", {Float(32), Float(32)}, 2};
 
-  Var x{"x"}, y{"y"};
-  Region image;  // the frame, [0, width) x [0, height)
+  Var x{"x"}, y{"y"};  // a pixel; in a colour plane, the plane's column and row
+  Region image;        // the frame, [0, width) x [0, height)
 
   // One update of (u, v) at (x, y) from the sweep `prev` (clamped at the image bounds).
-  // sor's centre pixel is read through the clamp too, though inside the image that changes
-  // nothing and outside it a stage's values are never read back: read unclamped beside the
-  // clamped neighbours, bounds inference nested min/max expressions stage after stage and
-  // the fused sor pipeline took 18 min to compile (3.5 min now). (The copy of the other
-  // colours in `generate` stays unclamped: clamped, gauss_seidel compiled in a quarter of the
-  // time but ran 1.5x slower.)
-  Tuple update(Func prev, bool relax) {
+  Tuple update(Func prev) {
     Func p = BoundaryConditions::repeat_edge(prev, image);
-    Func ix = coef[0], iy = coef[1], it = coef[2], rden = coef[3];
     Expr ub[2];
     for (int k = 0; k < 2; ++k) {
       Expr edges = p(x - 1, y)[k] + p(x + 1, y)[k] + p(x, y - 1)[k] + p(x, y + 1)[k];
       Expr corners = p(x - 1, y - 1)[k] + p(x + 1, y - 1)[k] + p(x - 1, y + 1)[k] + p(x + 1, y + 1)[k];
       ub[k] = edges * (1.0f / 6.0f) + corners * (1.0f / 12.0f);
     }
-    Expr tt = (ix(x, y) * ub[0] + iy(x, y) * ub[1] + it(x, y)) * rden(x, y);
-    Expr un = ub[0] - ix(x, y) * tt, vn = ub[1] - iy(x, y) * tt;
-    if (relax) {
-      un = (1.0f - omega) * p(x, y)[0] + omega * un;
-      vn = (1.0f - omega) * p(x, y)[1] + omega * vn;
+    return solve(ub, x, y);
+  }
+
+  // t = (Ix ū + Iy v̄ + It) rden; (ū - Ix t, v̄ - Iy t), with the coefficients of pixel (px, py).
+  Tuple solve(const Expr ub[2], const Expr& px, const Expr& py) {
+    Func ix = coef[0], iy = coef[1], it = coef[2], rden = coef[3];
+    Expr tt = (ix(px, py) * ub[0] + iy(px, py) * ub[1] + it(px, py)) * rden(px, py);
+    return Tuple(ub[0] - ix(px, py) * tt, ub[1] - iy(px, py) * tt);
+  }
+
+  // The colour orders on deinterleaved planes: plane[a][b](x, y) holds pixel (2x + a, 2y + b),
+  // colour a + 2b. All eight neighbours of a pixel have the other colours, so a colour stage
+  // computes only its own plane (a quarter of the pixels) from the newest versions of the
+  // other three, with no per-pixel select: a sweep costs one jacobi sweep's arithmetic
+  // (computing every pixel and selecting a colour cost four).
+  using Planes = std::array<std::array<Func, 2>, 2>;
+
+  // One axis of a neighbour read: the neighbour of plane coordinate c (pixel 2c + a) at
+  // offset d is the other parity's plane at c + floor((a + d) / 2); where it lies outside
+  // the image (n pixels), repeat_edge clamps it onto the pixel itself (own plane, own c).
+  struct Axis {
+    int parity;
+    Expr index;
+    Expr outside;  // undefined: never
+  };
+  static Axis along(int a, int d, const Expr& c, const Expr& n) {
+    if (d == 0) return {a, c, Expr()};
+    const int other = 1 - a, shift = (a + d) < 0 ? -1 : (a + d) / 2;
+    Expr outside = d < 0 ? 2 * c + a + d < 0 : 2 * c + a + d >= n;
+    return {other, c + shift, outside};
+  }
+
+  // Component k of the full-resolution neighbour (dx, dy) of plane (a, b)'s pixel (x, y),
+  // clamped as repeat_edge clamps; the steady state (inside the image) marked `likely` so
+  // that loop partitioning leaves the interior without selects.
+  Expr neighbour(const Planes& s, int a, int b, int dx, int dy, int k) {
+    const Axis ax = along(a, dx, x, image[0].extent), ay = along(b, dy, y, image[1].extent);
+    Expr inside = s[ax.parity][ay.parity](ax.index, ay.index)[k];
+    if (ax.outside.defined() && ay.outside.defined()) {
+      Expr own_x = s[a][ay.parity](x, ay.index)[k], own_y = s[ax.parity][b](ax.index, y)[k];
+      Expr own = s[a][b](x, y)[k];
+      return select(ax.outside && ay.outside, own, ax.outside, own_x, ay.outside, own_y, likely(inside));
     }
-    return Tuple(un, vn);
+    if (ax.outside.defined()) return select(ax.outside, s[a][ay.parity](x, ay.index)[k], likely(inside));
+    if (ay.outside.defined()) return select(ay.outside, s[ax.parity][b](ax.index, y)[k], likely(inside));
+    return inside;
+  }
+
+  // The update of colour plane (a, b) from the planes `s`: as `update`, term for term in the
+  // same order (the same floats as the interleaved definition).
+  Tuple update_colour(const Planes& s, int a, int b, bool relax) {
+    Expr ub[2];
+    for (int k = 0; k < 2; ++k) {
+      auto n = [&](int dx, int dy) { return neighbour(s, a, b, dx, dy, k); };
+      Expr edges = n(-1, 0) + n(1, 0) + n(0, -1) + n(0, 1);
+      Expr corners = n(-1, -1) + n(1, -1) + n(-1, 1) + n(1, 1);
+      ub[k] = edges * (1.0f / 6.0f) + corners * (1.0f / 12.0f);
+    }
+    Tuple uv = solve(ub, 2 * x + a, 2 * y + b);
+    if (!relax) return uv;
+    return Tuple((1.0f - omega) * s[a][b](x, y)[0] + omega * uv[0], (1.0f - omega) * s[a][b](x, y)[1] + omega * uv[1]);
   }
 
   void generate() {
@@ -131,28 +182,40 @@ class HsIterate : public Generator<HsIterate> {
     coef[2] = BoundaryConditions::repeat_edge(it);
     coef[3] = BoundaryConditions::repeat_edge(rden);
     Func uc = BoundaryConditions::repeat_edge(u_in), vc = BoundaryConditions::repeat_edge(v_in);
-    Func f("uv0");
-    f(x, y) = Tuple(uc(x, y), vc(x, y));
-    const bool colour_order = variant != Variant::jacobi;
-    for (int s = 0; s < int(fused); ++s) {
-      if (!colour_order) {
+    if (variant == Variant::jacobi) {
+      Func f("uv0");
+      f(x, y) = Tuple(uc(x, y), vc(x, y));
+      for (int s = 0; s < int(fused); ++s) {
         Func g("jacobi_" + std::to_string(s));
-        g(x, y) = update(f, false);
-        stages.push_back(g);
-        f = g;
-        continue;
-      }
-      Expr colour = (x & 1) + 2 * (y & 1);
-      for (int c = 0; c < 4; ++c) {
-        Func g("sweep" + std::to_string(s) + "_colour" + std::to_string(c));
-        Tuple upd = update(f, variant == Variant::sor);
-        g(x, y) = select(colour == c, upd, f(x, y));
+        g(x, y) = update(f);
         stages.push_back(g);
         f = g;
       }
+      flow(x, y) = f(x, y);
+      stages.pop_back();  // the last stage is `flow` itself
+    } else {
+      Planes s;
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) {
+          s[a][b] = Func("uv0_plane" + std::to_string(a + 2 * b));
+          s[a][b](x, y) = Tuple(uc(2 * x + a, 2 * y + b), vc(2 * x + a, 2 * y + b));
+        }
+      for (int k = 0; k < int(fused); ++k)
+        for (int c = 0; c < 4; ++c) {
+          const int a = c & 1, b = c >> 1;
+          Func g("sweep" + std::to_string(k) + "_colour" + std::to_string(c));
+          g(x, y) = update_colour(s, a, b, variant == Variant::sor);
+          stages.push_back(g);
+          s[a][b] = g;
+        }
+      // Interleaved again; the schedule makes x and y's parities constants of the loop.
+      Expr px = x % 2, py = y % 2, hx = x / 2, hy = y / 2;
+      Expr out[2];
+      for (int k = 0; k < 2; ++k)
+        out[k] = select(py == 0, select(px == 0, s[0][0](hx, hy)[k], s[1][0](hx, hy)[k]),
+                        select(px == 0, s[0][1](hx, hy)[k], s[1][1](hx, hy)[k]));
+      flow(x, y) = Tuple(out[0], out[1]);
     }
-    flow(x, y) = f(x, y);
-    stages.pop_back();  // the last stage is `flow` itself
 
     // ---------------------------------------------------------------- schedule
     if (using_autoscheduler()) {
@@ -161,6 +224,7 @@ class HsIterate : public Generator<HsIterate> {
       flow.set_estimates({{0, 4096}, {0, 4096}});
       return;
     }
+    const bool colour_order = variant != Variant::jacobi;
     const Target t = get_target();
     if (t.has_gpu_feature()) {
       // GPU: one kernel per stage (a jacobi sweep, or one colour), each a full-frame pass in
@@ -173,17 +237,28 @@ class HsIterate : public Generator<HsIterate> {
       flow.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       return;
     }
+    if (colour_order) {
+      // Every image the launchers pass starts at (0, 0): x and y are then even at even loop
+      // positions, and the output's parities below are constants.
+      Func(flow).output_buffers()[0].dim(0).set_min(0).dim(1).set_min(0);
+    }
     const int vec = t.natural_vector_size<float>();
     Var yo{"yo"}, yi{"yi"}, xo{"xo"}, xi{"xi"}, tile{"tile"};
     if (int(fused) == 1) {
       // The untiled definition: every stage (a jacobi sweep, or one colour) is a full-image
       // pass, strips in parallel.
+      // (The colour planes' rows are whole vectors, as in the tiles below: guarded, their
+      // clamped loads made the generator 3x slower.)
+      const TailStrategy rows = colour_order ? TailStrategy::RoundUp : TailStrategy::GuardWithIf;
       for (Func& g : stages)
-        g.compute_root()
-            .split(y, yo, yi, 16, TailStrategy::GuardWithIf)
-            .parallel(yo)
-            .vectorize(x, vec, TailStrategy::GuardWithIf);
-      flow.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
+        g.compute_root().split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, rows);
+      if (!colour_order) {
+        flow.split(y, yo, yi, 16, TailStrategy::GuardWithIf).parallel(yo).vectorize(x, vec, TailStrategy::GuardWithIf);
+        return;
+      }
+      Var yh{"yh"};
+      interleave(flow, x, y, yh, vec);
+      flow.split(yh, yo, yi, 8, TailStrategy::GuardWithIf).parallel(yo);
       return;
     }
     // Temporal blocking: output tiles in parallel; every intermediate sweep of a tile (its
@@ -216,19 +291,36 @@ class HsIterate : public Generator<HsIterate> {
     // CPU time per call 232 ms vs 405 with ShiftInwards (glibc trimming off, load 6); with
     // trimming on, per-chunk storage 141-183 ms vs 293-355 per tile (load 1.4-1.6), level
     // with it when trimming is off.
-    const int tw = 256, th = 64, ns = int(stages.size());
+    // The colour orders' stages are planes of half the tile's width and height.
+    const int tw = 256, th = 64, ns = int(stages.size()), pw = colour_order ? tw / 2 : tw,
+              ph = colour_order ? th / 2 : th;
     Var chunk{"chunk"}, ti{"ti"};
     flow.tile(x, y, xo, yo, xi, yi, tw, th, TailStrategy::GuardWithIf)
         .fuse(xo, yo, tile)
         .split(tile, chunk, ti, 16, TailStrategy::GuardWithIf)
-        .parallel(chunk)
-        .vectorize(xi, vec, TailStrategy::GuardWithIf);
+        .parallel(chunk);
+    if (colour_order)
+      interleave(flow, xi, yi, Var("yh"), vec);
+    else
+      flow.vectorize(xi, vec, TailStrategy::GuardWithIf);
     for (Func& g : stages)
       g.compute_at(flow, ti)
           .vectorize(x, vec, TailStrategy::RoundUp)
-          .bound_storage(x, tw + vec * ns)
-          .bound_storage(y, th + 2 * ns)
+          .bound_storage(x, pw + vec * ns)
+          .bound_storage(y, ph + 2 * ns)
           .hoist_storage(flow, chunk);
+  }
+
+  // The colour orders' output, from the planes: each of the four parities its own unrolled
+  // loop (a constant plane, no select), the plane's columns in vectors.
+  static void interleave(Func flow, const Var& x, const Var& y, const Var& yh, int vec) {
+    Var xh{"xh"}, xp{"xp"}, yp{"yp"};
+    flow.split(x, xh, xp, 2, TailStrategy::GuardWithIf)
+        .split(y, yh, yp, 2, TailStrategy::GuardWithIf)
+        .reorder(xh, xp, yp, yh)
+        .unroll(xp)
+        .unroll(yp)
+        .vectorize(xh, vec, TailStrategy::GuardWithIf);
   }
 
  private:
