@@ -55,7 +55,14 @@ int main(int argc, char** argv) {
     if (command == "flow") return cmd_flow(args);
     if (command == "synth") return cmd_synth(args);
     if (command == "demo") return cmd_demo(args);
+#ifdef DAA_WITH_BENCH
     if (command == "bench") return cmd_bench(args);
+#else
+    if (command == "bench") {
+      std::cerr << "daa bench: this daa was built without the benchmark harness (-DDAA_WITH_BENCH=OFF)\n";
+      return 1;
+    }
+#endif
     if (command == "detect") return cmd_detect(args);
     if (command == "eval") return cmd_eval(args);
     if (command == "train") return cmd_train(args);
