@@ -128,14 +128,6 @@ Horizon moved_horizon(const Horizon& h, const cv::Mat& A, double scale, int widt
   return m;
 }
 
-// A motion of K4's (downscaled) coordinates in frame coordinates: x_small = (x - o) / s with
-// o = (s - 1) / 2.
-cv::Mat in_frame_coordinates(const cv::Mat& A, int downscale) {
-  const double s = downscale, o = (s - 1) / 2;
-  const cv::Mat S = (cv::Mat_<double>(3, 3) << 1 / s, 0, -o / s, 0, 1 / s, -o / s, 0, 0, 1);
-  return S.inv() * A * S;
-}
-
 }  // namespace
 
 struct FlowDetector::Impl {
@@ -145,10 +137,6 @@ struct FlowDetector::Impl {
   cv::Mat prev;                                  ///< previous frame at K4 resolution, f(I)
   cv::Mat predict = cv::Mat::eye(3, 3, CV_64F);  ///< background motion prev -> cur, K4 coordinates
   cv::Mat last = cv::Mat::eye(3, 3, CV_64F);
-  /// Frame coordinates -> the first frame's (the background motions composed): the
-  /// persistence tracker works there, so that a target holding still in the image while the
-  /// camera pans counts as moving and a background blob that moves with the camera does not.
-  cv::Mat to_first = cv::Mat::eye(3, 3, CV_64F);
   Horizon horizon;
   int frame = 0, width = 0, height = 0;
   PixelType type = PixelType::u8;
@@ -208,7 +196,10 @@ FlowDetectorParams::Flow FlowDetector::flow_used() const { return impl_->flow; }
 const std::string& FlowDetector::flow_note() const { return impl_->flow_note; }
 
 std::vector<double> FlowDetector::last_background_motion() const {
-  const cv::Mat A = in_frame_coordinates(impl_->last, impl_->params.downscale);
+  // K4 coordinates -> frame coordinates: x_small = (x - o) / s with o = (s - 1) / 2.
+  const double s = impl_->params.downscale, o = (s - 1) / 2;
+  const cv::Mat S = (cv::Mat_<double>(3, 3) << 1 / s, 0, -o / s, 0, 1 / s, -o / s, 0, 0, 1);
+  const cv::Mat A = S.inv() * impl_->last * S;
   const int rows = (impl_->params.motion == FlowDetectorParams::Motion::homography) ? 3 : 2;
   std::vector<double> r;
   for (int i = 0; i < rows; ++i)
@@ -325,7 +316,6 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   }
   s.last = A;
   s.predict = A;
-  s.to_first = s.to_first * in_frame_coordinates(A, p.downscale).inv();
   // Between estimates the camera moves the horizon (at 4 px/frame of climb a 10-frame-old
   // line is 40 px off and ground counts as sky): carry it by the background motion.
   if (s.horizon.found && !horizon_estimated) s.horizon = moved_horizon(s.horizon, A, scale, s.width);
@@ -402,8 +392,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     d.above_horizon = !s.horizon.found || d.y < s.horizon.row(d.x) - p.horizon.margin;
     if (!d.above_horizon && !p.below_horizon) continue;
     if (d.above_horizon) {
-      const cv::Mat q = s.to_first * (cv::Mat_<double>(3, 1) << d.x, d.y, 1.0);
-      inputs.push_back({q.at<double>(0) / q.at<double>(2), q.at<double>(1) / q.at<double>(2), {}, 0.0});
+      inputs.push_back({d.x, d.y, {}, 0.0});
       input_of.push_back(out.detections.size());
     }
     out.detections.push_back(d);
