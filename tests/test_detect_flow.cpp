@@ -45,10 +45,14 @@ MovingScene moving_scene(int w, int h, int n, double dx, double dy, double rot, 
           if (std::hypot(c[0] + c[2] * k - o[0] - o[2] * k, c[1] + c[3] * k - o[1] - o[3] * k) < 30) return false;
       return true;
     };
-    // Image velocity = the background's (about -d) plus 1.5-3 px/frame of its own.
+    // Image velocity = the background's (about -d) plus 1.5-3 px/frame of its own, and at
+    // least 0.75 px/frame in the image: the temporal filter's "moving" test is in image
+    // coordinates (more than 1 px over 5 sightings), so a target whose motion cancels the
+    // camera's is not declared, like a dead pixel (docs/DETECTORS.md; seed 757793353709617221
+    // drew one at 0.32 px/frame).
     const std::array<double, 4> c{0.25 * w + 0.5 * w * u(rng), 0.15 * h + 0.35 * h * u(rng), -dx + sp * std::cos(hd),
                                   -dy + sp * std::sin(hd)};
-    if (apart(c))
+    if (apart(c) && std::hypot(c[2], c[3]) >= 0.75)
       tg.push_back(c);
     else
       --i;
