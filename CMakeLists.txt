@@ -87,23 +87,23 @@ if(NOT DAA_KERNELS_ONLY)
   # -------------------------------------------------------------- the benchmark harness
   # OFF: no harness and no `daa bench` (scripts/test-sanitizers: its CLI tests do not bench,
   # and the harness is a fifth of that build).
-  option(DAA_WITH_BENCH "the benchmark harness and daa bench" ON)
-  if(DAA_WITH_BENCH)
+  option(DAA_BUILD_BENCH "the benchmark harness and daa bench" ON)
+  if(DAA_BUILD_BENCH)
     add_subdirectory(bench)
   endif()
 
   # -------------------------------------------------------------- the daa tool
   # Every host/cli/*.cpp is part of the tool (one file per command).
   file(GLOB DAA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/host/cli/*.cpp)
-  if(NOT DAA_WITH_BENCH)
+  if(NOT DAA_BUILD_BENCH)
     list(FILTER DAA_CLI_SOURCES EXCLUDE REGEX "/cmd_bench\\.cpp$")
   endif()
   add_executable(daa_tool ${DAA_CLI_SOURCES})
   set_target_properties(daa_tool PROPERTIES OUTPUT_NAME daa RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
   target_compile_definitions(daa_tool PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}"
-                                              $<$<BOOL:${DAA_WITH_BENCH}>:DAA_WITH_BENCH>)
+                                              $<$<BOOL:${DAA_BUILD_BENCH}>:DAA_BUILD_BENCH>)
   target_link_libraries(daa_tool PRIVATE daa_core daa_warnings ${OpenCV_LIBS} nlohmann_json::nlohmann_json
-                                         $<$<BOOL:${DAA_WITH_BENCH}>:daa_bench>)
+                                         $<$<BOOL:${DAA_BUILD_BENCH}>:daa_bench>)
 endif()
 
 # ---------------------------------------------------------------- install and package

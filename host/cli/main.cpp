@@ -55,11 +55,11 @@ int main(int argc, char** argv) {
     if (command == "flow") return cmd_flow(args);
     if (command == "synth") return cmd_synth(args);
     if (command == "demo") return cmd_demo(args);
-#ifdef DAA_WITH_BENCH
+#ifdef DAA_BUILD_BENCH
     if (command == "bench") return cmd_bench(args);
 #else
     if (command == "bench") {
-      std::cerr << "daa bench: this daa was built without the benchmark harness (-DDAA_WITH_BENCH=OFF)\n";
+      std::cerr << "daa bench: this daa was built without the benchmark harness (-DDAA_BUILD_BENCH=OFF)\n";
       return 1;
     }
 #endif
