@@ -61,7 +61,7 @@ if(NOT DAA_KERNELS_ONLY)
     host/src/io.cpp
     host/src/io_flow.cpp
     host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp
-    host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp
+    host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp host/src/detect/cascade_levels.cpp
     host/src/detect/flow_detector.cpp host/src/detect/eval.cpp)
 endif()
 add_library(daa::daa ALIAS daa_core)

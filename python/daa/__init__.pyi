@@ -176,7 +176,8 @@ class FrameDetections:
     @property
     def detections(self) -> np.ndarray:
         """Structured array: x, y, box_x, box_y, box_w, box_h, score, response, llr, track_id,
-        track_length, stage, kind (0 bright, 1 dark, 2 motion), moving, above_horizon."""
+        track_length, stage, level (cascade scale-pyramid level), kind (0 bright, 1 dark, 2 motion),
+        moving, above_horizon."""
     def to_json(self) -> str:
         """One JSON line, as `daa detect` writes it."""
     def __len__(self) -> int: ...
@@ -196,8 +197,10 @@ class CascadeDetector:
         use_horizon: bool = True,
         p_min: float = 0.0,
         min_track_length: int = 10,
+        scales: int = 1,
     ) -> None:
-        """model: a trained stage 2 model (daa train), or None: stage 2 keeps every candidate."""
+        """model: a trained stage 2 model (daa train), or None: stage 2 keeps every candidate.
+        scales: levels of the scale pyramid stage 1 searches (1: the frame alone)."""
     def process(self, frame: ImageArray) -> FrameDetections: ...
     @property
     def horizon(self) -> dict[str, Any]: ...

@@ -12,7 +12,7 @@ namespace {
 // One detection as a numpy record (offsets taken from this struct).
 struct DetectionRecord {
   double x, y, box_x, box_y, box_w, box_h, score, response, llr;
-  std::int32_t track_id, track_length, stage;
+  std::int32_t track_id, track_length, stage, level;
   std::uint8_t kind;  ///< 0 bright, 1 dark, 2 motion
   bool moving, above_horizon;
 };
@@ -34,6 +34,7 @@ nb::object detections_array(const std::vector<Detection>& dets) {
   field("track_id", "<i4", offsetof(DetectionRecord, track_id));
   field("track_length", "<i4", offsetof(DetectionRecord, track_length));
   field("stage", "<i4", offsetof(DetectionRecord, stage));
+  field("level", "<i4", offsetof(DetectionRecord, level));
   field("kind", "u1", offsetof(DetectionRecord, kind));
   field("moving", "?", offsetof(DetectionRecord, moving));
   field("above_horizon", "?", offsetof(DetectionRecord, above_horizon));
@@ -53,6 +54,7 @@ nb::object detections_array(const std::vector<Detection>& dets) {
             d.track_id,
             d.track_length,
             d.stage,
+            d.level,
             static_cast<std::uint8_t>(d.kind),
             d.moving,
             d.above_horizon};
@@ -125,11 +127,12 @@ void bind_detect(nb::module_& m) {
       .def(
           "__init__",
           [](PyCascade* self, nb::handle ctx, nb::handle model, double threshold, int radius, int max_count, int w,
-             int r, bool use_horizon, double p_min, int min_track_length) {
+             int r, bool use_horizon, double p_min, int min_track_length, int scales) {
             PyContext& c = nb::cast<PyContext&>(ctx);
             CascadeParams p;
             p.morph = MorphParams{w}, p.select = SelectParams{threshold, radius, max_count}, p.fit.r = r;
             p.use_horizon = use_horizon, p.p_min = p_min, p.tracker.min_track_length = min_track_length;
+            p.scales = scales;
             CascadeModel mdl = model.is_none() ? CascadeModel() : CascadeModel::load(path_of(model));
             std::unique_ptr<CascadeDetector> det;
             {
@@ -141,9 +144,10 @@ void bind_detect(nb::module_& m) {
           },
           "ctx"_a, "model"_a = nb::none(), "threshold"_a = cd.select.threshold, "radius"_a = cd.select.radius,
           "max_count"_a = cd.select.max_count, "w"_a = cd.morph.w, "r"_a = cd.fit.r, "use_horizon"_a = cd.use_horizon,
-          "p_min"_a = cd.p_min, "min_track_length"_a = cd.tracker.min_track_length,
+          "p_min"_a = cd.p_min, "min_track_length"_a = cd.tracker.min_track_length, "scales"_a = cd.scales,
           "model: path of a trained stage 2 model (daa train; e.g. models/default.json), or None: stage 2 "
-          "keeps every candidate (llr = 0).")
+          "keeps every candidate (llr = 0). scales: levels of the scale pyramid stage 1 searches (1: the frame "
+          "alone; a model made by daa train records the scales it was trained with).")
       .def("process", &process<PyCascade>, "frame"_a,
            "Every stage 1 candidate of the frame, each marked with the highest stage that kept it.")
       .def_prop_ro(

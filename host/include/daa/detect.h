@@ -43,6 +43,9 @@ struct Detection {
   double response = 0;   ///< stage 1 value (cascade: K2 response; flow: residual magnitude)
   double llr = 0;        ///< stage 2 log-likelihood ratio (cascade only)
   bool above_horizon = true;
+  /// Cascade: the scale-pyramid level whose candidate it is (0: the frame itself; level L is
+  /// the frame reduced by 2^L along each axis, CascadeParams::scales). Position and box are in frame pixels.
+  int level = 0;
 };
 
 /// Everything a detector reports for one frame.
@@ -112,9 +115,11 @@ struct TrackerParams {
   /// Stationary removal: a track whose last `stationary_frames` sightings lie within this
   /// many pixels of its latest one is a dead pixel or dust; the site is suppressed from then
   /// on. A track is "moving" (and may be declared) when it moved more than this over its
-  /// last 5 sightings (or since birth, while younger).
+  /// last few sightings (or since birth, while younger): as many as its own speed needs to
+  /// cover its position step four times, from 5 to `moving_frames`.
   double stationary_px = 1.0;
   int stationary_frames = 20;
+  int moving_frames = 20;
   double dead_pixel_radius = 2.0;  ///< detections this close to a listed dead pixel are dropped
 };
 
@@ -127,6 +132,10 @@ struct TrackInput {
   /// established one (>= 3 frames): targets intermittently below the stage 2 threshold stay
   /// tracked (Dey et al. 2011, section 6).
   bool primary = true;
+  /// The detection's position step in frame pixels: 2^level on the cascade's scale pyramid
+  /// (1: the frame's own grid). Its pairing error, and the sightings over which a target must
+  /// be seen to move (or not), scale with it: a coarse level moves in steps of 2^level.
+  double quantum = 1;
 };
 
 /// What it says about it.
@@ -166,6 +175,7 @@ class Tracker {
     int length = 0, missed = 0;
     double llr = 0;
     double x0 = 0, y0 = 0, max_excursion = 0;  ///< for stationary detection
+    double quantum = 1;                        ///< the latest sighting's TrackInput::quantum
     bool stationary = false;
   };
   TrackerParams params_;
@@ -240,6 +250,15 @@ struct CascadeParams {
   double p_min = 0.0;      ///< stage 2 keeps candidates with LLR >= p_min
   TrackerParams tracker;
   std::vector<Point> dead_pixels;  ///< known dead pixels (never detections)
+  /// Scale pyramid: stage 1 (K1 -> K2 -> K3) also runs on `scales - 1` reduced copies of the
+  /// frame (SPEC K5 step 3's reduction, each level half the size of the one before, as f(I)
+  /// in f32), so a target up to about (2w + 1) * 2^(scales - 1) px fits K1's window on some
+  /// level. Candidates at one place on several levels become one detection, the strongest
+  /// (a target's K2 response peaks on the level where it fits the window; there its
+  /// descriptor is a small target's). 1: the frame alone (the paper's setting; the output is
+  /// that of the cascade without a pyramid). [1, 8], capped by the frame size (SPEC K5's
+  /// level count: no level under 16 px).
+  int scales = 1;
 };
 
 /// The three-stage cascade. Takes frames one by one (same size and type throughout).

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "cascade_levels.h"
 #include "daa/detect.h"
 #include "daa/error.h"
 #include "detect_util.h"
@@ -26,14 +27,22 @@ const char* to_string(DetectionKind kind) {
 }
 
 struct CascadeDetector::Impl {
+  /// One level of the scale pyramid: level 0 is the frame, level L its f32 reduction by 2^L.
+  struct Level {
+    std::optional<FramePipeline> pipeline;
+    Image mask;
+    FrameResult result;
+  };
   Context& ctx;
   CascadeModel model;
   CascadeParams params;
   Tracker tracker;
-  std::optional<FramePipeline> pipeline;
-  Image mask;
+  std::vector<Level> levels;
   Horizon horizon;
+  /// The frame's detections' candidates and fits, in order (positions in frame pixels; a fit
+  /// of a reduced level keeps that level's descriptor), and the level each came from.
   FrameResult last;
+  std::vector<int> last_levels;
   int frame = 0;
   int width = 0, height = 0;
   PixelType type = PixelType::u8;
@@ -44,7 +53,11 @@ struct CascadeDetector::Impl {
       throw Error(ErrorCategory::invalid_argument,
                   "CascadeParams::horizon_every = " + std::to_string(p.horizon_every) + ", must be >= 1");
     if (!std::isfinite(p.p_min)) throw Error(ErrorCategory::invalid_argument, "CascadeParams::p_min must be finite");
+    if (p.scales < 1 || p.scales > 8)
+      throw Error(ErrorCategory::invalid_argument,
+                  "CascadeParams::scales = " + std::to_string(p.scales) + ", allowed range [1, 8]");
   }
+  void run_levels(ConstImageView frame, FrameDetections& out, detail::StageClock& clock);
 };
 
 CascadeDetector::CascadeDetector(Context& context, CascadeModel model, const CascadeParams& params)
@@ -55,10 +68,66 @@ const FrameResult& CascadeDetector::last_stage1() const { return impl_->last; }
 const Horizon& CascadeDetector::horizon() const { return impl_->horizon; }
 const Tracker& CascadeDetector::tracker() const { return impl_->tracker; }
 
+// Stage 1 on every level: the pipelines, the reductions between them, then (with more than
+// one level) the merge of each place's candidates into `last`.
+void CascadeDetector::Impl::run_levels(ConstImageView frame, FrameDetections& out, detail::StageClock& clock) {
+  StageTimes sum;
+  double reduce_ms = 0;
+  const auto add = [&sum](const StageTimes& t) {
+    sum.upload_ms += t.upload_ms, sum.morph_ms += t.morph_ms, sum.select_ms += t.select_ms;
+    sum.fit_ms += t.fit_ms, sum.merge_ms += t.merge_ms, sum.total_ms += t.total_ms;
+  };
+  const auto run = [this](Level& l, ConstImageView image) {
+    l.result = l.pipeline->run(image, l.mask.valid() ? &l.mask : nullptr);
+  };
+  run(levels[0], frame);
+  add(levels[0].result.times);
+  cv::Mat reduced;
+  for (std::size_t k = 1; k < levels.size(); ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    reduced = detail::reduce_level(k == 1 ? detail::to_float_mat(frame) : reduced);
+    reduce_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    run(levels[k], ConstImageView(reduced.ptr<float>(), PixelType::f32, reduced.cols, reduced.rows));
+    add(levels[k].result.times);
+  }
+  // The pipelines' own stages (summed over levels), then what the calls spent outside them.
+  for (const auto& [name, ms] :
+       {std::pair{"upload", sum.upload_ms}, std::pair{"morph", sum.morph_ms}, std::pair{"select", sum.select_ms},
+        std::pair{"fit", sum.fit_ms}, std::pair{"merge", sum.merge_ms}})
+    out.stages.push_back({name, ms});
+  if (levels.size() > 1) out.stages.push_back({"reduce", reduce_ms});
+  clock.lap(out, "pipeline_other", sum.total_ms + reduce_ms);
+  if (levels.size() == 1) {
+    last = std::move(levels[0].result);
+    last_levels.assign(last.candidates.size(), 0);
+    return;
+  }
+  std::vector<detail::LevelCandidate> all;
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    const FrameResult& r = levels[k].result;
+    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+      const Candidate& c = r.candidates[i];
+      const int level = static_cast<int>(k);
+      all.push_back({detail::to_level0(c.x, level), detail::to_level0(c.y, level), level, i, c.response, c.polarity,
+                     detail::place_reach(r.fits[i], params.morph.w, params.select.radius)});
+    }
+  }
+  last = FrameResult{};
+  last.times = sum;
+  last_levels.clear();
+  for (const std::size_t i : detail::merge_levels(all)) {
+    const detail::LevelCandidate& m = all[i];
+    last.candidates.push_back(levels[m.level].result.candidates[m.index]);
+    last.fits.push_back(levels[m.level].result.fits[m.index]);
+    last_levels.push_back(m.level);
+  }
+  clock.lap(out, "scale_merge");
+}
+
 FrameDetections CascadeDetector::process(ConstImageView frame) {
   Impl& s = *impl_;
   detail::StageClock clock;
-  if (!s.pipeline) {
+  if (s.levels.empty()) {
     PipelineConfig cfg;
     cfg.width = frame.width;
     cfg.height = frame.height;
@@ -66,7 +135,14 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     cfg.morph = s.params.morph;
     cfg.select = s.params.select;
     cfg.fit = s.params.fit;
-    s.pipeline = s.ctx.make_pipeline(cfg);
+    const int count = s.params.scales == 1 ? 1 : pyramid_level_count(frame.width, frame.height, s.params.scales);
+    s.levels.resize(count);
+    for (int k = 0; k < count; ++k) {
+      s.levels[k].pipeline = s.ctx.make_pipeline(cfg);
+      cfg.width = (cfg.width + 1) / 2;  // SPEC K5 step 3's level sizes
+      cfg.height = (cfg.height + 1) / 2;
+      cfg.type = PixelType::f32;
+    }
     s.width = frame.width;
     s.height = frame.height;
     s.type = frame.type;
@@ -78,22 +154,22 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
   }
   if (s.params.use_horizon && s.frame % s.params.horizon_every == 0) {
     s.horizon = estimate_horizon(frame, s.params.horizon);
-    const HostImage m = horizon_mask(s.horizon, s.width, s.height, s.params.horizon.margin);
-    if (s.mask.valid())
-      s.ctx.upload(m, s.mask);
-    else
-      s.mask = s.ctx.upload(m);
+    int w = s.width, h = s.height;
+    for (std::size_t k = 0; k < s.levels.size(); ++k) {
+      const int scale = 1 << k;
+      const HostImage m = horizon_mask(detail::horizon_at_level(s.horizon, static_cast<int>(k)), w, h,
+                                       (s.params.horizon.margin + scale - 1) / scale);
+      Image& mask = s.levels[k].mask;
+      if (mask.valid())
+        s.ctx.upload(m, mask);
+      else
+        mask = s.ctx.upload(m);
+      w = (w + 1) / 2, h = (h + 1) / 2;
+    }
   }
   FrameDetections out;
-  clock.lap(out, "horizon");  // the plan on the first frame, the horizon and its mask
-  s.last = s.pipeline->run(frame, s.mask.valid() ? &s.mask : nullptr);
-  const StageTimes& kt = s.last.times;
-  // The pipeline's own stages, then what the call spent outside them.
-  for (const auto& [name, ms] :
-       {std::pair{"upload", kt.upload_ms}, std::pair{"morph", kt.morph_ms}, std::pair{"select", kt.select_ms},
-        std::pair{"fit", kt.fit_ms}, std::pair{"merge", kt.merge_ms}})
-    out.stages.push_back({name, ms});
-  clock.lap(out, "pipeline_other", kt.total_ms);
+  clock.lap(out, "horizon");  // the plans on the first frame, the horizon and its masks
+  s.run_levels(frame, out, clock);
 
   out.frame = s.frame;
   out.width = s.width;
@@ -102,16 +178,24 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
   std::vector<TrackInput> inputs;
   std::vector<std::size_t> input_of;
   for (std::size_t i = 0; i < s.last.candidates.size(); ++i) {
-    const Candidate& c = s.last.candidates[i];
-    const Fit& f = s.last.fits[i];
+    Candidate& c = s.last.candidates[i];
+    Fit& f = s.last.fits[i];
+    const int level = s.last_levels[i];
+    const double scale = static_cast<double>(1 << level);
     Detection d;
-    // The fit's centre (u0, v0) is relative to the window centre, in [-r, r].
-    d.x = c.x + (std::abs(f.u0) <= r ? f.u0 : 0);
-    d.y = c.y + (std::abs(f.v0) <= r ? f.v0 : 0);
+    // The fit's centre (u0, v0) is relative to the window centre, in [-r, r]; both in the
+    // level's pixels, mapped to the frame's.
+    d.x = detail::to_level0(c.x + (std::abs(f.u0) <= r ? f.u0 : 0), level);
+    d.y = detail::to_level0(c.y + (std::abs(f.v0) <= r ? f.v0 : 0), level);
     const double sx = std::isfinite(f.descriptor[2]) ? f.descriptor[2] : 1.0;
     const double sy = std::isfinite(f.descriptor[3]) ? f.descriptor[3] : 1.0;
-    const double hw = std::max(1.5, 2.0 * sx), hh = std::max(1.5, 2.0 * sy);
+    const double hw = std::max(1.5, 2.0 * sx) * scale, hh = std::max(1.5, 2.0 * sy) * scale;
     d.box = {d.x - hw, d.y - hh, 2 * hw, 2 * hh};
+    d.level = level;
+    if (level > 0) {  // last_stage1() in frame pixels
+      c.x = f.x = static_cast<int>(std::lround(detail::to_level0(c.x, level)));
+      c.y = f.y = static_cast<int>(std::lround(detail::to_level0(c.y, level)));
+    }
     d.kind = c.polarity == Polarity::bright ? DetectionKind::bright : DetectionKind::dark;
     d.response = c.response;
     d.score = c.response;
@@ -130,6 +214,7 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
       in.x = d.x;
       in.y = d.y;
       in.llr = d.llr;
+      in.quantum = scale;
       if (s.model.trained()) in.descriptor = s.model.features(f.descriptor);
       inputs.push_back(std::move(in));
       input_of.push_back(out.detections.size());

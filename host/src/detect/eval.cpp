@@ -23,19 +23,22 @@ std::string detections_json_line(const FrameDetections& f) {
   j["height"] = f.height;
   j["ms"] = std::round(f.ms * 1000) / 1000;
   j["detections"] = json::array();
-  for (const Detection& d : f.detections)
-    j["detections"].push_back({{"x", d.x},
-                               {"y", d.y},
-                               {"box", {d.box.x, d.box.y, d.box.w, d.box.h}},
-                               {"score", d.score},
-                               {"polarity", to_string(d.kind)},
-                               {"track", d.track_id},
-                               {"track_length", d.track_length},
-                               {"moving", d.moving},
-                               {"stage", d.stage},
-                               {"response", d.response},
-                               {"llr", d.llr},
-                               {"above_horizon", d.above_horizon}});
+  for (const Detection& d : f.detections) {
+    json dj = {{"x", d.x},
+               {"y", d.y},
+               {"box", {d.box.x, d.box.y, d.box.w, d.box.h}},
+               {"score", d.score},
+               {"polarity", to_string(d.kind)},
+               {"track", d.track_id},
+               {"track_length", d.track_length},
+               {"moving", d.moving},
+               {"stage", d.stage},
+               {"response", d.response},
+               {"llr", d.llr},
+               {"above_horizon", d.above_horizon}};
+    if (d.level) dj["level"] = d.level;  // scale pyramid only: a level-0 run's lines are as before
+    j["detections"].push_back(std::move(dj));
+  }
   return j.dump();
 }
 
@@ -71,6 +74,7 @@ std::vector<FrameDetections> read_detections(const std::string& path) {
         e.response = d.value("response", 0.0);
         e.llr = d.value("llr", 0.0);
         e.above_horizon = d.value("above_horizon", true);
+        e.level = d.value("level", 0);
         f.detections.push_back(e);
       }
       r.push_back(std::move(f));

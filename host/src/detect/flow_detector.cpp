@@ -44,6 +44,7 @@ TrackerParams persistence_tracker(const FlowDetectorParams& p) {
   t.max_missed = std::max(0, p.persist_window - p.persist_frames);
   t.stationary_px = 1.0;
   t.stationary_frames = 30;
+  t.moving_frames = 5;  // flow blobs move at least 0.6 px/frame (the residual threshold)
   return t;
 }
 

@@ -15,6 +15,9 @@ namespace daa {
 
 namespace {
 
+// The longest windows: 8x (level 3); coarser levels' targets move in more than one step anyway.
+constexpr std::size_t kMaxQuantum = 8;
+
 void check_params(const TrackerParams& p) {
   auto bad = [](const std::string& name, double v, const std::string& range) {
     throw Error(ErrorCategory::invalid_argument,
@@ -28,6 +31,7 @@ void check_params(const TrackerParams& p) {
   if (p.max_missed < 0) bad("max_missed", p.max_missed, ">= 0");
   if (!(p.stationary_px >= 0)) bad("stationary_px", p.stationary_px, ">= 0");
   if (p.stationary_frames < 2) bad("stationary_frames", p.stationary_frames, ">= 2");
+  if (p.moving_frames < 2) bad("moving_frames", p.moving_frames, ">= 2");
   if (!(p.dead_pixel_radius >= 0)) bad("dead_pixel_radius", p.dead_pixel_radius, ">= 0");
 }
 
@@ -67,13 +71,16 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
     cost[static_cast<std::size_t>(t) * wide + cols + t] = miss_cost;
     const double px = s.x + s.vx * (s.missed + 1), py = s.y + s.vy * (s.missed + 1);
     // The gate widens while an established target coasts (its prediction gets less sure).
-    const double gate = params_.gate_px * (s.length >= 3 ? 1.0 + 0.25 * s.missed : 1.0);
+    const double coast = s.length >= 3 ? 1.0 + 0.25 * s.missed : 1.0;
     for (int j = 0; j < cols; ++j) {
       if (dropped[j] || (!dets[j].primary && s.length < 3)) continue;
       const double dx = dets[j].x - px, dy = dets[j].y - py;
       const double d2 = dx * dx + dy * dy;
+      // A coarse level's position is good to its own step: the error and the gate grow with it.
+      const double sigma = params_.position_sigma * std::max(s.quantum, dets[j].quantum);
+      const double gate = std::max(params_.gate_px, params_.miss_sigmas * sigma) * coast;
       if (d2 > gate * gate) continue;
-      double c = d2 / (2 * params_.position_sigma * params_.position_sigma);
+      double c = d2 / (2 * sigma * sigma);
       if (params_.descriptor_weight > 0 && !s.descriptor.empty() && s.descriptor.size() == dets[j].descriptor.size()) {
         double e = 0;
         for (std::size_t k = 0; k < s.descriptor.size(); ++k)
@@ -111,17 +118,33 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
         for (std::size_t k = 0; k < d.descriptor.size(); ++k)
           s.descriptor[k] = 0.8 * s.descriptor[k] + 0.2 * d.descriptor[k];
       s.trail.push_back({d.x, d.y});
+      s.quantum = d.quantum;
       // Motion over the recent past, not since birth: a target's track that latches onto a
-      // dead pixel it passes must stop counting as moving.
-      const std::size_t window = static_cast<std::size_t>(params_.stationary_frames);
+      // dead pixel it passes must stop counting as moving. Both windows are in sightings of
+      // the frame's grid; a coarse level's positions move in steps of its quantum, so its
+      // windows are that many times longer (a 0.5 px/frame target on level 2 steps every 8).
+      const auto q = std::min(kMaxQuantum, static_cast<std::size_t>(std::max(1.0, std::round(d.quantum))));
+      const std::size_t window = static_cast<std::size_t>(params_.stationary_frames) * q;
       double recent = 0;
       for (std::size_t i = s.trail.size() > window ? s.trail.size() - window : 0; i < s.trail.size(); ++i)
         recent = std::max(recent, std::hypot(d.x - s.trail[i][0], d.y - s.trail[i][1]));
-      // "Moving": over the last 5 sightings (a 0.5 px/frame target covers 2.5 px).
+      // "Moving": the track left the stationary_px neighbourhood of its latest position within
+      // its last few sightings: as many as its own speed (net displacement over the kept trail)
+      // needs to cover its position step four times (integer positions
+      // jitter by one step), at least 5 and at most moving_frames, times the
+      // quantum. A 0.1 px/frame aircraft far off needs ~20; a track that latched onto a dead
+      // pixel it crossed at 1 px/frame stops counting as moving after 5.
+      const double net = std::hypot(d.x - s.trail.front()[0], d.y - s.trail.front()[1]);
+      const double speed = net / static_cast<double>(std::max<std::size_t>(1, s.trail.size() - 1));
+      const double need = 4 * std::max(params_.stationary_px, static_cast<double>(q)) / std::max(speed, 1e-9);
+      const std::size_t moving_window =
+          static_cast<std::size_t>(std::clamp(need, static_cast<double>(std::min(5, params_.moving_frames) * q),
+                                              static_cast<double>(params_.moving_frames * q)));
       double recent5 = 0;
-      for (std::size_t i = s.trail.size() > 5 ? s.trail.size() - 5 : 0; i < s.trail.size(); ++i)
+      for (std::size_t i = s.trail.size() > moving_window ? s.trail.size() - moving_window : 0; i < s.trail.size(); ++i)
         recent5 = std::max(recent5, std::hypot(d.x - s.trail[i][0], d.y - s.trail[i][1]));
-      s.max_excursion = s.trail.size() >= 5 ? recent5 : std::max(s.max_excursion, std::hypot(d.x - s.x0, d.y - s.y0));
+      s.max_excursion =
+          s.trail.size() >= moving_window ? recent5 : std::max(s.max_excursion, std::hypot(d.x - s.x0, d.y - s.y0));
       if (!s.stationary && s.trail.size() >= window && recent <= params_.stationary_px) {
         s.stationary = true;
         stationary_sites_.push_back({d.x, d.y, std::max(2.0, 2 * params_.stationary_px)});
@@ -138,7 +161,7 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
       if (s.missed > (s.length >= 3 ? params_.max_missed : 0)) continue;
     }
     if (s.stationary) continue;  // removed from further consideration (its site is remembered)
-    const std::size_t keep = std::max<std::size_t>(64, 2 * params_.stationary_frames);
+    const std::size_t keep = std::max<std::size_t>(64, 2 * params_.stationary_frames * kMaxQuantum);
     if (s.trail.size() > keep) s.trail.erase(s.trail.begin(), s.trail.begin() + (s.trail.size() - keep / 2));
     next.push_back(std::move(s));
   }
