@@ -22,11 +22,16 @@ namespace daa::cli {
 
 const char* kDetectorOptionsHelp =
     "cascade options:\n"
-    "  --model M        stage 2 model (default: models/default.json; 'none': stage 2 keeps all)\n"
+    "  --model M        stage 2 model (default: the sensor's; 'none': stage 2 keeps all)\n"
+    "  --sensor S       synthetic (models/default.json), visible or ir (models/S.json); default\n"
+    "                   from the input: synth: scenes synthetic, colour frames visible, grey ir\n"
     "  --threshold T    K2 threshold in f(I) units (0.02)     --max N  candidates per polarity (200)\n"
     "  --w W            K1 half-window (2)                    --radius Q  K2 suppression radius (7)\n"
     "  --p-min L        stage 2 keeps LLR >= L (0)            --min-track N  stage 3 track length (10)\n"
     "  --dead-pixels F  JSON list of [x, y] known dead pixels\n"
+    "  --moving-frames N  stage 3: the longest window a slow track must move in to be declared (20)\n"
+    "  --scales N       scale pyramid: stage 1 on N levels, each reduced 2x (1: the frame alone;\n"
+    "                   default: what the model was trained with, else 1)\n"
     "flow options:\n"
     "  --flow F         pyramid: K5 carries the background motion (default; a backend without\n"
     "                   K5 runs single and says so); single: K4 on the previous frame pre-warped\n"
@@ -46,10 +51,10 @@ const char* kDetectorOptionsHelp =
     "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n";
 
 void add_detector_options(std::map<std::string, bool>& spec) {
-  for (const char* o :
-       {"model",       "threshold", "max",       "w",          "radius",          "p-min",   "min-track",
-        "dead-pixels", "residual",  "downscale", "iterations", "alpha",           "persist", "margin",
-        "flow",        "warps",     "levels",    "motion",     "sample-gradient", "grid",    "residual-core"})
+  for (const char* o : {"model",           "threshold",   "max",           "w",         "radius",     "p-min",
+                        "min-track",       "dead-pixels", "residual",      "downscale", "iterations", "alpha",
+                        "persist",         "margin",      "flow",          "warps",     "levels",     "motion",
+                        "sample-gradient", "grid",        "residual-core", "scales",    "sensor",     "moving-frames"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -63,8 +68,10 @@ CascadeParams cascade_params(const Args& a) {
   p.morph.w = a.integer("w", p.morph.w);
   p.p_min = a.number("p-min", p.p_min);
   p.tracker.min_track_length = a.integer("min-track", p.tracker.min_track_length);
+  p.tracker.moving_frames = a.integer("moving-frames", p.tracker.moving_frames);
   p.use_horizon = !a.has("no-horizon");
   p.horizon.margin = a.integer("margin", 8);
+  p.scales = a.integer("scales", p.scales);
   if (a.has("dead-pixels")) {
     const std::string f = a.str("dead-pixels", "");
     std::ifstream in(f);
@@ -104,17 +111,39 @@ FlowDetectorParams flow_params(const Args& a) {
   return p;
 }
 
-std::string default_model_path() {
+std::string default_model_path(Sensor sensor) {
   if (const char* e = std::getenv("DAA_MODEL")) return e;
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (ec) return "";
+  const std::string file = sensor == Sensor::synthetic ? "default.json" : std::string(to_string(sensor)) + ".json";
   // Installed: PREFIX/bin/daa -> PREFIX/share/daa/models; build tree: build/daa -> models/.
-  for (const auto& rel : {"../share/daa/models/default.json", "../models/default.json", "models/default.json"}) {
-    const auto p = exe.parent_path() / rel;
+  for (const std::string rel : {"../share/daa/models/", "../models/", "models/"}) {
+    const auto p = exe.parent_path() / (rel + file);
     if (std::filesystem::exists(p)) return p.lexically_normal().string();
   }
   return "";
+}
+
+ChosenModel choose_model(const Args& args, const FrameSource& source) {
+  ChosenModel m;
+  m.sensor = args.has("sensor") ? parse_sensor(args.str("sensor", "")) : source.sensor();
+  m.path = args.str("model", default_model_path(m.sensor));
+  if (m.path.empty())
+    throw Error(ErrorCategory::io, std::string("no ") + to_string(m.sensor) +
+                                       " model found ($DAA_MODEL unset, none under share/daa/models/ or models/ "
+                                       "beside the tool); pass --model M or --model none");
+  m.params = cascade_params(args);
+  if (m.path == "none") return m;
+  m.model = CascadeModel::load(m.path);
+  // A model made by `daa train` names the stage 1 it was trained on; it runs on the same one.
+  if (!args.has("scales")) {
+    std::ifstream in(m.path);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+    if (j.is_object() && j.contains("stage1") && j["stage1"].contains("scales") && j["stage1"]["scales"].is_number())
+      m.params.scales = j["stage1"]["scales"].get<int>();
+  }
+  return m;
 }
 
 namespace {
@@ -230,16 +259,18 @@ double ms_between(std::chrono::steady_clock::time_point a, std::chrono::steady_c
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-DetectRun detect_input(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
-                       const std::string& input, FrameSource& source, std::ostream& out, const std::string& output,
-                       int max_frames, Annotator* annotate, bool quiet) {
+DetectRun detect_input(Context& ctx, const std::string& method, const Args& args, const std::string& input,
+                       FrameSource& source, std::ostream& out, const std::string& output, int max_frames,
+                       Annotator* annotate, bool quiet) {
   // A fresh detector per input: tracks and the horizon never carry over between inputs.
   std::unique_ptr<CascadeDetector> cascade;
   std::unique_ptr<FlowDetector> flow;
   if (method == "cascade") {
-    CascadeModel model;  // "none": stage 2 keeps every candidate
-    if (model_path != "none") model = CascadeModel::load(model_path);
-    cascade = std::make_unique<CascadeDetector>(ctx, std::move(model), cascade_params(args));
+    ChosenModel m = choose_model(args, source);  // "none": stage 2 keeps every candidate
+    if (!quiet)
+      std::cerr << "daa detect: " << input << ": " << to_string(m.sensor) << " sensor, model " << m.path << ", "
+                << m.params.scales << (m.params.scales == 1 ? " scale\n" : " scales\n");
+    cascade = std::make_unique<CascadeDetector>(ctx, std::move(m.model), m.params);
   } else {
     flow = std::make_unique<FlowDetector>(ctx, flow_params(args));
     if (!flow->flow_note().empty()) std::cerr << "daa detect: note: " << flow->flow_note() << "\n";
@@ -296,8 +327,7 @@ DetectRun detect_input(Context& ctx, const std::string& method, const std::strin
 
 // --manifest: the inputs of this shard, each to OUTDIR/<output_stem>.jsonl, written under a
 // temporary name and renamed when complete; an existing output is skipped (a rerun resumes).
-int detect_manifest(Context& ctx, const std::string& method, const std::string& model_path, const Args& args,
-                    int max_frames, bool quiet) {
+int detect_manifest(Context& ctx, const std::string& method, const Args& args, int max_frames, bool quiet) {
   const auto all = read_manifest(args.str("manifest", ""));
   const Shard shard = parse_shard(args);
   const std::string dir = args.str("output", "");
@@ -322,7 +352,7 @@ int detect_manifest(Context& ctx, const std::string& method, const std::string& 
       std::ofstream out(tmp, std::ios::trunc);
       if (!out) throw Error(ErrorCategory::io, "cannot write '" + tmp + "'");
       try {
-        run = detect_input(ctx, method, model_path, args, e.input, *source, out, path, max_frames, nullptr, true);
+        run = detect_input(ctx, method, args, e.input, *source, out, path, max_frames, nullptr, true);
       } catch (...) {
         out.close();
         std::remove(tmp.c_str());
@@ -388,17 +418,13 @@ int cmd_detect(const std::vector<std::string>& argv) {
   if (manifest) parse_shard(args);  // bad --shard values before any work
 
   Context ctx = open_context(args);
-  std::string model_path;
   if (method == "cascade") {
-    model_path = args.str("model", default_model_path());
-    if (model_path.empty())
-      throw Error(ErrorCategory::io,
-                  "no default model found ($DAA_MODEL unset, no share/daa/models/default.json or "
-                  "models/default.json beside the tool); pass --model M or --model none");
-    if (model_path != "none") CascadeModel::load(model_path);  // an unreadable model fails before any work
+    if (args.has("sensor")) parse_sensor(args.str("sensor", ""));  // bad values before any work
+    const std::string m = args.str("model", "none");
+    if (m != "none") CascadeModel::load(m);  // an unreadable model fails before any work
   }
   const bool quiet = args.has("quiet");
-  if (manifest) return detect_manifest(ctx, method, model_path, args, max_frames, quiet);
+  if (manifest) return detect_manifest(ctx, method, args, max_frames, quiet);
 
   const std::string input = args.positional()[0];
   auto source = FrameSource::open(input);
@@ -410,8 +436,7 @@ int cmd_detect(const std::vector<std::string>& argv) {
   if (!out) throw Error(ErrorCategory::io, "cannot write '" + output + "'");
   std::unique_ptr<Annotator> annotate;
   if (args.has("annotate")) annotate = std::make_unique<Annotator>(args.str("annotate", ""));
-  const DetectRun run =
-      detect_input(ctx, method, model_path, args, input, *source, out, output, max_frames, annotate.get(), quiet);
+  const DetectRun run = detect_input(ctx, method, args, input, *source, out, output, max_frames, annotate.get(), quiet);
   const std::string label = run.flow.empty() ? method : method + " (" + run.flow + ")";
   std::cout << "daa detect: " << label << " on " << ctx.backend_name() << ", " << run.frames << " frames of "
             << run.width << "x" << run.height << " in " << run.seconds << " s (" << run.frames / run.seconds

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <random>
@@ -24,6 +25,24 @@ const char* kSynthSpecHelp =
     "    horizon (0.8), tilt (0), clouds (0.5), noise (0.004), dead (8), dx, dy, rot (camera\n"
     "    motion per frame: px, px, rad; 0)\n";
 
+const char* to_string(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::synthetic:
+      return "synthetic";
+    case Sensor::visible:
+      return "visible";
+    case Sensor::ir:
+      return "ir";
+  }
+  return "?";
+}
+
+Sensor parse_sensor(const std::string& name) {
+  for (const Sensor s : {Sensor::synthetic, Sensor::visible, Sensor::ir})
+    if (name == to_string(s)) return s;
+  throw UsageError("--sensor = '" + name + "' is not one of synthetic, visible, ir");
+}
+
 namespace {
 
 HostImage to_grey(const cv::Mat& m) {
@@ -39,6 +58,22 @@ HostImage to_grey(const cv::Mat& m) {
   const std::size_t row = static_cast<std::size_t>(g.cols) * g.elemSize();
   for (int y = 0; y < g.rows; ++y) std::memcpy(static_cast<unsigned char*>(h.data()) + y * row, g.ptr(y), row);
   return h;
+}
+
+// Colour, not grey in three channels: thermal video is stored as three equal channels, so a
+// frame is colour when its channels differ by more than codec noise (mean largest difference
+// over a sparse grid above 3 grey levels).
+bool is_colour(const cv::Mat& m) {
+  if (m.channels() < 3 || m.depth() != CV_8U) return false;
+  double sum = 0;
+  long n = 0;
+  for (int y = 0; y < m.rows; y += 4)
+    for (int x = 0; x < m.cols; x += 4) {
+      const unsigned char* p = m.ptr<unsigned char>(y) + static_cast<std::size_t>(x) * m.channels();
+      sum += std::max({std::abs(p[0] - p[1]), std::abs(p[1] - p[2]), std::abs(p[0] - p[2])});
+      ++n;
+    }
+  return n > 0 && sum / static_cast<double>(n) > 3.0;
 }
 
 class VideoSource : public FrameSource {
@@ -59,10 +94,17 @@ class VideoSource : public FrameSource {
     if (!cap_.isOpened()) throw Error(ErrorCategory::io, "cannot open video '" + path + "' (OpenCV VideoCapture)");
     const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
     count_ = n > 0 && n < 1e9 ? static_cast<int>(n) : 0;
+    // The first frame is read now, for sensor(); next() hands it out (or reports it missing).
+    if (!cap_.read(first_)) first_.release();
+    colour_ = !first_.empty() && is_colour(first_);
   }
   bool next(HostImage& frame) override {
     cv::Mat m;
-    if (!cap_.read(m) || m.empty()) {
+    if (pos_ == 0 && !first_.empty())
+      m = std::move(first_);
+    else if (pos_ == 0 || !cap_.read(m))
+      m.release();
+    if (m.empty()) {
       if (count_ > 0 && pos_ < count_)
         throw Error(ErrorCategory::io, "video '" + name_ + "' ended early: frame " + std::to_string(pos_) +
                                            " cannot be read, the file announces " + std::to_string(count_) + " frames");
@@ -74,9 +116,12 @@ class VideoSource : public FrameSource {
   }
   int frame_count() const override { return count_; }
   int position() const override { return pos_; }
+  Sensor sensor() const override { return colour_ ? Sensor::visible : Sensor::ir; }
 
  private:
   cv::VideoCapture cap_;
+  cv::Mat first_;
+  bool colour_ = false;
   int count_ = 0, pos_ = 0;
 };
 
@@ -85,6 +130,8 @@ class SequenceSource : public FrameSource {
   SequenceSource(const std::string& pattern, std::vector<std::string> files) : files_(std::move(files)) {
     name_ = pattern;
     if (files_.empty()) throw Error(ErrorCategory::io, "image sequence '" + pattern + "' matches no file");
+    const cv::Mat first = cv::imread(files_[0], cv::IMREAD_UNCHANGED);  // unreadable: next() says so
+    colour_ = !first.empty() && is_colour(first);
   }
   bool next(HostImage& frame) override {
     if (pos_ >= static_cast<int>(files_.size())) return false;
@@ -98,9 +145,11 @@ class SequenceSource : public FrameSource {
   }
   int frame_count() const override { return static_cast<int>(files_.size()); }
   int position() const override { return pos_; }
+  Sensor sensor() const override { return colour_ ? Sensor::visible : Sensor::ir; }
 
  private:
   std::vector<std::string> files_;
+  bool colour_ = false;
   int pos_ = 0;
 };
 
@@ -117,6 +166,7 @@ class SynthSource : public FrameSource {
   int frame_count() const override { return scene_.config.frames; }
   int position() const override { return pos_; }
   const SynthScene* scene() const override { return &scene_; }
+  Sensor sensor() const override { return Sensor::synthetic; }
 
  private:
   SynthScene scene_;  // planned only: targets, truth, dead pixels; no frames

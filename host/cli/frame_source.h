@@ -13,6 +13,12 @@
 
 namespace daa::cli {
 
+/// What kind of camera made a sequence's frames: it chooses the stage 2 model.
+enum class Sensor { synthetic, visible, ir };
+const char* to_string(Sensor sensor);
+/// "synthetic", "visible", "ir"; a UsageError naming the value otherwise.
+Sensor parse_sensor(const std::string& name);
+
 class FrameSource {
  public:
   /// Opens INPUT; daa::Error naming it when it cannot be opened.
@@ -27,6 +33,9 @@ class FrameSource {
   virtual int position() const = 0;
   /// The ground truth, when the source knows it (synth:).
   virtual const SynthScene* scene() const { return nullptr; }
+  /// synth: scenes are synthetic; a file's first frame in colour is visible, a grey one
+  /// (one channel, or three equal: thermal video) ir.
+  virtual Sensor sensor() const = 0;
   const std::string& name() const { return name_; }
 
  protected:
@@ -47,9 +56,20 @@ void add_detector_options(std::map<std::string, bool>& spec);
 extern const char* kDetectorOptionsHelp;
 CascadeParams cascade_params(const Args& args);
 FlowDetectorParams flow_params(const Args& args);
-/// The default model: $DAA_MODEL, else models/default.json next to the tool (build tree) or
-/// under ../share/daa (installed). Empty when none is found.
-std::string default_model_path();
+/// The default model of a sensor: $DAA_MODEL, else models/default.json (synthetic) or
+/// models/visible.json, models/ir.json next to the tool (build tree) or under ../share/daa
+/// (installed). Empty when none is found.
+std::string default_model_path(Sensor sensor = Sensor::synthetic);
+/// The cascade's model and parameters for one input: --model, else the model of --sensor or
+/// of the input's sensor; --scales, else the scales the model was trained with (its
+/// "stage1" entry, written by daa train), else 1.
+struct ChosenModel {
+  Sensor sensor = Sensor::synthetic;
+  std::string path;  ///< "none": no model
+  CascadeModel model;
+  CascadeParams params;
+};
+ChosenModel choose_model(const Args& args, const FrameSource& source);
 
 /// "-o X" -> "--output X" (the common short form; Args only knows --long options).
 std::vector<std::string> expand_short_output(const std::vector<std::string>& argv);

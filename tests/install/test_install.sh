@@ -15,8 +15,10 @@ if [ -e "$prefix/include/daa/../backend.h" ] || ls "$prefix/include" | grep -qv 
   echo "install leaked internal headers: $(ls "$prefix/include")"; exit 1
 fi
 "$prefix/bin/daa" info | grep -q reference
-[ -f "$prefix/share/daa/models/default.json" ] && [ -f "$prefix/share/daa/models/default.svm.yml" ] ||
-  { echo "missing after install: share/daa/models/default.json and its SVM"; exit 1; }
+for m in default visible ir; do  # one stage 2 model per sensor (docs/DETECTORS.md)
+  [ -f "$prefix/share/daa/models/$m.json" ] && [ -f "$prefix/share/daa/models/$m.svm.yml" ] ||
+    { echo "missing after install: share/daa/models/$m.json and its SVM"; exit 1; }
+done
 
 # The installed tool's defaults (the shipped model) from a folder outside the source and
 # build trees, with no DAA_MODEL: the model is found beside the installed executable.
@@ -31,7 +33,7 @@ if (cd "$outside" && env -u DAA_MODEL "$prefix/bin/daa" detect --method cascade 
       "synth:frames=2,width=160,height=120" -o none.jsonl >none.txt 2>&1); then
   echo "installed daa detect found a model outside the prefix"; exit 1
 fi
-grep -q "no default model found" "$outside/none.txt" || { echo "unexpected error: $(cat "$outside/none.txt")"; exit 1; }
+grep -q "no synthetic model found" "$outside/none.txt" || { echo "unexpected error: $(cat "$outside/none.txt")"; exit 1; }
 mv "$prefix/share/daa/models.off" "$prefix/share/daa/models"
 
 cmake -S "$here/consumer" -B "$work/cmake-build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
