@@ -105,6 +105,51 @@ TEST(DetectTracker, RemovesDeadPixelsAndStationaryDust) {
   EXPECT_EQ(mover_declared, 40);
 }
 
+TEST(DetectTracker, MovingWindowFollowsTheTracksOwnSpeed) {
+  // Integer positions, as K2 gives them: a far aircraft at 0.15 px/frame steps once in six or
+  // seven sightings, and must still be declared (a fixed 5-sighting window never sees it move
+  // more than 1 px; at 0.1 px/frame the stationary test takes it for dust); a 1 px/frame target whose track latches
+  // onto a fixed point (a dead pixel it crosses) must stop being declared within 5 sightings, long before the
+  // stationary test (20) removes the site.
+  Tracker tracker;
+  int slow_declared = 0, latched_declared_late = 0;
+  for (int k = 0; k < 60; ++k) {
+    const double slow_x = std::round(100.0 + 0.15 * k);
+    const double fast_x = k < 30 ? 300.0 + k : 329.0;  // stops at frame 30
+    const auto out = tracker.update({{slow_x, 50.0, {}, 1.0}, {fast_x, 200.0, {}, 1.0}});
+    if (k >= 30) slow_declared += out[0].declared;
+    if (k >= 35) latched_declared_late += out[1].declared;
+  }
+  EXPECT_EQ(slow_declared, 30);
+  EXPECT_EQ(latched_declared_late, 0);
+}
+
+TEST(DetectTracker, StageTwoRejectsCarryATrackOnlyAsLongAsAGap) {
+  // Established on stage-2 detections, then only rejected ones (clutter beside the target, or
+  // the target below threshold): they continue the track for max_missed sightings in a row,
+  // then the track ends, as if the target had gone unseen that long.
+  TrackerParams p;
+  p.max_missed = 5;
+  Tracker tracker(p);
+  int id = -1;
+  for (int k = 0; k < 25; ++k) {
+    TrackInput in{100.0 + 2 * k, 80.0, {}, 1.0};
+    in.primary = k < 15;
+    const auto out = tracker.update({in});
+    if (k == 14) {
+      EXPECT_TRUE(out[0].declared);
+      id = out[0].track_id;
+    }
+    if (k >= 15 && k < 20) {
+      EXPECT_EQ(out[0].track_id, id) << "frame " << k;
+    }
+    if (k >= 20) {
+      EXPECT_EQ(out[0].track_id, -1) << "frame " << k;
+      EXPECT_FALSE(out[0].declared) << "frame " << k;
+    }
+  }
+}
+
 TEST(DetectTracker, DescriptorSimilaritySeparatesNeighbours) {
   // Two targets side by side on parallel paths 4 px apart; their predicted positions are
   // equally close to both detections after a jump, only the descriptors tell them apart.

@@ -130,7 +130,8 @@ struct TrackInput {
   double llr = 0;                  ///< stage 2 evidence
   /// False: stage 2 rejected it. Such a detection never starts a track, but may continue an
   /// established one (>= 3 frames): targets intermittently below the stage 2 threshold stay
-  /// tracked (Dey et al. 2011, section 6).
+  /// tracked (Dey et al. 2011, section 6), for at most TrackerParams::max_missed such
+  /// sightings in a row.
   bool primary = true;
   /// The detection's position step in frame pixels: 2^level on the cascade's scale pyramid
   /// (1: the frame's own grid). Its pairing error, and the sightings over which a target must
@@ -176,6 +177,7 @@ class Tracker {
     double llr = 0;
     double x0 = 0, y0 = 0, max_excursion = 0;  ///< for stationary detection
     double quantum = 1;                        ///< the latest sighting's TrackInput::quantum
+    int weak = 0;                              ///< consecutive sightings stage 2 rejected
     bool stationary = false;
   };
   TrackerParams params_;

@@ -101,9 +101,16 @@ std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
   for (int t = 0; t < rows; ++t) {
     State s = live_[t];
     const int j = match[t];
+    // A detection stage 2 rejected continues a target like a gap does: for at most max_missed
+    // sightings in a row. Clutter that a track reached once cannot carry it on for ever.
+    if (j >= 0 && !dets[j].primary && s.weak + 1 > params_.max_missed) {
+      used[j] = true;
+      continue;  // gone, like a target unseen for longer than max_missed
+    }
     if (j >= 0) {
       used[j] = true;
       const TrackInput& d = dets[j];
+      s.weak = d.primary ? 0 : s.weak + 1;
       const double steps = s.missed + 1.0;
       const double mvx = (d.x - s.x) / steps, mvy = (d.y - s.y) / steps;
       // Alpha-beta style smoothing of the velocity: integer K2 positions are noisy.
