@@ -34,10 +34,6 @@ bool near_truth(const Detection& d, const std::vector<SynthTruth>& truth, int fr
 CascadeModel train_model(Context& ctx, std::uint64_t seed) {
   SynthConfig tc = scene_config(seed, 30);
   tc.targets = 12;  // enough positives for the SVM's cross-validation
-  // The training scene must show both kinds of dead pixel above the horizon: with the default
-  // count, some seeds drew no stuck-high pixel in the sky, and the model passed every one it met
-  // at test time (seeds 16090340760787574237, 4353592034695726158 failed that way).
-  tc.dead_pixels = 40;
   const SynthScene train = synthesize(tc);
   CascadeParams p;
   p.select.threshold = 0.01;
