@@ -32,8 +32,12 @@ bool near_truth(const Detection& d, const std::vector<SynthTruth>& truth, int fr
 }
 
 CascadeModel train_model(Context& ctx, std::uint64_t seed) {
-  SynthConfig tc = scene_config(seed, 30);
-  tc.targets = 12;  // enough positives for the SVM's cross-validation
+  // 60 frames, 12 targets: enough positives for the SVM's cross-validation. From one 30-frame
+  // scene the model kept under 60 % of the test scene's sightings on 2 of 40 seeds
+  // (1013, 1024; 41-61 of 103-120); from 60, 0 of seeds 1001-1030. Still failing: seed
+  // 4353592034695726158 (stage 2 keeps 151 of 284 false positives, bright cloud features).
+  SynthConfig tc = scene_config(seed, 60);
+  tc.targets = 12;
   const SynthScene train = synthesize(tc);
   CascadeParams p;
   p.select.threshold = 0.01;
@@ -155,7 +159,7 @@ TEST(DetectCascade, ClosedLoopTrainingRejectsStage1FalsePositives) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("reference", seed));
   DAA_OPEN_OR_SKIP(ctx, "reference");
-  // A small model (one 30-frame scene): it must already remove most of stage 1's false
+  // A small model (one 60-frame scene): it must already remove most of stage 1's false
   // positives while keeping most target sightings.
   const Counts n = run(ctx, train_model(ctx, seed), test_scene(seed));
   EXPECT_GT(n.fp1, 0);
