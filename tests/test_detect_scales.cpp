@@ -4,7 +4,10 @@
 #include <cmath>
 #include <random>
 
+#include "backends/reference/pyramid_flow.h"
 #include "daa/detect.h"
+#include "host/src/detect/cascade_levels.h"
+#include "host/src/detect/detect_util.h"
 #include "tests/harness.h"
 
 namespace daa {
@@ -137,6 +140,36 @@ TEST(DetectScales, HorizonMaskOnEveryLevel) {
     sky = sky || std::hypot(d.x - 380, d.y - 100) < 5;
   }
   EXPECT_TRUE(sky);
+}
+
+TEST(DetectScales, ReductionIsSpecK5Step3) {
+  // The cascade's fused host reduction against the reference's float64 SPEC K5 steps 2-3
+  // (blur sigma 1, then the 2x2 mean), from a u8 frame and then from its f32 level, on
+  // degenerate and odd sizes. f32 accumulation of 28 terms of at most 1: under 2e-6.
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> grey(0, 255);
+  const std::vector<double> g = reference::pyramid::gaussian_weights(1.0);
+  for (const auto& [w, h] :
+       std::vector<std::pair<int, int>>{{1, 1}, {1, 9}, {9, 1}, {2, 2}, {7, 5}, {33, 17}, {64, 48}}) {
+    HostImage frame(PixelType::u8, w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) frame.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(grey(rng));
+    reference::Field want = reference::pyramid::intensities(frame.view());
+    cv::Mat got = detail::reduce_level(detail::mat_view(frame.view()), 1.0 / 255);
+    for (int level = 1; level <= 2; ++level) {
+      want = reference::pyramid::reduce(reference::pyramid::blur(want, g));
+      ASSERT_EQ(got.cols, want.width) << w << "x" << h << " level " << level;
+      ASSERT_EQ(got.rows, want.height) << w << "x" << h << " level " << level;
+      double worst = 0;
+      for (int y = 0; y < want.height; ++y)
+        for (int x = 0; x < want.width; ++x)
+          worst = std::max(worst, std::abs(static_cast<double>(got.at<float>(y, x)) - want.at(x, y)));
+      EXPECT_LE(worst, 2e-6) << w << "x" << h << " level " << level;
+      if (level == 1) got = detail::reduce_level(got);
+    }
+  }
 }
 
 TEST(DetectScales, ScalesOutsideTheRangeAreAnError) {

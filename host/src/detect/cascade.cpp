@@ -77,7 +77,7 @@ void CascadeDetector::Impl::run_levels(ConstImageView frame, FrameDetections& ou
     sum.upload_ms += t.upload_ms, sum.morph_ms += t.morph_ms, sum.select_ms += t.select_ms;
     sum.fit_ms += t.fit_ms, sum.merge_ms += t.merge_ms, sum.total_ms += t.total_ms;
   };
-  const auto run = [this](Level& l, ConstImageView image) {
+  const auto run = [](Level& l, ConstImageView image) {
     l.result = l.pipeline->run(image, l.mask.valid() ? &l.mask : nullptr);
   };
   run(levels[0], frame);
@@ -85,7 +85,8 @@ void CascadeDetector::Impl::run_levels(ConstImageView frame, FrameDetections& ou
   cv::Mat reduced;
   for (std::size_t k = 1; k < levels.size(); ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    reduced = detail::reduce_level(k == 1 ? detail::to_float_mat(frame) : reduced);
+    reduced = k == 1 ? detail::reduce_level(detail::mat_view(frame), 1.0 / pixel_scale(frame.type))
+                     : detail::reduce_level(reduced);
     reduce_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     run(levels[k], ConstImageView(reduced.ptr<float>(), PixelType::f32, reduced.cols, reduced.rows));
     add(levels[k].result.times);

@@ -14,8 +14,9 @@ namespace daa::detail {
 
 /// Level s + 1 of the pyramid from level s (f32, f(I) units): the reduction of SPEC K5 step 3
 /// (Gaussian blur of sigma 1, replicate border, then the 2x2 mean to ceil(W/2) x ceil(H/2),
-/// replicating the last row and column of an odd size).
-cv::Mat reduce_level(const cv::Mat& level);
+/// replicating the last row and column of an odd size). `level` is f32, or the u8/u16 frame
+/// itself with `scale` = 1 / full scale (level 1 straight from the frame).
+cv::Mat reduce_level(const cv::Mat& level, double scale = 1.0);
 
 /// Level-`level` pixel coordinate -> level-0 coordinate (level s + 1's pixel x is centred
 /// at level s's 2x + 1/2, SPEC K5 step 3).
