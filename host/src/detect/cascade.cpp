@@ -29,6 +29,7 @@ const char* to_string(DetectionKind kind) {
 struct CascadeDetector::Impl {
   /// One level of the scale pyramid: level 0 is the frame, level L its f32 reduction by 2^L.
   struct Level {
+    int width = 0, height = 0;  ///< SPEC K5 step 3's sizes: ceil of half the level above
     std::optional<FramePipeline> pipeline;
     Image mask;
     FrameResult result;
@@ -139,8 +140,10 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     const int count = s.params.scales == 1 ? 1 : pyramid_level_count(frame.width, frame.height, s.params.scales);
     s.levels.resize(count);
     for (int k = 0; k < count; ++k) {
+      s.levels[k].width = cfg.width;
+      s.levels[k].height = cfg.height;
       s.levels[k].pipeline = s.ctx.make_pipeline(cfg);
-      cfg.width = (cfg.width + 1) / 2;  // SPEC K5 step 3's level sizes
+      cfg.width = (cfg.width + 1) / 2;
       cfg.height = (cfg.height + 1) / 2;
       cfg.type = PixelType::f32;
     }
@@ -155,17 +158,15 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
   }
   if (s.params.use_horizon && s.frame % s.params.horizon_every == 0) {
     s.horizon = estimate_horizon(frame, s.params.horizon);
-    int w = s.width, h = s.height;
     for (std::size_t k = 0; k < s.levels.size(); ++k) {
+      Impl::Level& l = s.levels[k];
       const int scale = 1 << k;
-      const HostImage m = horizon_mask(detail::horizon_at_level(s.horizon, static_cast<int>(k)), w, h,
+      const HostImage m = horizon_mask(detail::horizon_at_level(s.horizon, static_cast<int>(k)), l.width, l.height,
                                        (s.params.horizon.margin + scale - 1) / scale);
-      Image& mask = s.levels[k].mask;
-      if (mask.valid())
-        s.ctx.upload(m, mask);
+      if (l.mask.valid())
+        s.ctx.upload(m, l.mask);
       else
-        mask = s.ctx.upload(m);
-      w = (w + 1) / 2, h = (h + 1) / 2;
+        l.mask = s.ctx.upload(m);
     }
   }
   FrameDetections out;
