@@ -100,7 +100,13 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
 //   the horizon margin);
 // - 7020476377533963916 at 5 px/frame and 11190016035628854512 at 10 px/frame: small patches of
 //   textured cloud (one 10 px from a target) whose flow erred by 0.75-0.95 px, tracked for 3
-//   frames (now a blob must peak at residual_core_px, 1.0 with K5).
+//   frames (now a blob must peak at residual_core_px, 1.0 with K5);
+// - 8323947429773143707 at 10 px/frame: a cloud patch whose flow erred by 1.0-1.3 px, tracked
+//   for 3 frames (now the core also scales with the background's motion: 2.5 px there);
+// - 10087239 at 10 px/frame: a target declared 4-6 px from where it was (the blob's plain
+//   centroid; now its residual-weighted centre);
+// - 10150591 at 10 px/frame: a blob in the top rows drifting at half the background's speed,
+//   peak 1.0-1.2 px (the motion-scaled core).
 TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
   if (GetParam() != "opencl") GTEST_SKIP() << "the fixed sequences run on opencl (time); fresh ones run here";
   DAA_OPEN_OR_SKIP(ctx, GetParam());
@@ -110,7 +116,10 @@ TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
                        {10.0, 11319549418947752117ull},
                        {10.0, 17503825002636689561ull},
                        {5.0, 7020476377533963916ull},
-                       {10.0, 11190016035628854512ull}});
+                       {10.0, 11190016035628854512ull},
+                       {10.0, 8323947429773143707ull},
+                       {10.0, 10087239ull},
+                       {10.0, 10150591ull}});
 }
 
 // Not met on every sequence yet (issue 14), so disabled rather than weakened (run it with

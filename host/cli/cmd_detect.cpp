@@ -38,6 +38,7 @@ const char* kDetectorOptionsHelp =
     "                   on the host by the last background fit\n"
     "  --residual R     residual motion threshold, px/frame (0.6)\n"
     "  --residual-core C  a blob's peak residual must reach C, px/frame (K5 1.0, K4 = R)\n"
+    "  --core-per-motion F  ...and F times the background's own motion there (K5 0.25, K4 0)\n"
     "  --downscale S    flow on frames reduced by 1, 2 or 4 (1)\n"
     "  --iterations N   sweeps: K5 per warp (40), K4 (60)     --alpha A  smoothness: K5 0.0275, K4 0.02\n"
     "  --warps W        K5 warps per level (5)                --levels L  K5 pyramid levels (0: all)\n"
@@ -54,7 +55,8 @@ void add_detector_options(std::map<std::string, bool>& spec) {
   for (const char* o : {"model",           "threshold",   "max",           "w",         "radius",     "p-min",
                         "min-track",       "dead-pixels", "residual",      "downscale", "iterations", "alpha",
                         "persist",         "margin",      "flow",          "warps",     "levels",     "motion",
-                        "sample-gradient", "grid",        "residual-core", "scales",    "sensor",     "moving-frames"})
+                        "sample-gradient", "grid",        "residual-core", "scales",    "sensor",     "moving-frames",
+                        "core-per-motion"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -90,6 +92,7 @@ FlowDetectorParams flow_params(const Args& a) {
   FlowDetectorParams p;
   p.residual_px = a.number("residual", p.residual_px);
   p.residual_core_px = a.number("residual-core", p.residual_core_px);
+  p.residual_core_per_motion = a.number("core-per-motion", p.residual_core_per_motion);
   p.downscale = a.integer("downscale", p.downscale);
   const std::string flow = a.str("flow", "pyramid");
   if (flow != "pyramid" && flow != "single") throw UsageError("--flow = '" + flow + "' is not one of pyramid, single");

@@ -322,6 +322,12 @@ struct FlowDetectorParams {
   /// the synthesiser's moving camera; every planted target peaked at >= 4 px), residual_px
   /// with K4.
   double residual_core_px = -1;
+  /// ...and at least this fraction of the background's own motion at the blob: K5's flow
+  /// errs more the farther it carries the background (measured on the synthesiser's moving
+  /// camera at 10 px/frame: cloud patches and the top rows peaked at 1.0-2.1 px, every
+  /// planted target at >= 3.4 px; at 2 px/frame targets peak from 1.0 px). < 0: 0.25 with
+  /// K5, 0 with K4 (whose pre-warp leaves little motion to carry).
+  double residual_core_per_motion = -1;
   /// Residual motion counts only where the gradient, smoothed over sigma 1.5 px, exceeds
   /// this (f(I) units per px): K5 interpolates a flow into untextured sky that is no
   /// measurement. < 0: 0.01 with K5, 0 (everywhere) with K4.

@@ -149,6 +149,7 @@ struct FlowDetector::Impl {
   float sample_gradient = 0;    ///< params.sample_gradient resolved
   float motion_gradient = 0;    ///< params.motion_gradient resolved
   float residual_core = 0;      ///< params.residual_core_px resolved
+  float core_per_motion = 0;    ///< params.residual_core_per_motion resolved
 
   Impl(Context& c, const FlowDetectorParams& p)
       : ctx(c), params(p), persist(persistence_tracker(p)), flow(p.flow_method) {
@@ -163,6 +164,9 @@ struct FlowDetector::Impl {
     if (!(p.residual_core_px < 0 || p.residual_core_px >= p.residual_px))
       bad("residual_core_px = " + std::to_string(p.residual_core_px) + ", must be >= residual_px (" +
           std::to_string(p.residual_px) + ") or < 0 (automatic)");
+    if (!(p.residual_core_per_motion < 1))
+      bad("residual_core_per_motion = " + std::to_string(p.residual_core_per_motion) +
+          ", must be < 1 (< 0: automatic)");
     if (!(p.motion_gradient < 1)) bad("motion_gradient = " + std::to_string(p.motion_gradient) + ", must be < 1");
     if (!(p.sample_gradient < 1)) bad("sample_gradient = " + std::to_string(p.sample_gradient) + ", must be < 1");
     if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
@@ -185,6 +189,8 @@ struct FlowDetector::Impl {
     motion_gradient = static_cast<float>(p.motion_gradient < 0 ? gate : p.motion_gradient);
     const double core = flow == FlowDetectorParams::Flow::pyramid ? std::max(1.0, p.residual_px) : p.residual_px;
     residual_core = static_cast<float>(p.residual_core_px < 0 ? core : p.residual_core_px);
+    const double per_motion = flow == FlowDetectorParams::Flow::pyramid ? 0.25 : 0.0;
+    core_per_motion = static_cast<float>(p.residual_core_per_motion < 0 ? per_motion : p.residual_core_per_motion);
   }
 };
 
@@ -338,17 +344,21 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     cv::GaussianBlur(grad_x.mul(grad_y), jxy, cv::Size(0, 0), 1.5);
     cv::GaussianBlur(grad_y.mul(grad_y), jyy, cv::Size(0, 0), 1.5);
   }
+  // The background's motion at (x, y) by the fit C (cur -> prev), K4 pixels.
+  auto background_at = [&](double x, double y, double& bx, double& by) {
+    const double w = (p.motion == FlowDetectorParams::Motion::homography)
+                         ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
+                         : 1.0;
+    bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
+    by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
+  };
   cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       if (s.motion_gradient > 0 && texture.at<float>(y, x) < s.motion_gradient) continue;
       double bx, by;
-      const double w = (p.motion == FlowDetectorParams::Motion::homography)
-                           ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
-                           : 1.0;
-      bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
-      by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
+      background_at(x, y, bx, by);
       const double dx = u.at<float>(y, x) - bx, dy = v.at<float>(y, x) - by;
       double d = std::hypot(dx, dy);
       if (s.motion_gradient > 0) {
@@ -376,14 +386,28 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     if (area < p.min_area || area > p.max_area) continue;
     const int bx = stats.at<int>(i, cv::CC_STAT_LEFT), by = stats.at<int>(i, cv::CC_STAT_TOP);
     const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    // The blob's peak and its residual-weighted centre: the blob drawn at residual_px
+    // reaches into the flow K5's smoothness spreads behind a fast target, and its plain
+    // centroid then lay 4-6 px off the target (seed 10087239, 10 px/frame).
     float peak = 0;
+    double sum = 0, sum_x = 0, sum_y = 0;
     for (int y = by; y < by + bh; ++y)
       for (int x = bx; x < bx + bw; ++x)
-        if (labels.at<int>(y, x) == i) peak = std::max(peak, residual.at<float>(y, x));
-    if (peak < s.residual_core) continue;
+        if (labels.at<int>(y, x) == i) {
+          const float r = residual.at<float>(y, x);
+          peak = std::max(peak, r);
+          sum += r;
+          sum_x += r * x;
+          sum_y += r * y;
+        }
+    const double cx = sum_x / sum, cy = sum_y / sum;
+    double bgx, bgy;
+    background_at(cx, cy, bgx, bgy);
+    if (peak < std::max(s.residual_core, static_cast<float>(s.core_per_motion * std::hypot(bgx, bgy) * scale)))
+      continue;
     Detection d;
-    d.x = centroids.at<double>(i, 0) * scale + off;
-    d.y = centroids.at<double>(i, 1) * scale + off;
+    d.x = cx * scale + off;
+    d.y = cy * scale + off;
     d.box = {bx * scale, by * scale, bw * scale, bh * scale};
     d.kind = DetectionKind::motion;
     d.response = d.score = peak;
