@@ -1,6 +1,9 @@
 // Horizon estimator: the fitted line matches the planted sky/ground boundary (tilted or
-// level, with clouds), no horizon is reported in an all-sky frame, and the mask is the line.
+// level, with clouds), no horizon is reported in an all-sky frame, and the mask is the line;
+// the skyline follows ground that rises above the line (a hill), and a rolling skyline that
+// no line fits once a last horizon exists.
 #include <cmath>
+#include <functional>
 
 #include "daa/detect.h"
 #include "tests/harness.h"
@@ -8,15 +11,18 @@
 namespace daa {
 namespace {
 
-// A sky (gradient + bright cloud ellipses) over a textured ground below y = h0 + tilt x.
-HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt19937_64& rng) {
+// A sky (gradient + bright cloud ellipses, kept above 0.9 top(x)) over a textured ground
+// from row top(x) down.
+HostImage sky_over(int w, int h, const std::function<double(int)>& top, bool ground, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, 0.004 * 255);
   struct Cloud {
     double x, y, a, b;
   };
   std::vector<Cloud> clouds;
-  for (int i = 0; i < 6; ++i) clouds.push_back({u(rng) * w, u(rng) * h0 * 0.9, 20 + 60 * u(rng), 5 + 15 * u(rng)});
+  double highest = h;
+  for (int x = 0; x < w; ++x) highest = std::min(highest, top(x));
+  for (int i = 0; i < 6; ++i) clouds.push_back({u(rng) * w, u(rng) * highest * 0.9, 20 + 60 * u(rng), 5 + 15 * u(rng)});
   // Ground texture: random fields, piecewise constant in 24 x 8 cells.
   const int cw = 24, ch = 8;
   std::vector<double> field((w / cw + 2) * (h / ch + 2));
@@ -25,7 +31,7 @@ HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt1
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       double v;
-      if (ground && y >= h0 + tilt * x) {
+      if (ground && y >= top(x)) {
         v = field[(y / ch) * (w / cw + 2) + x / cw];
       } else {
         v = 0.55 + 0.25 * y / h;
@@ -37,6 +43,12 @@ HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt1
       img.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::clamp(v * 255 + noise(rng), 0.0, 255.0));
     }
   return img;
+}
+
+// ...below the line y = h0 + tilt x.
+HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt19937_64& rng) {
+  return sky_over(
+      w, h, [&](int x) { return h0 + tilt * x; }, ground, rng);
 }
 
 TEST(DetectHorizon, FindsLevelAndTiltedHorizons) {
@@ -72,11 +84,74 @@ TEST(DetectHorizon, NoHorizonInAnAllSkyFrame) {
     for (int x = 0; x < 64; ++x) ASSERT_EQ(mask.at<std::uint8_t>(x, y), 255);
 }
 
+// A hill over a fifth of the width, 40-60 rows above a level horizon: ground from the hill's
+// top in its strips (the skyline), the line elsewhere; with skyline_rise 0, the line alone.
+TEST(DetectHorizon, SkylineFollowsAHillAboveTheLine) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double h0 = 380, rise = 40 + 20 * u(rng), left = 64 + 384 * u(rng), right = left + 128;
+  auto top = [&](int x) { return x >= left && x < right ? h0 - rise : h0; };
+  const HostImage img = sky_over(640, 480, top, true, rng);
+  HorizonParams skyline;
+  skyline.skyline_rise = 0.15;
+  const Horizon hz = estimate_horizon(img, skyline);
+  ASSERT_TRUE(hz.found);
+  EXPECT_TRUE(hz.line_fits);
+  for (int x = 0; x < 640; x += 5) {
+    // A strip that holds the hill's edge steps somewhere between; 20 px = one strip.
+    if (std::abs(x - left) < 20 || std::abs(x - right) < 20) continue;
+    EXPECT_NEAR(hz.row(x), top(x), 4.0) << "column " << x << " (hill " << left << "-" << right << ", " << rise
+                                        << " rows)";
+  }
+  HorizonParams line_only;
+  line_only.skyline_rise = 0;
+  const Horizon flat = estimate_horizon(img, line_only);
+  ASSERT_TRUE(flat.found);
+  EXPECT_TRUE(flat.skyline.empty());
+  EXPECT_NEAR(flat.row((left + right) / 2), h0, 4.0);
+}
+
+// A rolling skyline (a sine of amplitude 30 rows: no straight line within the inlier
+// distance holds half the strips) is no horizon in a first frame, and is the horizon, strip
+// by strip, once the sequence has a last one near it.
+TEST(DetectHorizon, RollingSkylineAfterALastHorizon) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double h0 = 360 + 40 * u(rng), phase = 2 * M_PI * u(rng);
+  auto top = [&](int x) { return h0 + 30 * std::sin(phase + 2 * M_PI * x / 320.0); };
+  const HostImage img = sky_over(640, 480, top, true, rng);
+  HorizonParams skyline;
+  skyline.skyline_rise = 0.15;
+  EXPECT_FALSE(estimate_horizon(img, skyline).found);
+  Horizon last;
+  last.found = true;
+  last.intercept = h0 + 10 * (u(rng) - 0.5);
+  EXPECT_FALSE(estimate_horizon(img, {}, last).found) << "the skyline is off by default";
+  const Horizon hz = estimate_horizon(img, skyline, last);
+  ASSERT_TRUE(hz.found);
+  EXPECT_FALSE(hz.line_fits);
+  // At strip centres (20 px strips, 1.9 px per row of the estimator's copy): the steepest
+  // part of the sine falls 0.6 rows per column, 6 rows over half a strip.
+  for (int x = 10; x < 640; x += 20) EXPECT_NEAR(hz.row(x), top(x), 8.0) << "column " << x;
+  // A last horizon far from every step (a different scene) is no help.
+  last.intercept = h0 - 200;
+  EXPECT_FALSE(estimate_horizon(img, skyline, last).found);
+}
+
 TEST(DetectHorizon, RejectsBadParameters) {
   const HostImage img(PixelType::u8, 64, 64);
   HorizonParams p;
   p.strips = 2;
   EXPECT_THROW(estimate_horizon(img, p), Error);
+  p = {};
+  for (double rise : {-0.1, 1.5, std::nan("")}) {
+    p.skyline_rise = rise;
+    EXPECT_THROW(estimate_horizon(img, p), Error) << "skyline_rise " << rise;
+  }
   EXPECT_THROW(horizon_mask(Horizon{}, 8, 8, -1), Error);
 }
 

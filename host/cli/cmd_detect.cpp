@@ -38,7 +38,6 @@ const char* kDetectorOptionsHelp =
     "                   on the host by the last background fit\n"
     "  --residual R     residual motion threshold, px/frame (0.6)\n"
     "  --residual-core C  a blob's peak residual must reach C, px/frame (K5 1.0, K4 = R)\n"
-    "  --core-per-motion F  ...and F times the background's own motion there (K5 0.25, K4 0)\n"
     "  --downscale S    flow on frames reduced by 1, 2 or 4 (1)\n"
     "  --iterations N   sweeps: K5 per warp (40), K4 (60)     --alpha A  smoothness: K5 0.0275, K4 0.02\n"
     "  --warps W        K5 warps per level (5)                --levels L  K5 pyramid levels (0: all)\n"
@@ -49,14 +48,16 @@ const char* kDetectorOptionsHelp =
     "  --motion M.jsonl the background fit of each frame (and, on a synth: INPUT, its largest\n"
     "                   error over the frame against the true camera motion, px)\n"
     "both:\n"
-    "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n";
+    "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n"
+    "  --skyline-rise F the ground rises above the horizon's line by up to F of the height\n"
+    "                   (hills, tree lines), strip by strip (0: the line only, default; 0.15)\n";
 
 void add_detector_options(std::map<std::string, bool>& spec) {
-  for (const char* o : {"model",           "threshold",   "max",           "w",         "radius",     "p-min",
-                        "min-track",       "dead-pixels", "residual",      "downscale", "iterations", "alpha",
-                        "persist",         "margin",      "flow",          "warps",     "levels",     "motion",
-                        "sample-gradient", "grid",        "residual-core", "scales",    "sensor",     "moving-frames",
-                        "core-per-motion"})
+  for (const char* o :
+       {"model",       "threshold", "max",           "w",           "radius",          "p-min",   "min-track",
+        "dead-pixels", "residual",  "downscale",     "iterations",  "alpha",           "persist", "margin",
+        "flow",        "warps",     "levels",        "motion",      "sample-gradient", "grid",    "residual-core",
+        "scales",      "sensor",    "moving-frames", "skyline-rise"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -73,6 +74,7 @@ CascadeParams cascade_params(const Args& a) {
   p.tracker.moving_frames = a.integer("moving-frames", p.tracker.moving_frames);
   p.use_horizon = !a.has("no-horizon");
   p.horizon.margin = a.integer("margin", 8);
+  p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.scales = a.integer("scales", p.scales);
   if (a.has("dead-pixels")) {
     const std::string f = a.str("dead-pixels", "");
@@ -92,7 +94,6 @@ FlowDetectorParams flow_params(const Args& a) {
   FlowDetectorParams p;
   p.residual_px = a.number("residual", p.residual_px);
   p.residual_core_px = a.number("residual-core", p.residual_core_px);
-  p.residual_core_per_motion = a.number("core-per-motion", p.residual_core_per_motion);
   p.downscale = a.integer("downscale", p.downscale);
   const std::string flow = a.str("flow", "pyramid");
   if (flow != "pyramid" && flow != "single") throw UsageError("--flow = '" + flow + "' is not one of pyramid, single");
@@ -110,6 +111,7 @@ FlowDetectorParams flow_params(const Args& a) {
   p.grid = a.integer("grid", p.grid);
   p.use_horizon = !a.has("no-horizon");
   p.horizon.margin = a.integer("margin", 8);
+  p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.below_horizon = a.has("below-horizon");
   return p;
 }

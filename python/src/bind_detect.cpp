@@ -65,6 +65,10 @@ nb::object detections_array(const std::vector<Detection>& dets) {
 nb::dict horizon_dict(const Horizon& h) {
   nb::dict d;
   d["found"] = h.found, d["intercept"] = h.intercept, d["slope"] = h.slope;
+  d["line_fits"] = h.line_fits;
+  nb::list skyline;  // None where the line holds
+  for (const double row : h.skyline) skyline.append(std::isnan(row) ? nb::none() : nb::cast(row));
+  d["skyline"] = skyline;
   return d;
 }
 

@@ -5,7 +5,9 @@
 // detector was given.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -69,25 +71,51 @@ struct FrameDetections {
 
 /// Horizon estimator parameters: per column strip, the sky/ground boundary is the row that
 /// best splits the strip's row means into two classes; a RANSAC line through those points is
-/// the horizon.
+/// the horizon, raised to the strips' own steps where the ground rises above it (the skyline).
 struct HorizonParams {
   int strips = 32;             ///< column strips, [4, 4096]
   double min_contrast = 0.05;  ///< sky/ground mean difference (f units) a strip needs
   double inlier_px = 0.0;      ///< RANSAC inlier distance; 0: 1% of the height (>= 2 px)
   double min_inliers = 0.5;    ///< fraction of strips on the line for a horizon to exist
   int margin = 0;              ///< rows above the line also masked as ground
+  /// The skyline, as a fraction of the height, [0, 1]: a strip whose step lies above the
+  /// line by more than the inlier distance and at most this much is ground from its step
+  /// (a hill, a tree line); where no straight line fits, the strip steps within this distance
+  /// of the last horizon's line are the skyline alone (a rolling horizon; without a last
+  /// horizon, none: cloud edges also step). 0 (default): the straight line only. Off by
+  /// default because it did not pay on the real clips: at 0.15, held out (scripts/train_models,
+  /// 2026-12-22), visible stage 3 FP/frame 0.212 -> 0.215 (V_AIRPLANE_001 TP 71 -> 76 %) and
+  /// IR 0.075 -> 0.137 (lines fitted on IR cloud banks, raised to cloud edges).
+  double skyline_rise = 0.0;
 };
 
-/// An estimated horizon: row(x) = intercept + slope * x. Rows at or below it are ground.
+/// An estimated horizon. Rows at or below row(x) are ground: the line intercept + slope x,
+/// raised to the skyline where the ground rises above it.
 struct Horizon {
   bool found = false;  ///< false: no horizon in view (everything is sky)
   double intercept = 0;
   double slope = 0;
-  double row(double x) const { return intercept + slope * x; }
+  /// The top ground row of each column strip where the line does not hold (NaN where it
+  /// does); strip i spans columns [i w / n, (i + 1) w / n) of a frame `skyline_width` wide.
+  /// Empty: the line alone.
+  std::vector<double> skyline;
+  double skyline_width = 0;
+  /// false: no straight line fits; the skyline alone is the horizon, and the line (its
+  /// strips' least-squares line) holds only in strips without a step.
+  bool line_fits = true;
+  double row(double x) const {
+    const double line = intercept + slope * x;
+    if (skyline.empty() || !(skyline_width > 0)) return line;
+    const double n = static_cast<double>(skyline.size());
+    const double at = skyline[static_cast<std::size_t>(std::clamp(std::floor(x * n / skyline_width), 0.0, n - 1))];
+    if (std::isnan(at)) return line;
+    return line_fits ? std::min(line, at) : at;
+  }
 };
 
-/// Estimates the horizon of a frame (any pixel type).
-Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params = {});
+/// Estimates the horizon of a frame (any pixel type). `last`: the sequence's last estimate
+/// (found or not), which a rolling skyline needs (HorizonParams::skyline_rise).
+Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params = {}, const Horizon& last = {});
 /// The mask both detectors use: u8, 255 above the horizon (sky, searched), 0 at or below
 /// it (and `margin` rows above it). All 255 when no horizon was found.
 HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin = 0);
@@ -322,12 +350,6 @@ struct FlowDetectorParams {
   /// the synthesiser's moving camera; every planted target peaked at >= 4 px), residual_px
   /// with K4.
   double residual_core_px = -1;
-  /// ...and at least this fraction of the background's own motion at the blob: K5's flow
-  /// errs more the farther it carries the background (measured on the synthesiser's moving
-  /// camera at 10 px/frame: cloud patches and the top rows peaked at 1.0-2.1 px, every
-  /// planted target at >= 3.4 px; at 2 px/frame targets peak from 1.0 px). < 0: 0.25 with
-  /// K5, 0 with K4 (whose pre-warp leaves little motion to carry).
-  double residual_core_per_motion = -1;
   /// Residual motion counts only where the gradient, smoothed over sigma 1.5 px, exceeds
   /// this (f(I) units per px): K5 interpolates a flow into untextured sky that is no
   /// measurement. < 0: 0.01 with K5, 0 (everywhere) with K4.

@@ -157,7 +157,7 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
                     to_string(s.type) + " " + std::to_string(s.width) + "x" + std::to_string(s.height));
   }
   if (s.params.use_horizon && s.frame % s.params.horizon_every == 0) {
-    s.horizon = estimate_horizon(frame, s.params.horizon);
+    s.horizon = estimate_horizon(frame, s.params.horizon, s.horizon);
     for (std::size_t k = 0; k < s.levels.size(); ++k) {
       Impl::Level& l = s.levels[k];
       const int scale = 1 << k;

@@ -88,6 +88,8 @@ Horizon horizon_at_level(const Horizon& horizon, int level) {
   const double s = static_cast<double>(1 << level), o = (s - 1) / 2;
   Horizon h = horizon;
   h.intercept = (horizon.intercept + horizon.slope * o - o) / s;
+  for (double& row : h.skyline) row = (row - o) / s;  // NaN stays NaN
+  h.skyline_width = horizon.skyline_width / s;
   return h;
 }
 

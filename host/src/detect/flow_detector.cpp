@@ -126,6 +126,28 @@ Horizon moved_horizon(const Horizon& h, const cv::Mat& A, double scale, int widt
   Horizon m = h;
   m.slope = (y1 - y0) / (x1 - x0);
   m.intercept = y0 - m.slope * x0;
+  if (h.skyline.empty()) return m;
+  // The skyline's strip tops moved, then read back at each strip's centre (linearly between
+  // the moved tops; NaN, the line, where none moved on both sides).
+  const std::size_t n = h.skyline.size();
+  std::vector<std::pair<double, double>> moved;  // (x, row), sorted by x
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::isnan(h.skyline[i])) continue;
+    double mx, my;
+    move((i + 0.5) * h.skyline_width / n, h.skyline[i], mx, my);
+    moved.emplace_back(mx, my);
+  }
+  std::sort(moved.begin(), moved.end());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = (i + 0.5) * h.skyline_width / n;
+    m.skyline[i] = std::nan("");
+    const auto right = std::lower_bound(moved.begin(), moved.end(), std::make_pair(x, -1e300));
+    if (right == moved.end() || right == moved.begin()) continue;
+    const auto left = right - 1;
+    if (right->first - left->first > 2.0 * h.skyline_width / n) continue;  // a gap: the line holds
+    const double t = (x - left->first) / std::max(1e-9, right->first - left->first);
+    m.skyline[i] = left->second + t * (right->second - left->second);
+  }
   return m;
 }
 
@@ -149,7 +171,6 @@ struct FlowDetector::Impl {
   float sample_gradient = 0;    ///< params.sample_gradient resolved
   float motion_gradient = 0;    ///< params.motion_gradient resolved
   float residual_core = 0;      ///< params.residual_core_px resolved
-  float core_per_motion = 0;    ///< params.residual_core_per_motion resolved
 
   Impl(Context& c, const FlowDetectorParams& p)
       : ctx(c), params(p), persist(persistence_tracker(p)), flow(p.flow_method) {
@@ -164,9 +185,6 @@ struct FlowDetector::Impl {
     if (!(p.residual_core_px < 0 || p.residual_core_px >= p.residual_px))
       bad("residual_core_px = " + std::to_string(p.residual_core_px) + ", must be >= residual_px (" +
           std::to_string(p.residual_px) + ") or < 0 (automatic)");
-    if (!(p.residual_core_per_motion < 1))
-      bad("residual_core_per_motion = " + std::to_string(p.residual_core_per_motion) +
-          ", must be < 1 (< 0: automatic)");
     if (!(p.motion_gradient < 1)) bad("motion_gradient = " + std::to_string(p.motion_gradient) + ", must be < 1");
     if (!(p.sample_gradient < 1)) bad("sample_gradient = " + std::to_string(p.sample_gradient) + ", must be < 1");
     if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
@@ -189,8 +207,6 @@ struct FlowDetector::Impl {
     motion_gradient = static_cast<float>(p.motion_gradient < 0 ? gate : p.motion_gradient);
     const double core = flow == FlowDetectorParams::Flow::pyramid ? std::max(1.0, p.residual_px) : p.residual_px;
     residual_core = static_cast<float>(p.residual_core_px < 0 ? core : p.residual_core_px);
-    const double per_motion = flow == FlowDetectorParams::Flow::pyramid ? 0.25 : 0.0;
-    core_per_motion = static_cast<float>(p.residual_core_per_motion < 0 ? per_motion : p.residual_core_per_motion);
   }
 };
 
@@ -235,7 +251,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     cur = small;
   }
   const bool horizon_estimated = p.use_horizon && s.frame % p.horizon_every == 0;
-  if (horizon_estimated) s.horizon = estimate_horizon(frame, p.horizon);
+  if (horizon_estimated) s.horizon = estimate_horizon(frame, p.horizon, s.horizon);
 
   FrameDetections out;
   out.frame = s.frame;
@@ -344,21 +360,17 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     cv::GaussianBlur(grad_x.mul(grad_y), jxy, cv::Size(0, 0), 1.5);
     cv::GaussianBlur(grad_y.mul(grad_y), jyy, cv::Size(0, 0), 1.5);
   }
-  // The background's motion at (x, y) by the fit C (cur -> prev), K4 pixels.
-  auto background_at = [&](double x, double y, double& bx, double& by) {
-    const double w = (p.motion == FlowDetectorParams::Motion::homography)
-                         ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
-                         : 1.0;
-    bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
-    by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
-  };
   cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       if (s.motion_gradient > 0 && texture.at<float>(y, x) < s.motion_gradient) continue;
       double bx, by;
-      background_at(x, y, bx, by);
+      const double w = (p.motion == FlowDetectorParams::Motion::homography)
+                           ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
+                           : 1.0;
+      bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
+      by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
       const double dx = u.at<float>(y, x) - bx, dy = v.at<float>(y, x) - by;
       double d = std::hypot(dx, dy);
       if (s.motion_gradient > 0) {
@@ -401,10 +413,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
           sum_y += r * y;
         }
     const double cx = sum_x / sum, cy = sum_y / sum;
-    double bgx, bgy;
-    background_at(cx, cy, bgx, bgy);
-    if (peak < std::max(s.residual_core, static_cast<float>(s.core_per_motion * std::hypot(bgx, bgy) * scale)))
-      continue;
+    if (peak < s.residual_core) continue;
     Detection d;
     d.x = cx * scale + off;
     d.y = cy * scale + off;
