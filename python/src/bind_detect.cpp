@@ -156,7 +156,8 @@ void bind_detect(nb::module_& m) {
            "Every stage 1 candidate of the frame, each marked with the highest stage that kept it.")
       .def_prop_ro(
           "horizon", [](PyCascade& d) { return horizon_dict(d.detector->horizon()); },
-          "The last horizon estimate: {'found', 'intercept', 'slope'}; row(x) = intercept + slope x.");
+          "The last horizon estimate: {'found', 'intercept', 'slope', 'line_fits', 'skyline'}; the line "
+          "intercept + slope x, raised to skyline[strip] where that is not None (HorizonParams::skyline_rise).");
 
   const FlowDetectorParams fd;
   nb::class_<PyFlow>(m, "FlowDetector",

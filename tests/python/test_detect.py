@@ -66,6 +66,17 @@ def test_cascade_finds_the_planted_targets(backend, scene, tmp_path):
     assert len(lines) == 12 and json.loads(lines[3]) == json.loads(dets[3].to_json())
 
 
+def test_cascade_horizon(scene):
+    det = daa.CascadeDetector(daa.Context("reference"))
+    det.process(scene.frames[0])
+    h = det.horizon
+    assert set(h) == {"found", "intercept", "slope", "line_fits", "skyline"}
+    # the skyline is off by default: the straight line alone, on the planted one
+    assert h["found"] and h["line_fits"] and h["skyline"] == []
+    for x in (0, 160, 319):
+        assert abs(h["intercept"] + h["slope"] * x - scene.horizon_row(x)) < 4, (x, h)
+
+
 def test_cascade_with_the_shipped_model(scene, tmp_path):
     model = os.path.join(DATA_DIR, "..", "models", "default.json")
     if not os.path.exists(model):
