@@ -35,7 +35,24 @@ target_compile_options(daa_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-miss
                        $<$<BOOL:${DAA_WERROR}>:-Werror>)
 
 # ---------------------------------------------------------------- the library
-add_library(daa_core SHARED
+# libdaa is linked from internal object libraries, its parts: the host with the reference
+# backend (daa_host), one per accelerated backend (backends/<name>: daa_backend_<name>), the
+# image files (daa_io_part) and the detectors (daa_detect_part). Every part is compiled with
+# hidden visibility, so libdaa exports only what the public headers mark DAA_API
+# (daa/export.h); daa_tests links the same objects directly and reaches the internals
+# (host/src/access.h) that libdaa does not export. Each part is compiled once for both.
+add_library(daa_internal INTERFACE)  # what every part and the tests compile against
+target_include_directories(daa_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/host/include ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(daa_internal INTERFACE DAA_VERSION_STRING="${PROJECT_VERSION}")
+# daa_add_part(<name> <sources>...): one part of libdaa (and of daa_tests).
+function(daa_add_part name)
+  add_library(${name} OBJECT ${ARGN})
+  set_target_properties(${name} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  target_link_libraries(${name} PRIVATE daa_internal daa_warnings)
+  set_property(GLOBAL APPEND PROPERTY DAA_PARTS ${name})
+endfunction()
+
+daa_add_part(daa_host
   host/src/error.cpp
   host/src/image.cpp
   host/src/kernels.cpp
@@ -54,34 +71,43 @@ add_library(daa_core SHARED
   backends/reference/pyramid_flow.cpp
   backends/reference/pyramid_primitives.cpp
   host/src/pyramid_flow.cpp
-  host/src/context_pyramid_flow.cpp
-)
+  host/src/context_pyramid_flow.cpp)
+target_link_libraries(daa_host PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 if(NOT DAA_KERNELS_ONLY)
-  target_sources(daa_core PRIVATE
-    host/src/io.cpp
-    host/src/io_flow.cpp
+  daa_add_part(daa_io_part host/src/io.cpp host/src/io_flow.cpp)
+  target_link_libraries(daa_io_part PRIVATE ${OpenCV_LIBS})
+  daa_add_part(daa_detect_part
     host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp
     host/src/detect/tracker.cpp host/src/detect/svm_lut.cpp host/src/detect/cascade.cpp host/src/detect/cascade_levels.cpp
     host/src/detect/flow_detector.cpp host/src/detect/eval.cpp)
+  target_link_libraries(daa_detect_part PRIVATE ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json)
 endif()
-add_library(daa::daa ALIAS daa_core)
-set_target_properties(daa_core PROPERTIES OUTPUT_NAME daa VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
-                      CXX_VISIBILITY_PRESET default)
-target_include_directories(daa_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/host/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_compile_definitions(daa_core PRIVATE DAA_VERSION_STRING="${PROJECT_VERSION}")
-target_link_libraries(daa_core PRIVATE daa_warnings ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
-                      Threads::Threads)
 
 # ---------------------------------------------------------------- accelerated backends
-# Each backend folder adds its sources to daa_core, defines DAA_WITH_<NAME>=1 on it and
-# exposes option DAA_WITH_<NAME> (ON when its dependencies are found).
+# Each backend folder adds its part, daa_backend_<name>, and exposes option DAA_WITH_<NAME>
+# (ON when its dependencies are found). Only the registry is compiled knowing which were built.
 foreach(backend opencl vulkan halide)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/backends/${backend}/CMakeLists.txt)
     add_subdirectory(backends/${backend})
   endif()
+  if(TARGET daa_backend_${backend})
+    string(TOUPPER ${backend} _name)
+    set_property(SOURCE host/src/registry.cpp APPEND PROPERTY COMPILE_DEFINITIONS DAA_WITH_${_name}=1)
+  endif()
 endforeach()
+
+# The shared library: every part, linked whole.
+get_property(DAA_PARTS GLOBAL PROPERTY DAA_PARTS)
+add_library(daa_core SHARED)
+add_library(daa::daa ALIAS daa_core)
+set_target_properties(daa_core PROPERTIES OUTPUT_NAME daa VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_include_directories(daa_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/host/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(daa_core PRIVATE ${DAA_PARTS})
+# --no-undefined: a symbol a part needs and nothing defines fails this link, not a consumer's.
+# --exclude-libs: the static archives linked in (Halide's pipelines and runtime) stay internal.
+target_link_options(daa_core PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 
 if(NOT DAA_KERNELS_ONLY)
   # -------------------------------------------------------------- the benchmark harness

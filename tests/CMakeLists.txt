@@ -25,11 +25,13 @@ if(DAA_TEST_SOURCE_REGEX)
   list(FILTER DAA_TEST_SOURCES INCLUDE REGEX "${DAA_TEST_SOURCE_REGEX}")
 endif()
 add_executable(daa_tests harness.cpp ${DAA_TEST_SOURCES})
-target_include_directories(daa_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(daa_tests PRIVATE DAA_DATA_DIR="${CMAKE_SOURCE_DIR}/data" DAA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                           $<$<BOOL:${DAA_KERNELS_ONLY}>:DAA_KERNELS_ONLY=1>)
-target_link_libraries(daa_tests PRIVATE daa_core daa_warnings GTest::gtest GTest::gtest_main ${OpenCV_LIBS}
-                      Eigen3::Eigen nlohmann_json::nlohmann_json)
+                           $<$<BOOL:${DAA_KERNELS_ONLY}>:DAA_KERNELS_ONLY=1>
+                           $<$<TARGET_EXISTS:daa_backend_opencl>:DAA_HAS_OPENCL_BACKEND=1>
+                           $<$<TARGET_EXISTS:daa_backend_halide>:DAA_HALIDE_TEST_HOOKS=1>)
+# The library's parts, not libdaa: the suites reach internals libdaa does not export.
+target_link_libraries(daa_tests PRIVATE ${DAA_PARTS} daa_internal daa_warnings GTest::gtest GTest::gtest_main
+                      ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json)
 gtest_discover_tests(daa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 # The OpenCL C sources compile warning-free (the backend builds them with -w at run time).
 find_program(DAA_CLANG NAMES clang clang-14)

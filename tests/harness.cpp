@@ -1,4 +1,5 @@
 #include "harness.h"
+#include "host/src/access.h"
 
 #include "backends/backend.h"
 
@@ -142,7 +143,7 @@ Image poisoned(Context& ctx, PixelType type, int width, int height) {
   }
   Image img = ctx.create_image(type, width, height);
   // Poison bypasses upload's finiteness check on purpose: go through the backend directly.
-  ctx.backend().upload(host.view(), detail::buffer_of(img));
+  detail::backend_of(ctx).upload(host.view(), detail::buffer_of(img));
   return img;
 }
 

@@ -18,6 +18,7 @@
 
 #include "backends/backend.h"
 #include "harness.h"
+#include "host/src/access.h"
 
 namespace daa {
 namespace {
@@ -54,7 +55,7 @@ struct Counts {
 };
 Counts counts(Context& ctx) {
   Counts c;
-  const detail::FaultPlan* plan = ctx.backend().faults();
+  const detail::FaultPlan* plan = detail::backend_of(ctx).faults();
   if (plan)
     for (FaultKind k : kKinds) c.n[static_cast<int>(k)] = plan->count(k);
   return c;
@@ -225,7 +226,7 @@ class Faults : public ::testing::TestWithParam<std::string> {
       return false;
     }
     test::open_or_skip(GetParam(), out);
-    if (out && !out->backend().faults()) {
+    if (out && !detail::backend_of(*out).faults()) {
       ADD_FAILURE() << GetParam() << " has no fault hook";
       out.reset();
     }
@@ -276,7 +277,7 @@ class Faults : public ::testing::TestWithParam<std::string> {
     SCOPED_TRACE(test::trace(backend, seed, w.name));
     std::optional<Context> clean;
     if (!open_clean(clean)) return;
-    if (w.streams && !clean->backend().uploads_concurrently())
+    if (w.streams && !detail::backend_of(*clean).uploads_concurrently())
       GTEST_SKIP() << GetParam() << " completes a stream's frames inside submit() as run() does: the pipeline frame "
                    << "case covers it";
     const Counts opened = counts(*clean);

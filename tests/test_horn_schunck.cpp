@@ -19,6 +19,7 @@
 
 #include "backends/reference/reference.h"
 #include "harness.h"
+#include "host/src/access.h"
 
 namespace daa {
 namespace {
@@ -556,7 +557,7 @@ BackendRun run_backend(Context& ctx, const HostImage& i1, const HostImage& i2, c
   args.params.want_magnitude = args.params.want_mask = true;
   args.magnitude = &detail::buffer_of(mag);
   args.mask = &detail::buffer_of(mask);
-  ctx.backend().horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u), detail::buffer_of(v),
+  detail::backend_of(ctx).horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u), detail::buffer_of(v),
                              args);
   return {{ctx.download(u), ctx.download(v)}, ctx.download(mag), ctx.download(mask)};
 }

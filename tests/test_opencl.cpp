@@ -11,6 +11,7 @@
 
 #include "backends/reference/reference.h"
 #include "harness.h"
+#include "host/src/access.h"
 
 #if DAA_HAS_OPENCL_BACKEND
 #include "backends/opencl/launchers.h"
@@ -131,12 +132,12 @@ TEST(OpenCL, BuildFailureIsDeviceErrorWithLog) {
 
 TEST(OpenCL, OutOfMemoryLeavesContextUsable) {
   DAA_OPEN_OR_SKIP(ctx, "opencl");
-  const std::size_t limit = ctx.backend().limits().max_buffer_bytes;
+  const std::size_t limit = detail::backend_of(ctx).limits().max_buffer_bytes;
   // The largest image is device memory: above CL_DEVICE_MAX_MEM_ALLOC_SIZE the image is banded.
   EXPECT_EQ(limit, static_cast<std::size_t>(opencl::enumerate_devices().front().global_mem));
   // 64 GiB of f32, beyond the device's memory (21.5 GiB on this PoCL).
   std::string msg;
-  EXPECT_EQ(category_of([&] { ctx.backend().allocate(PixelType::f32, 1 << 17, 1 << 17); }, &msg),
+  EXPECT_EQ(category_of([&] { detail::backend_of(ctx).allocate(PixelType::f32, 1 << 17, 1 << 17); }, &msg),
             ErrorCategory::out_of_memory);
   EXPECT_NE(msg.find(std::to_string(limit)), std::string::npos) << msg;
   const std::uint64_t seed = test::fresh_seed();
@@ -667,7 +668,7 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
         args.params.want_magnitude = args.params.want_mask = true;
         args.magnitude = &detail::buffer_of(mag);
         args.mask = &detail::buffer_of(mask);
-        detail::banded_horn_schunck(ctx.backend(), detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
+        detail::banded_horn_schunck(detail::backend_of(ctx), detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
                                     detail::buffer_of(v), args);
         EXPECT_EQ(is_banded(u), &ctx == &tiled);
         return Out{ctx.download(u), ctx.download(v), ctx.download(mag), ctx.download(mask)};

@@ -19,6 +19,7 @@
 #include "backends/reference/pyramid_flow.h"
 #include "backends/reference/reference.h"
 #include "harness.h"
+#include "host/src/access.h"
 
 namespace daa {
 namespace {
@@ -467,7 +468,7 @@ TEST_P(PyramidBackend, PrimitivesMatchReferenceSteps) {
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
   const double tol = GetParam() == "reference" ? 1e-7 : kPrimitiveTol;
-  auto& be = ctx.backend();
+  auto& be = detail::backend_of(ctx);
   std::vector<std::pair<int, int>> sizes = test::odd_sizes();
   sizes.push_back({15, 15});
   sizes.push_back({131, 67});

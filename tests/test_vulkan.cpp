@@ -18,6 +18,7 @@
 #include "backends/backend.h"
 #include "backends/reference/reference.h"
 #include "harness.h"
+#include "host/src/access.h"
 
 namespace daa {
 namespace {
@@ -156,8 +157,8 @@ TEST(Vulkan, AllocationFailureIsOutOfMemoryAndContextStaysUsable) {
   ASSERT_NE(alloc, nullptr);
   const std::size_t held = ctx.memory_stats().current;
   // 1 PiB: more than any heap.
-  EXPECT_EQ(alloc(&ctx.backend(), std::size_t{1} << 50), static_cast<int>(ErrorCategory::out_of_memory) + 1);
-  EXPECT_EQ(alloc(&ctx.backend(), 4096), 0);
+  EXPECT_EQ(alloc(&detail::backend_of(ctx), std::size_t{1} << 50), static_cast<int>(ErrorCategory::out_of_memory) + 1);
+  EXPECT_EQ(alloc(&detail::backend_of(ctx), 4096), 0);
   EXPECT_EQ(ctx.memory_stats().current, held);  // nothing half-allocated stays counted
   // No image the API allows (<= 2^28 pixels, 1 GiB as f32) is refused for its size any more:
   // one allocation holds 2 GiB on lavapipe and kernels bind bands of rows (VulkanBands).

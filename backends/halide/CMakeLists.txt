@@ -161,6 +161,7 @@ foreach(_t u8:uint8 u16:uint16 f32:float32)
 endforeach()
 set(_cpu_archives ${DAA_HALIDE_ARCHIVES})
 set(_runtimes ${_gen}/daa_halide_runtime.a)
+set(_api_defs "")  # DAA_HALIDE_<API>=1 for each GPU API built
 
 # ---------------------------------------------------------------- GPU targets
 # The halide-<api> backends: the same generators with their GPU schedule branch, host code
@@ -205,7 +206,7 @@ foreach(api IN LISTS DAA_HALIDE_GPU_APIS)
   endif()
   list(APPEND _runtimes ${_gen}/daa_halide_runtime_${api}.a)
   string(TOUPPER ${api} _API)
-  target_compile_definitions(daa_core PRIVATE DAA_HALIDE_${_API}=1)
+  list(APPEND _api_defs DAA_HALIDE_${_API}=1)
 endforeach()
 
 # One header declaring every generated pipeline (the launchers include it).
@@ -216,14 +217,13 @@ endforeach()
 file(CONFIGURE OUTPUT ${_out}/daa_halide_pipelines.h CONTENT "${_decl}" @ONLY)
 
 add_custom_target(daa_halide_kernels DEPENDS ${DAA_HALIDE_ARCHIVES} ${_runtimes})
-add_dependencies(daa_core daa_halide_kernels)
-target_sources(daa_core PRIVATE
+daa_add_part(daa_backend_halide
   ${CMAKE_CURRENT_SOURCE_DIR}/halide_backend.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/halide_launchers.cpp)
-target_include_directories(daa_core SYSTEM PRIVATE ${_out} ${_gen} ${DAA_HALIDE_ROOT}/include)
-target_compile_definitions(daa_core PRIVATE DAA_WITH_HALIDE=1
-                           INTERFACE $<BUILD_INTERFACE:DAA_HALIDE_TEST_HOOKS=1>)  # tests/test_halide.cpp
-target_link_libraries(daa_core PRIVATE ${DAA_HALIDE_ARCHIVES} ${_runtimes} ${CMAKE_DL_LIBS} Threads::Threads)
+add_dependencies(daa_backend_halide daa_halide_kernels)
+target_include_directories(daa_backend_halide SYSTEM PRIVATE ${_out} ${_gen} ${DAA_HALIDE_ROOT}/include)
+target_compile_definitions(daa_backend_halide PRIVATE ${_api_defs})
+target_link_libraries(daa_backend_halide PRIVATE ${DAA_HALIDE_ARCHIVES} ${_runtimes} ${CMAKE_DL_LIBS} Threads::Threads)
 
 if(DAA_HALIDE_PREBUILT_DIR)
   return()  # the autoscheduled baselines need the generators

@@ -43,14 +43,11 @@ daa_vulkan_shader(horn_schunck ${_kernels}/horn_schunck/horn_schunck.comp)
 daa_vulkan_shader(horn_schunck_jacobi ${_kernels}/horn_schunck/horn_schunck_jacobi.comp)
 daa_vulkan_shader(horn_schunck_fused ${_kernels}/horn_schunck/horn_schunck_fused.comp)
 daa_vulkan_shader(horn_schunck_finish ${_kernels}/horn_schunck/horn_schunck_finish.comp)
-# K5 (launch_pyramid_flow.cpp)
 daa_vulkan_shader(pyramid_flow ${_kernels}/pyramid_flow/pyramid_flow.comp)
-target_sources(daa_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/launch_pyramid_flow.cpp)
 
 add_custom_target(daa_vulkan_spirv DEPENDS ${_daa_vk_headers})
-add_dependencies(daa_core daa_vulkan_spirv)
 
-target_sources(daa_core PRIVATE
+daa_add_part(daa_backend_vulkan
   ${CMAKE_CURRENT_SOURCE_DIR}/vk_loader.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vk_device.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_backend.cpp
@@ -58,13 +55,14 @@ target_sources(daa_core PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_select.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_fit.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/launch_horn_schunck.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/launch_pyramid_flow.cpp
   ${_daa_vk_headers})
-target_include_directories(daa_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-target_compile_definitions(daa_core PRIVATE DAA_WITH_VULKAN=1)
+add_dependencies(daa_backend_vulkan daa_vulkan_spirv)
 # Headers only: the loader is dlopen()ed at run time (vk_loader.cpp), so the library loads
-# and runs its other backends on a machine without libvulkan.so.1.
-target_include_directories(daa_core PRIVATE ${Vulkan_INCLUDE_DIRS})
-target_link_libraries(daa_core PRIVATE ${CMAKE_DL_LIBS})
+# and runs its other backends on a machine without libvulkan.so.1. PUBLIC: tests/test_vulkan.cpp
+# includes this backend's headers.
+target_include_directories(daa_backend_vulkan PUBLIC ${CMAKE_CURRENT_BINARY_DIR} ${Vulkan_INCLUDE_DIRS})
+target_link_libraries(daa_backend_vulkan PRIVATE ${CMAKE_DL_LIBS})
 
 # Storage-buffer access micro-benchmark, Vulkan against OpenCL (README, "Why lavapipe is
 # slower than PoCL"). Built on request only: cmake --build build --target daa_vk_access_bench

@@ -8,6 +8,7 @@
 #include <new>
 
 #include "../../backends/reference/reference.h"
+#include "access.h"
 #include "bands.h"
 #include "context_state.h"
 #include "validate.h"
@@ -116,7 +117,6 @@ Context Context::open(std::string_view spec_in) {
 std::string Context::backend_name() const { return state_->name; }
 DeviceInfo Context::device() const { return state_->backend->device(); }
 bool Context::usable() const { return state_->backend->usable(); }
-detail::Backend& Context::backend() { return *state_->backend; }
 MemoryStats Context::memory_stats() const { return state_->backend->memory(); }
 void Context::reset_peak_memory() { state_->backend->reset_peak_memory(); }
 
@@ -336,7 +336,9 @@ FlowResult Context::horn_schunck(const Image& i1, const Image& i2, const FlowPar
 
 namespace daa::detail {
 
-Buffer& buffer_of(const Image& image) {
+Backend& Access::backend(Context& context) { return *context.state_->backend; }
+
+Buffer& Access::buffer(const Image& image) {
   if (!image.buffer_) fail("image is empty");
   return *image.buffer_;
 }

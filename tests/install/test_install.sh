@@ -14,6 +14,10 @@ ls "$prefix"/lib/libdaa.so* >/dev/null
 if [ -e "$prefix/include/daa/../backend.h" ] || ls "$prefix/include" | grep -qv '^daa$'; then
   echo "install leaked internal headers: $(ls "$prefix/include")"; exit 1
 fi
+# Hidden visibility: the library exports its public API (DAA_API) and nothing internal.
+leaked="$(nm -D --defined-only -C "$prefix"/lib/libdaa*.so | grep -E ' (daa::(detail|reference|opencl|vulkan|halide)::|halide_|Halide::)' | head -n 5 || true)"
+[ -z "$leaked" ] || { echo "the installed library exports internal symbols, e.g.:"; echo "$leaked"; exit 1; }
+nm -D --defined-only -C "$prefix"/lib/libdaa.so | grep -q ' daa::Context::open(' || { echo "libdaa does not export daa::Context::open"; exit 1; }
 "$prefix/bin/daa" info | grep -q reference
 for m in default visible ir; do  # one stage 2 model per sensor (docs/DETECTORS.md)
   [ -f "$prefix/share/daa/models/$m.json" ] && [ -f "$prefix/share/daa/models/$m.svm.yml" ] ||

@@ -1,6 +1,8 @@
 // daa/context.h - contexts, device-resident images, kernel calls, plans and streams.
 #pragma once
 
+#include "daa/export.h"
+
 #include <future>
 #include <memory>
 #include <optional>
@@ -23,8 +25,7 @@ struct Buffer;
 struct ContextState;
 class PipelineImpl;
 struct PyramidFlowState;
-/// Internal: the backend buffer behind an image (for backends, tests and tools).
-Buffer& buffer_of(const Image& image);
+struct Access;  // host/src/access.h: the library's own way to a context's backend and an image's buffer
 }  // namespace detail
 
 /// One device a backend can run on.
@@ -52,14 +53,14 @@ struct MemoryStats {
 };
 
 /// Every backend this build knows, with whether it can run here and why not.
-std::vector<BackendInfo> list_backends();
+DAA_API std::vector<BackendInfo> list_backends();
 
 /// The library version, "MAJOR.MINOR.PATCH".
-const char* version();
+DAA_API const char* version();
 
 /// A device-resident image owned by one Context. Cheap to copy (shared handle). Passing it
 /// to another context is an error.
-class Image {
+class DAA_API Image {
  public:
   Image() = default;
   Image(const Image&) = default;
@@ -80,7 +81,7 @@ class Image {
  private:
   friend class Context;
   friend class FramePipeline;
-  friend detail::Buffer& detail::buffer_of(const Image& image);
+  friend struct detail::Access;
   // owner_ first: members are destroyed in reverse order, so the buffer is released while
   // its backend still exists, even when the image outlives its Context (assignment keeps
   // that order too, see operator=).
@@ -138,7 +139,7 @@ class FrameStream;
 
 /// A K1 -> K2 -> K3 plan for one frame size: buffers and templates are made once; run()
 /// only submits work. Move-only; belongs to the context that made it.
-class FramePipeline {
+class DAA_API FramePipeline {
  public:
   FramePipeline();
   FramePipeline(FramePipeline&&) noexcept;
@@ -163,7 +164,7 @@ class FramePipeline {
 /// An in-order stream of frames through one pipeline. submit() takes a copy of nothing: the
 /// caller keeps `frame` alive and unchanged until its future is ready. Backends that can
 /// overlap upload and compute do so; others complete each frame inside submit().
-class FrameStream {
+class DAA_API FrameStream {
  public:
   explicit FrameStream(FramePipeline& pipeline, const Image* mask = nullptr);
   ~FrameStream();
@@ -181,7 +182,7 @@ class FrameStream {
 };
 
 /// Precomputed K3 templates for one parameter set (SPEC: once per grid, never per candidate).
-class FitPlan {
+class DAA_API FitPlan {
  public:
   FitPlan() = default;
   FitPlan(const FitPlan&) = default;
@@ -206,7 +207,7 @@ class FitPlan {
 /// By, Ix, Iy, It and coarse flow) are made once and reused by every call, so a video
 /// holds the same device memory from frame to frame. Move-only; belongs to the context that
 /// made it. Run it with Context::horn_schunck_pyramid(i1, i2, plan).
-class PyramidFlowPlan {
+class DAA_API PyramidFlowPlan {
  public:
   PyramidFlowPlan();
   PyramidFlowPlan(PyramidFlowPlan&&) noexcept;
@@ -230,7 +231,7 @@ class PyramidFlowPlan {
 
 /// A context: one backend on one device. Use from one thread at a time; open one context
 /// per camera or device to run in parallel.
-class Context {
+class DAA_API Context {
  public:
   /// Opens a backend by name: "reference", "opencl", "opencl:1", "vulkan:llvmpipe", ...,
   /// optionally with options after commas ("opencl,max_alloc_bytes=4096,k1=vector"; `daa info`
@@ -304,10 +305,9 @@ class Context {
   /// A K1 -> K2 -> K3 pipeline for one frame size.
   FramePipeline make_pipeline(const PipelineConfig& config);
 
-  /// Internal: the backend behind this context (for the library's own tools and tests).
-  detail::Backend& backend();
 
  private:
+  friend struct detail::Access;
   Context() = default;
   std::shared_ptr<detail::ContextState> state_;
   void check_owner(const Image& image, const char* argument) const;

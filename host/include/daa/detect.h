@@ -5,6 +5,8 @@
 // detector was given.
 #pragma once
 
+#include "daa/export.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -28,7 +30,7 @@ struct Box {
 
 /// What a detection's polarity field says: the K1 map it came from, or "motion" (flow).
 enum class DetectionKind : std::uint8_t { bright, dark, motion };
-const char* to_string(DetectionKind kind);
+DAA_API const char* to_string(DetectionKind kind);
 
 /// One detection in one frame.
 struct Detection {
@@ -91,7 +93,7 @@ struct HorizonParams {
 
 /// An estimated horizon. Rows at or below row(x) are ground: the line intercept + slope x,
 /// raised to the skyline where the ground rises above it.
-struct Horizon {
+struct DAA_API Horizon {
   bool found = false;  ///< false: no horizon in view (everything is sky)
   double intercept = 0;
   double slope = 0;
@@ -115,10 +117,10 @@ struct Horizon {
 
 /// Estimates the horizon of a frame (any pixel type). `last`: the sequence's last estimate
 /// (found or not), which a rolling skyline needs (HorizonParams::skyline_rise).
-Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params = {}, const Horizon& last = {});
+DAA_API Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params = {}, const Horizon& last = {});
 /// The mask both detectors use: u8, 255 above the horizon (sky, searched), 0 at or below
 /// it (and `margin` rows above it). All 255 when no horizon was found.
-HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin = 0);
+DAA_API HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin = 0);
 
 // ---------------------------------------------------------------- assignment
 
@@ -126,7 +128,7 @@ HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin
 /// are forbidden pairings. Among the assignments with the most allowed pairings, returns one
 /// of minimum total cost: per row, the column it gets or -1. Hungarian algorithm (shortest
 /// augmenting paths with potentials), O(n^2 m) for n = min(rows, cols).
-std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int cols);
+DAA_API std::vector<int> solve_assignment(const std::vector<double>& cost, int rows, int cols);
 
 // ---------------------------------------------------------------- tracker (stage 3)
 
@@ -180,7 +182,7 @@ struct TrackOutput {
 /// Multi-target tracker: constant-velocity prediction, gating, pairing log-likelihoods of
 /// position and descriptor similarity, Hungarian assignment, track birth and death, dead
 /// pixel / dust removal.
-class Tracker {
+class DAA_API Tracker {
  public:
   explicit Tracker(const TrackerParams& params = {}, std::vector<Point> dead_pixels = {});
   /// One frame's detections; returns one output per input, in order.
@@ -221,7 +223,7 @@ class Tracker {
 /// Look-up table from SVM decision value x to log-likelihood ratio l(x) = log p+(x)/p-(x),
 /// from Gaussian-kernel densities of the two classes with the smallest bandwidth (on a
 /// doubling ladder) that makes l monotonically non-decreasing.
-class ScoreLut {
+class DAA_API ScoreLut {
  public:
   ScoreLut() = default;
   /// Builds from the training decision values of positives and negatives (each non-empty).
@@ -240,7 +242,7 @@ class ScoreLut {
 };
 
 /// The stage 2 model: descriptor standardisation + RBF SVM (OpenCV) + LUT.
-class CascadeModel {
+class DAA_API CascadeModel {
  public:
   CascadeModel();
   ~CascadeModel();
@@ -292,7 +294,7 @@ struct CascadeParams {
 };
 
 /// The three-stage cascade. Takes frames one by one (same size and type throughout).
-class CascadeDetector {
+class DAA_API CascadeDetector {
  public:
   /// `model` may be untrained: then stage 2 keeps every candidate (llr = 0).
   CascadeDetector(Context& context, CascadeModel model, const CascadeParams& params = {});
@@ -320,7 +322,7 @@ inline HorizonParams flow_horizon_defaults() {
 }
 
 /// Flow detector parameters.
-struct FlowDetectorParams {
+struct DAA_API FlowDetectorParams {
   /// The flow between consecutive frames: K5 (coarse-to-fine with warping, which carries the
   /// background's motion itself), or K4 on the previous frame pre-warped on the host by the
   /// last background fit (single scale: K4 only measures ~2 px). A backend without K5 runs
@@ -372,7 +374,7 @@ struct FlowDetectorParams {
 
 /// The IDAAS-style optical-flow detector. Detections of the first frame are empty (K4 needs
 /// two frames). Stage 1: residual-motion blobs; stage 3: those that persist.
-class FlowDetector {
+class DAA_API FlowDetector {
  public:
   FlowDetector(Context& context, const FlowDetectorParams& params = {});
   ~FlowDetector();
@@ -412,11 +414,11 @@ struct GroundTruth {
 };
 
 /// Reads ground truth JSON: daa's synth truth (write_truth_json) or data/labels/*.json.
-GroundTruth read_ground_truth(const std::string& path);
+DAA_API GroundTruth read_ground_truth(const std::string& path);
 /// Reads a detections JSONL file (what `daa detect` writes).
-std::vector<FrameDetections> read_detections(const std::string& path);
+DAA_API std::vector<FrameDetections> read_detections(const std::string& path);
 /// One detections line (no newline).
-std::string detections_json_line(const FrameDetections& frame);
+DAA_API std::string detections_json_line(const FrameDetections& frame);
 
 /// One operating point of a stage.
 struct RocPoint {
@@ -441,10 +443,10 @@ struct EvalResult {
 /// Truth entries with 0 < sbr < min_sbr are "don't care": not counted, and detections on
 /// them are not false positives. Throws daa::Error when the detections do not fit the truth
 /// (a frame index past its end, a different frame size).
-EvalResult evaluate(const std::vector<FrameDetections>& detections, const GroundTruth& truth, double radius = 4.0,
+DAA_API EvalResult evaluate(const std::vector<FrameDetections>& detections, const GroundTruth& truth, double radius = 4.0,
                     double min_sbr = 0.0);
 /// The lowest FP/frame among a stage's operating points with TP rate >= tp_rate (< 0: the
 /// stage never reaches it).
-double fp_at_tp(const std::vector<RocPoint>& roc, double tp_rate);
+DAA_API double fp_at_tp(const std::vector<RocPoint>& roc, double tp_rate);
 
 }  // namespace daa

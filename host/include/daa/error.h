@@ -1,6 +1,8 @@
 // daa/error.h - the one exception type of the library.
 #pragma once
 
+#include "daa/export.h"
+
 #include <stdexcept>
 #include <string>
 
@@ -16,11 +18,11 @@ enum class ErrorCategory {
 };
 
 /// Name of a category, e.g. "invalid_argument".
-const char* to_string(ErrorCategory category);
+DAA_API const char* to_string(ErrorCategory category);
 
 /// Every failure the library reports is a daa::Error. The message names the argument,
 /// its value and the allowed range (or the device and its log).
-class Error : public std::runtime_error {
+class DAA_API Error : public std::runtime_error {
  public:
   Error(ErrorCategory category, const std::string& message);
   /// The category of the failure.

@@ -1,6 +1,8 @@
 // daa/image.h - pixel types and host-side image views.
 #pragma once
 
+#include "daa/export.h"
+
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -11,11 +13,11 @@ namespace daa {
 enum class PixelType : std::uint8_t { u8, u16, f32 };
 
 /// Bytes per pixel of a type.
-std::size_t pixel_size(PixelType type);
+DAA_API std::size_t pixel_size(PixelType type);
 /// "u8", "u16" or "f32".
-const char* to_string(PixelType type);
+DAA_API const char* to_string(PixelType type);
 /// Full-scale value used by f(I): 255, 65535, or 1 for f32.
-double pixel_scale(PixelType type);
+DAA_API double pixel_scale(PixelType type);
 
 /// A read-only view of caller memory: single channel, row-major, `stride` in elements.
 struct ConstImageView {
@@ -57,7 +59,7 @@ struct ImageView {
 
 /// An owning, contiguous host image (stride == width). Used by the CLI, tests and the
 /// synthetic scene generator; the kernels take views, not this.
-class HostImage {
+class DAA_API HostImage {
  public:
   HostImage() = default;
   /// Zero-filled image; throws daa::Error on a bad size.
@@ -100,6 +102,6 @@ class HostImage {
 };
 
 /// Copies src into dst (same type and size, strides may differ).
-void copy_image(ConstImageView src, ImageView dst);
+DAA_API void copy_image(ConstImageView src, ImageView dst);
 
 }  // namespace daa

@@ -1,6 +1,8 @@
 // daa/kernels.h - parameters and results of the kernels (SPEC.md K1-K5).
 #pragma once
 
+#include "daa/export.h"
+
 #include <array>
 #include <cstdint>
 #include <string>
@@ -18,7 +20,7 @@ struct MorphParams {
 
 /// Which response map a candidate came from.
 enum class Polarity : std::uint8_t { bright, dark };
-const char* to_string(Polarity polarity);
+DAA_API const char* to_string(Polarity polarity);
 
 /// K2 parameters.
 struct SelectParams {
@@ -60,7 +62,7 @@ struct FitParams {
 inline constexpr int kDescriptorSize = 19;
 
 /// Names of the 19 descriptor values, in SPEC order ("b", "s", "sigma_x", ...).
-const std::array<const char*, kDescriptorSize>& descriptor_names();
+DAA_API const std::array<const char*, kDescriptorSize>& descriptor_names();
 
 /// One K3 result.
 struct Fit {
@@ -80,9 +82,9 @@ struct Fit {
 
 /// Iteration scheme (SPEC K4).
 enum class FlowVariant : std::uint8_t { jacobi, gauss_seidel, sor, gauss_seidel_lex };
-const char* to_string(FlowVariant variant);
+DAA_API const char* to_string(FlowVariant variant);
 /// Parses "jacobi", "gauss_seidel", "sor", "gauss_seidel_lex"; throws daa::Error otherwise.
-FlowVariant parse_flow_variant(const std::string& name);
+DAA_API FlowVariant parse_flow_variant(const std::string& name);
 
 /// K4 parameters. Intensities are f(I) (in [0, 1] for integer frames), so alpha is in those
 /// units too.
@@ -116,6 +118,6 @@ struct PyramidFlowParams {
 
 /// The number of pyramid levels K5 uses for a W x H frame: 1 + floor(log2(min(W, H) / 16))
 /// (1 when min(W, H) < 16), capped by `levels` when that is > 0.
-int pyramid_level_count(int width, int height, int levels);
+DAA_API int pyramid_level_count(int width, int height, int levels);
 
 }  // namespace daa

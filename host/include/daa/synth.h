@@ -12,6 +12,8 @@
 // u16 round(65535 f), f32 f, all clamped to [0, 1].
 #pragma once
 
+#include "daa/export.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -36,7 +38,7 @@ struct SynthTarget {
 };
 
 /// A scene description. Everything is deterministic from `seed`.
-struct SynthConfig {
+struct DAA_API SynthConfig {
   int width = 4096;  ///< [1, 65536], width x height at most 16 MP (2^24 pixels)
   int height = 3000;
   PixelType type = PixelType::u8;
@@ -83,7 +85,7 @@ struct SynthTruth {
 };
 
 /// A generated sequence.
-struct SynthScene {
+struct DAA_API SynthScene {
   SynthConfig config;
   std::vector<SynthTarget> targets;  ///< what was planted (the random ones resolved)
   std::vector<HostImage> frames;     ///< empty after plan_synth(); see render_frame()
@@ -110,16 +112,16 @@ struct SynthScene {
 /// Validates the configuration, resolves random targets, dead pixels and ground truth, and
 /// renders nothing (frames stays empty): for sequences too long to hold in memory.
 /// Throws daa::Error naming the field ("config.width = 0 is outside [1, 65536]").
-SynthScene plan_synth(const SynthConfig& config);
+DAA_API SynthScene plan_synth(const SynthConfig& config);
 
 /// Generates a scene; throws daa::Error on a bad configuration (also when all frames would
 /// need more than 4 GiB: use plan_synth() and render_frame() then).
-SynthScene synthesize(const SynthConfig& config);
+DAA_API SynthScene synthesize(const SynthConfig& config);
 
 /// Writes the scene's ground truth (config, targets, per-frame positions, dead pixels,
 /// camera motion and the true flow model) as JSON, completely or not at all. `frame_files`,
 /// if given (one name per frame), is recorded with each frame.
-void write_truth_json(const std::string& path, const SynthScene& scene,
+DAA_API void write_truth_json(const std::string& path, const SynthScene& scene,
                       const std::vector<std::string>& frame_files = {});
 
 }  // namespace daa

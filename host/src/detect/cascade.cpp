@@ -26,7 +26,7 @@ const char* to_string(DetectionKind kind) {
   return "?";
 }
 
-struct CascadeDetector::Impl {
+struct DAA_LOCAL CascadeDetector::Impl {
   /// One level of the scale pyramid: level 0 is the frame, level L its f32 reduction by 2^L.
   struct Level {
     int width = 0, height = 0;  ///< SPEC K5 step 3's sizes: ceil of half the level above

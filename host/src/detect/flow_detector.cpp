@@ -153,7 +153,7 @@ Horizon moved_horizon(const Horizon& h, const cv::Mat& A, double scale, int widt
 
 }  // namespace
 
-struct FlowDetector::Impl {
+struct DAA_LOCAL FlowDetector::Impl {
   Context& ctx;
   FlowDetectorParams params;
   Tracker persist;

@@ -117,7 +117,7 @@ double ScoreLut::llr(double x) const {
 
 // ---------------------------------------------------------------- the model
 
-struct CascadeModel::Impl {
+struct DAA_LOCAL CascadeModel::Impl {
   cv::Ptr<cv::ml::SVM> svm;
   std::array<double, kDescriptorSize> mean{}, scale{};
   double sign = 1.0;  ///< OpenCV's raw output sign convention, fixed so targets score > 0
