@@ -1,8 +1,8 @@
-# Installs headers, the library, the daa tool, a CMake package (find_package(daa) gives
-# daa::daa) and a pkg-config file.
+# Installs headers, the libraries, the daa tool, a CMake package (find_package(daa) gives
+# daa::daa, daa::synth, daa::io, daa::detect) and a pkg-config file per library.
 include(CMakePackageConfigHelpers)
 
-install(TARGETS daa_core EXPORT daaTargets
+install(TARGETS ${DAA_LIBRARIES} EXPORT daaTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
@@ -17,7 +17,6 @@ else()
   install(DIRECTORY host/include/daa DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endif()
 install(EXPORT daaTargets NAMESPACE daa:: FILE daaTargets.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
-set_target_properties(daa_core PROPERTIES EXPORT_NAME daa)
 
 configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/daaConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/daa)
@@ -28,8 +27,22 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daaConfig.cmake ${CMAKE_CURRENT_BINARY
 
 # The .pc file finds its prefix relative to itself, so an install with --prefix works.
 file(RELATIVE_PATH DAA_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
-configure_file(${CMAKE_CURRENT_LIST_DIR}/daa.pc.in ${CMAKE_CURRENT_BINARY_DIR}/daa.pc @ONLY)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/daa.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+# daa.pc (libdaa), daa-synth.pc, daa-io.pc, daa-detect.pc (each requires daa).
+foreach(lib ${DAA_LIBRARIES})
+  get_target_property(DAA_PC_LIB ${lib} OUTPUT_NAME)
+  get_target_property(_export ${lib} EXPORT_NAME)
+  if(_export STREQUAL "daa")
+    set(DAA_PC_NAME daa)
+    set(DAA_PC_REQUIRES "")
+    set(DAA_PC_WHAT "contexts, images and the kernels on every backend")
+  else()
+    set(DAA_PC_NAME daa-${_export})
+    set(DAA_PC_REQUIRES "Requires: daa = ${PROJECT_VERSION}")
+    set(DAA_PC_WHAT "daa/${_export}.h")
+  endif()
+  configure_file(${CMAKE_CURRENT_LIST_DIR}/daa.pc.in ${CMAKE_CURRENT_BINARY_DIR}/${DAA_PC_NAME}.pc @ONLY)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/${DAA_PC_NAME}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endforeach()
 
 # The shipped stage 2 models: the installed `daa detect --method cascade` finds
 # share/daa/models/default.json relative to its own executable (cmd_detect.cpp).

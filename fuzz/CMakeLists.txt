@@ -19,7 +19,7 @@ find_package(Threads REQUIRED)
 set(_san -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 # The library and command sources: instrumented for coverage, without libFuzzer's main.
 file(GLOB _lib_sources ${_src}/host/src/*.cpp ${_src}/host/src/detect/*.cpp ${_src}/backends/reference/*.cpp)
-file(GLOB _cli_sources ${_src}/host/cli/*.cpp)
+file(GLOB _cli_sources ${_src}/apps/daa/*.cpp)
 # main.cpp has main(); bench and demo need the benchmark harness and are not fuzzed.
 list(FILTER _cli_sources EXCLUDE REGEX "/(main|cmd_bench|cmd_demo)\\.cpp$")
 add_library(daa_fuzz_core STATIC ${_lib_sources} ${_cli_sources})

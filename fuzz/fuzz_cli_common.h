@@ -6,11 +6,11 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "apps/daa/cli_util.h"
 #include "daa/detect.h"
 #include "daa/io.h"
 #include "daa/synth.h"
 #include "fuzz_util.h"
-#include "host/cli/cli_util.h"
 
 namespace daa::fuzz {
 

@@ -1,11 +1,11 @@
 // fuzz/fuzz_synth_spec.cpp - the `synth:KEY=VALUE,...` input specification (parse_synth_spec,
 // as `daa detect`/`train`/`horizon` read it), the scene it plans and, for small scenes, its
 // first and last frames.
+#include "apps/daa/cli_util.h"
+#include "apps/daa/frame_source.h"
 #include "daa/error.h"
 #include "daa/synth.h"
 #include "fuzz_util.h"
-#include "host/cli/cli_util.h"
-#include "host/cli/frame_source.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string spec = "synth:" + std::string(reinterpret_cast<const char*>(data), size);

@@ -17,7 +17,7 @@ nanobind_add_module(daa_python NB_STATIC NOMINSIZE
   src/bind_synth_io.cpp)
 set_target_properties(daa_python PROPERTIES OUTPUT_NAME _daa LIBRARY_OUTPUT_DIRECTORY ${DAA_PY_PACKAGE_DIR}
                       INSTALL_RPATH "$ORIGIN")
-target_link_libraries(daa_python PRIVATE daa_core daa_warnings)
+target_link_libraries(daa_python PRIVATE ${DAA_LIBRARIES} daa_warnings)
 # The pure-Python half, copied next to the extension at build time.
 set(DAA_PY_FILES __init__.py __init__.pyi py.typed plot.py)
 set(DAA_PY_COPIES)
@@ -31,11 +31,13 @@ add_custom_target(daa_python_files ALL DEPENDS ${DAA_PY_COPIES})
 add_dependencies(daa_python daa_python_files)
 
 # Wheel contents (scikit-build-core installs component `python` only; wheel.install-dir is
-# the site-packages root). libdaa.so.MAJOR is the soname the extension asks for; a wheel
-# holds no symlinks, so the real file is installed under that name.
+# the site-packages root). Each library goes in under its soname (libdaa.so.MAJOR, ...), the
+# name the extension asks for; a wheel holds no symlinks, so the real file gets that name.
 install(TARGETS daa_python LIBRARY DESTINATION daa COMPONENT python EXCLUDE_FROM_ALL)
-install(FILES $<TARGET_FILE:daa_core> DESTINATION daa RENAME libdaa.so.${PROJECT_VERSION_MAJOR} COMPONENT python
-        EXCLUDE_FROM_ALL)
+foreach(lib ${DAA_LIBRARIES})
+  install(FILES $<TARGET_FILE:${lib}> DESTINATION daa RENAME $<TARGET_SONAME_FILE_NAME:${lib}> COMPONENT python
+          EXCLUDE_FROM_ALL)
+endforeach()
 install(FILES ${DAA_PY_COPIES} DESTINATION daa COMPONENT python EXCLUDE_FROM_ALL)
 
 if(DAA_BUILD_TESTS)

@@ -1,7 +1,7 @@
 #include "harness.h"
-#include "host/src/access.h"
 
 #include "backends/backend.h"
+#include "host/src/access.h"
 
 #include <algorithm>
 #include <cctype>

@@ -612,23 +612,37 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   EXPECT_EQ(got.sigma_x_index, ref.sigma_x_index);
   EXPECT_EQ(got.sigma_y_index, ref.sigma_y_index);
   // Float32 sums of n <= 225 terms carry <= n * 2^-24 ~ 1.3e-5 relative error and the 2x2
-  // solve amplifies it by its condition (~10 for these windows): 1e-4 of the window's scale
-  // for b and for the peak height s / (2 pi sx sy); sigma is a grid value (float32: 1e-6).
+  // solve amplifies it by its condition: 1e-4 of the window's scale for b and for the peak
+  // height s / (2 pi sx sy) where that condition is <= 10, proportionally more above it;
+  // sigma is a grid value (float32: 1e-6). The condition that counts for relative errors in
+  // the sums is that of the equilibrated normal matrix, (1 + |rho|) / (1 - |rho|) with rho the
+  // correlation of the columns 1 and G: a wide template on a small window (r = 1, sigma 4) is
+  // nearly constant there, rho -> 1, and b and s trade off against each other (seen: 1.7e-4
+  // of the scale on a 3x3 window, u16, seed 13440281100436647373, four backends).
   double scale = 0;
   for (double x : w.v) scale = std::max(scale, std::abs(x));
   scale = std::max(scale, 1e-3);
+  double s1 = 0, sg = 0, sgg = 0;
+  for (int v = -p.r; v <= p.r; ++v)
+    for (int u = -p.r; u <= p.r; ++u) {
+      const double gk = tmpl(u - ref.u0, v - ref.v0, ref.descriptor[2], ref.descriptor[3]);
+      s1 += 1, sg += gk, sgg += gk * gk;
+    }
+  const double rho = std::min(std::abs(sg) / std::sqrt(s1 * sgg), 1 - 1e-12);
+  // What the tolerances below scale with: the window's scale times the condition over 10.
+  const double err = scale * std::max(1.0, (1 + rho) / (1 - rho) / 10);
   const auto& g = got.descriptor;
   const auto& e = ref.descriptor;
   EXPECT_NEAR(g[2], e[2], 1e-6 * e[2]);
   EXPECT_NEAR(g[3], e[3], 1e-6 * e[3]);
-  EXPECT_NEAR(g[0], e[0], 1e-4 * scale);
-  EXPECT_NEAR(g[1] / (2 * kPi * g[2] * g[3]), e[1] / (2 * kPi * e[2] * e[3]), 1e-4 * scale);
+  EXPECT_NEAR(g[0], e[0], 1e-4 * err);
+  EXPECT_NEAR(g[1] / (2 * kPi * g[2] * g[3]), e[1] / (2 * kPi * e[2] * e[3]), 1e-4 * err);
   const double bd = std::max(std::abs(e[0]), kEps);
-  EXPECT_NEAR(g[4], e[4], 1e-4 * scale / bd * (1 + e[4]));
-  // s_Y = log(max(S, eps) / max(|b|, eps)): each residual moves by <= 2e-4 * scale (b and the
+  EXPECT_NEAR(g[4], e[4], 1e-4 * err / bd * (1 + e[4]));
+  // s_Y = log(max(S, eps) / max(|b|, eps)): each residual moves by <= 2e-4 * err (b and the
   // peak), a region sum (a quadrant has r^2 pixels, C (2 floor(r/2) + 1)^2; `region` is the
-  // larger) by <= region * 2e-4 * scale, so log moves by that over max(S, eps), plus
-  // 1e-4 * scale / |b| from the denominator. A sum at rounding level is honestly noise.
+  // larger) by <= region * 2e-4 * err, so log moves by that over max(S, eps), plus
+  // 1e-4 * err / |b| from the denominator. A sum at rounding level is honestly noise.
   const Window dummy = w;
   const int h = p.r / 2;
   const int region = std::max(p.r * p.r, (2 * h + 1) * (2 * h + 1));
@@ -645,7 +659,7 @@ void compare(const Fit& got, const Fit& ref, const HostImage& img, const FitPara
   const double sums[14] = {smin_p, smax_p, smin_n, smax_n, sp[0], sp[1], sp[2],
                            sp[3],  sp[4],  sn[0],  sn[1],  sn[2], sn[3], sn[4]};
   for (int k = 0; k < 14; ++k) {
-    const double tol = region * 2e-4 * scale / std::max(sums[k], kEps) + 1e-4 * scale / bd + 1e-9;
+    const double tol = region * 2e-4 * err / std::max(sums[k], kEps) + 1e-4 * err / bd + 1e-9;
     EXPECT_NEAR(g[5 + k], e[5 + k], tol) << "descriptor[" << 5 + k << "]";
   }
 }

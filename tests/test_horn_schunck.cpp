@@ -557,8 +557,8 @@ BackendRun run_backend(Context& ctx, const HostImage& i1, const HostImage& i2, c
   args.params.want_magnitude = args.params.want_mask = true;
   args.magnitude = &detail::buffer_of(mag);
   args.mask = &detail::buffer_of(mask);
-  detail::backend_of(ctx).horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u), detail::buffer_of(v),
-                             args);
+  detail::backend_of(ctx).horn_schunck(detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
+                                       detail::buffer_of(v), args);
   return {{ctx.download(u), ctx.download(v)}, ctx.download(mag), ctx.download(mask)};
 }
 

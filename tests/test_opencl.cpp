@@ -668,8 +668,8 @@ TEST(OpenCL, HornSchunckTiledByAllocationLimit) {
         args.params.want_magnitude = args.params.want_mask = true;
         args.magnitude = &detail::buffer_of(mag);
         args.mask = &detail::buffer_of(mask);
-        detail::banded_horn_schunck(detail::backend_of(ctx), detail::buffer_of(d1), detail::buffer_of(d2), detail::buffer_of(u),
-                                    detail::buffer_of(v), args);
+        detail::banded_horn_schunck(detail::backend_of(ctx), detail::buffer_of(d1), detail::buffer_of(d2),
+                                    detail::buffer_of(u), detail::buffer_of(v), args);
         EXPECT_EQ(is_banded(u), &ctx == &tiled);
         return Out{ctx.download(u), ctx.download(v), ctx.download(mag), ctx.download(mask)};
       };

@@ -3,7 +3,6 @@
 // against the plain one and against a float64 reading of SPEC K4.
 // The generic kernel suites (test_morph.cpp, test_select.cpp, ...) run on "vulkan" too;
 // this file turns the validation layer on for the whole test binary before any context.
-#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -20,6 +19,11 @@
 #include "harness.h"
 #include "host/src/access.h"
 
+extern "C" {
+[[gnu::weak]] std::size_t daa_vulkan_validation_message_count();
+[[gnu::weak]] int daa_vulkan_test_allocate(void* backend, std::size_t bytes);
+}
+
 namespace daa {
 namespace {
 
@@ -30,13 +34,12 @@ const bool kValidationOn = [] {
   return true;
 }();
 
-// The backend's C hooks (backends/vulkan/vulkan_backend.h), absent when it is not built.
+// The backend's C hooks (backends/vulkan/vulkan_backend.h), declared weak: daa_tests links the
+// backend's objects, and where it is not built the hooks are null.
 using CountFn = std::size_t (*)();
 using AllocFn = int (*)(void*, std::size_t);
-CountFn message_count_fn() {
-  return reinterpret_cast<CountFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_validation_message_count"));
-}
-AllocFn test_allocate_fn() { return reinterpret_cast<AllocFn>(dlsym(RTLD_DEFAULT, "daa_vulkan_test_allocate")); }
+CountFn message_count_fn() { return &daa_vulkan_validation_message_count; }
+AllocFn test_allocate_fn() { return &daa_vulkan_test_allocate; }
 
 std::size_t messages() {
   const CountFn f = message_count_fn();
@@ -432,7 +435,7 @@ TEST(Vulkan, SelectLargeRadiusScansTheWholeWindow) {
   r.at<float>(258, 258) = 0.9f;
   r.at<float>(140, 130) = 0.7f;
   // q = 256, 150: one pixel per invocation; q = 83: the widest radius with 16 pixels per
-  // invocation for f32 (launch_select.cpp), its scans reading rows as uvec4.
+  // invocation for f32 (backends/vulkan/select.cpp), its scans reading rows as uvec4.
   for (int q : {256, 150, 83}) {
     SelectParams sp;
     sp.threshold = 0.1;

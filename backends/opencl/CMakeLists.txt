@@ -12,11 +12,11 @@ include(embed_opencl)
 daa_add_part(daa_backend_opencl
   ${CMAKE_CURRENT_SOURCE_DIR}/opencl_runtime.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/opencl_backend.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/morph_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/select_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/fit_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/horn_schunck_launcher.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/pyramid_flow_launcher.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/morph.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/select.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/fit.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/horn_schunck.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/pyramid_flow.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/buffers.cpp)
 daa_embed_opencl(daa_backend_opencl kMorphSource ${CMAKE_SOURCE_DIR}/kernels/morph/morph.cl)
 daa_embed_opencl(daa_backend_opencl kSelectSource ${CMAKE_SOURCE_DIR}/kernels/select/select.cl)

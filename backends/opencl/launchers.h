@@ -30,7 +30,7 @@ std::string pixel_options(PixelType type);
 /// the pixel type and its maximum, or PIXEL_IS_FLOAT (buffers.cpp).
 std::string frame_options(PixelType type);
 
-/// K1 (morph_launcher.cpp).
+/// K1 (morph.cpp).
 void launch_morph(Runtime& rt, const ClBuffer& in, ClBuffer& bright, ClBuffer& dark, int w);
 
 /// K2 device scratch: the candidate counter and list, grown as needed, kept between calls.
@@ -38,10 +38,10 @@ struct SelectScratch {
   DeviceMemory count, list;
 };
 
-/// K2's scratch at its bound for width x rows maps with radius q (select_launcher.cpp).
+/// K2's scratch at its bound for width x rows maps with radius q (select.cpp).
 void reserve_select_scratch(Runtime& rt, int width, int rows, int radius, SelectScratch& scratch,
                             detail::MemoryCounter& memory);
-/// K2 (select_launcher.cpp): SPEC order, at most args.max_count (allocations counted in `memory`).
+/// K2 (select.cpp): SPEC order, at most args.max_count (allocations counted in `memory`).
 std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& response, const ClBuffer* mask,
                                                 const detail::SelectArgs& args, SelectScratch& scratch,
                                                 detail::MemoryCounter& memory);
@@ -54,11 +54,11 @@ struct ClFitPlan {
 std::shared_ptr<const void> make_fit_plan(Runtime& rt, std::shared_ptr<const detail::FitTemplates> t,
                                           detail::MemoryCounter& memory);
 
-/// K3 (fit_launcher.cpp): one fit per point, in order.
+/// K3 (fit.cpp): one fit per point, in order.
 std::vector<Fit> launch_fit(Runtime& rt, const ClBuffer& frame, std::span<const Point> at, const ClFitPlan& plan,
                             detail::MemoryCounter& memory);
 
-/// K4 (horn_schunck_launcher.cpp): u, v hold the initial flow and receive the result.
+/// K4 (horn_schunck.cpp): u, v hold the initial flow and receive the result.
 /// fuse = iterations fused per launch (1 = the plain one-iteration-per-launch path).
 void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, ClBuffer& u, ClBuffer& v,
                          const detail::FlowArgs& args, int fuse, detail::MemoryCounter& memory);

@@ -3,7 +3,7 @@
 #include "backends/opencl/opencl_backend.h"
 
 #include "backends/opencl/launchers.h"
-#include "backends/opencl/pyramid_flow_launcher.h"
+#include "backends/opencl/pyramid_flow.h"
 
 namespace daa::opencl {
 namespace {
@@ -77,7 +77,7 @@ class OpenCLBackend final : public detail::Backend {
     rt_.finish();
   }
 
-  // ---- K5 primitives (backend.h), launched by pyramid_flow_launcher.cpp
+  // ---- K5 primitives (backend.h), launched by pyramid_flow.cpp
   std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override {
     return pyramid_.range(cl(i1), cl(i2));
   }

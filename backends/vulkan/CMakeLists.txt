@@ -51,11 +51,11 @@ daa_add_part(daa_backend_vulkan
   ${CMAKE_CURRENT_SOURCE_DIR}/vk_loader.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vk_device.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_backend.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_morph.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_select.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_fit.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_horn_schunck.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/launch_pyramid_flow.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/morph.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/select.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/fit.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/horn_schunck.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/pyramid_flow.cpp
   ${_daa_vk_headers})
 add_dependencies(daa_backend_vulkan daa_vulkan_spirv)
 # Headers only: the loader is dlopen()ed at run time (vk_loader.cpp), so the library loads

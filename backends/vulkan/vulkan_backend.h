@@ -13,8 +13,8 @@ detail::BackendEntry registry_entry();
 
 }  // namespace daa::vulkan
 
-// Hooks for tests/test_vulkan.cpp, as C symbols so the tests find them with dlsym and
-// build (and skip) where this backend is not compiled in.
+// Hooks for tests/test_vulkan.cpp, as C symbols the tests declare weak, so they build (and
+// skip) where this backend is not compiled in. Internal: libdaa does not export them.
 extern "C" {
 /// Validation-layer warnings and errors seen by every Vulkan instance of this process
 /// (DAA_VULKAN_VALIDATION=1 turns the layer on; the tests assert this stays zero).

@@ -83,7 +83,7 @@ class VulkanBackend final : public detail::Backend {
   static std::vector<detail::RawCandidate> finish_select(const std::uint32_t* items, std::uint32_t count, int width,
                                                          PixelType type, int max_count);
 
-  // ---- K5 primitives (backend.h; launch_pyramid_flow.cpp)
+  // ---- K5 primitives (backend.h; pyramid_flow.cpp)
   std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override;
   void pyramid_normalise(const detail::Buffer& in, detail::Buffer& out, double lo, double hi) override;
   void pyramid_blur(const detail::Buffer& in, detail::Buffer& tmp, detail::Buffer& out,
@@ -104,7 +104,7 @@ class VulkanBackend final : public detail::Backend {
   Kernel morph_k_, select_k_, fit_k_;
   Kernel hs_derivatives_k_, hs_step_k_, hs_jacobi_k_, hs_fused_k_, hs_finish_k_;
   std::unique_ptr<Allocation> select_out_;  // reused between K2 calls
-  // K5 (launch_pyramid_flow.cpp): its shader, made on first use; the range result and the
+  // K5 (pyramid_flow.cpp): its shader, made on first use; the range result and the
   // blur weights of the last few sigmas, kept between calls.
   /// A copy through mapped memory: counted by the test hook (faults.h) as a transfer, and
   /// failed where the hook says, as the staging path's submission would fail.

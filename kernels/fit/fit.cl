@@ -10,7 +10,7 @@
 // row projections so each grid cell costs one N-term dot product, normal-equation SSE for
 // the search (strictly smaller wins, kx outer, ky inner), the winner's SSE from residuals.
 // Levenberg-Marquardt refinement (m > 0) is not here: the host runs it in float64 from the
-// grid cell and the window this kernel returns (refine < 0), see fit_launcher.cpp for why.
+// grid cell and the window this kernel returns (refine < 0), see backends/opencl/fit.cpp for why.
 // Schedule: one work-item per candidate (candidate lists are short; the frame stays on the
 // device and the templates were uploaded once with the plan).
 #ifndef PIXEL
@@ -152,7 +152,7 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
     for (int k = 0; k < N * N; ++k) vc[k] = (float)(N * N * raw[k] - sum) / ((float)(N * N) * PIXEL_MAX);
   }
 #endif
-  // Windows for the host's float64 refinement (refine < 0 asks for them, see fit_launcher.cpp).
+  // Windows for the host's float64 refinement (refine < 0 asks for them, see backends/opencl/fit.cpp).
   if (refine < 0)
     for (int v = -R; v <= R; ++v)
       for (int u = -R; u <= R; ++u)

@@ -44,7 +44,7 @@ layout(push_constant) uniform Push {
 
 const int RUN = 16;
 const int B = RUN / 4;  // vec4 per run
-const int ROWS = 4;     // output rows per invocation (ROWS in launch_horn_schunck.cpp)
+const int ROWS = 4;     // output rows per invocation (ROWS in backends/vulkan/horn_schunck.cpp)
 
 // Rows y0 - 1 .. y0 + ROWS (clamped to the bound rows) of u and v: the run as B vec4 and the
 // pixels x0 - 1 and x0 + 16 (where they are in the image; else unused).

@@ -27,7 +27,7 @@
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const int W = 2;       // half window w
 layout(constant_id = 2) const int PIXEL = 0;   // 0 u8, 1 u16, 2 f32
-layout(constant_id = 3) const int DIRECT_MAX = 8;  // largest w eroded directly (host: launch_morph.cpp)
+layout(constant_id = 3) const int DIRECT_MAX = 8;  // largest w eroded directly (host: backends/vulkan/morph.cpp)
 
 const int RUN = 16;
 const int ROWS = 4;  // rows per invocation: the vertical pass reuses each column's loads

@@ -305,7 +305,6 @@ class DAA_API Context {
   /// A K1 -> K2 -> K3 pipeline for one frame size.
   FramePipeline make_pipeline(const PipelineConfig& config);
 
-
  private:
   friend struct detail::Access;
   Context() = default;

@@ -443,8 +443,8 @@ struct EvalResult {
 /// Truth entries with 0 < sbr < min_sbr are "don't care": not counted, and detections on
 /// them are not false positives. Throws daa::Error when the detections do not fit the truth
 /// (a frame index past its end, a different frame size).
-DAA_API EvalResult evaluate(const std::vector<FrameDetections>& detections, const GroundTruth& truth, double radius = 4.0,
-                    double min_sbr = 0.0);
+DAA_API EvalResult evaluate(const std::vector<FrameDetections>& detections, const GroundTruth& truth,
+                            double radius = 4.0, double min_sbr = 0.0);
 /// The lowest FP/frame among a stage's operating points with TP rate >= tp_rate (< 0: the
 /// stage never reaches it).
 DAA_API double fp_at_tp(const std::vector<RocPoint>& roc, double tp_rate);

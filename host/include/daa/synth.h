@@ -122,6 +122,6 @@ DAA_API SynthScene synthesize(const SynthConfig& config);
 /// camera motion and the true flow model) as JSON, completely or not at all. `frame_files`,
 /// if given (one name per frame), is recorded with each frame.
 DAA_API void write_truth_json(const std::string& path, const SynthScene& scene,
-                      const std::vector<std::string>& frame_files = {});
+                              const std::vector<std::string>& frame_files = {});
 
 }  // namespace daa

@@ -1,4 +1,4 @@
-// host/cli/frame_source.h - the frames `daa detect`, `train` and `horizon` read: a video file
+// apps/daa/frame_source.h - the frames `daa detect`, `train` and `horizon` read: a video file
 // (OpenCV VideoCapture), an image sequence (a printf pattern such as frame_%04d.png, or a
 // glob such as 'dir/*.png'), or a generated scene `synth:key=value,...`.
 #pragma once

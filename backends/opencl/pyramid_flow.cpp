@@ -1,10 +1,10 @@
-// backends/opencl/pyramid_flow_launcher.cpp - K5's device primitives on OpenCL: one launch per
+// backends/opencl/pyramid_flow.cpp - K5's device primitives on OpenCL: one launch per
 // step of kernels/pyramid_flow/pyramid_flow.cl, and K4's own sweep kernels
 // (kernels/horn_schunck/horn_schunck.cl, plain path) on the warp's Ix, Iy, It.
 //
 // Images here are single buffers: K5 on images held as row bands (above the device's largest
 // allocation) is refused as unsupported, never run another way.
-#include "backends/opencl/pyramid_flow_launcher.h"
+#include "backends/opencl/pyramid_flow.h"
 
 #include <algorithm>
 

@@ -1,4 +1,4 @@
-// backends/opencl/select_launcher.cpp - K2 launcher: kernels/select/select.cl.
+// backends/opencl/select.cpp - K2 launcher: kernels/select/select.cl.
 #include <algorithm>
 #include <cstring>
 

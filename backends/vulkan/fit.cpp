@@ -1,4 +1,4 @@
-// backends/vulkan/launch_fit.cpp - K3 launcher (kernels/fit/fit.comp): templates uploaded
+// backends/vulkan/fit.cpp - K3 launcher (kernels/fit/fit.comp): templates uploaded
 // once per plan, one work group per candidate, float32 on the device.
 #include <algorithm>
 #include <cstring>

@@ -1,4 +1,4 @@
-// backends/vulkan/launch_pyramid_flow.cpp - K5's device primitives on Vulkan: one dispatch of
+// backends/vulkan/pyramid_flow.cpp - K5's device primitives on Vulkan: one dispatch of
 // kernels/pyramid_flow/pyramid_flow.comp per step (its OP specialisation), and K4's own sweep
 // shaders (horn_schunck.comp colour steps, horn_schunck_jacobi.comp) on the warp's Ix, Iy, It.
 //
@@ -19,7 +19,7 @@ struct PyramidPush {
   std::int32_t width, height, stride, width2, height2, stride2, radius;
   float lo, range;
 };
-// The same layouts as launch_horn_schunck.cpp's (the shaders' push blocks).
+// The same layouts as horn_schunck.cpp's (the shaders' push blocks).
 struct StepPush {
   std::int32_t width, height, stride, colour;
   float alpha2, omega;

@@ -1,4 +1,4 @@
-// backends/opencl/horn_schunck_launcher.cpp - K4 launcher: kernels/horn_schunck/horn_schunck.cl.
+// backends/opencl/horn_schunck.cpp - K4 launcher: kernels/horn_schunck/horn_schunck.cl.
 //
 // Plain path: one launch per Jacobi sweep, or four per four-colour sweep (one per colour).
 // Fused path (temporal blocking, SPEC "Tiles"): each launch runs `fuse` sweeps per tile in local

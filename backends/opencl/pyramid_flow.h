@@ -1,4 +1,4 @@
-// backends/opencl/pyramid_flow_launcher.h - K5's device primitives on OpenCL
+// backends/opencl/pyramid_flow.h - K5's device primitives on OpenCL
 // (kernels/pyramid_flow/pyramid_flow.cl; the sweeps are K4's hs_jacobi / hs_colour).
 #pragma once
 

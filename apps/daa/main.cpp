@@ -1,4 +1,4 @@
-// host/cli/main.cpp - the daa command: dispatch, and the exit-code contract
+// apps/daa/main.cpp - the daa command: dispatch, and the exit-code contract
 // (0 success, 2 bad usage, 1 failure, one clear line on stderr).
 #include <iostream>
 #include <string>

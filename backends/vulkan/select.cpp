@@ -1,4 +1,4 @@
-// backends/vulkan/launch_select.cpp - K2 launcher (kernels/select/select.comp): the device
+// backends/vulkan/select.cpp - K2 launcher (kernels/select/select.comp): the device
 // thresholds, suppresses and compacts; the host sorts the short list into SPEC order.
 #include <algorithm>
 #include <cstring>

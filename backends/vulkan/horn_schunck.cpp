@@ -1,4 +1,4 @@
-// backends/vulkan/launch_horn_schunck.cpp - K4 launcher (kernels/horn_schunck/*.comp).
+// backends/vulkan/horn_schunck.cpp - K4 launcher (kernels/horn_schunck/*.comp).
 // Two schedules of the same update: "fused" (default on GPUs) runs K iterations per dispatch in
 // shared-memory tiles with halo K (Jacobi) or 4K (four-colour); "plain" runs one Jacobi
 // sweep (horn_schunck_jacobi.comp, vec4 accesses) or one colour step (horn_schunck.comp) per

@@ -1,4 +1,4 @@
-// backends/opencl/morph_launcher.cpp - K1 launcher: kernels/morph/morph.cl.
+// backends/opencl/morph.cpp - K1 launcher: kernels/morph/morph.cl.
 #include <algorithm>
 #include <cstdlib>
 

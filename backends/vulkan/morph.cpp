@@ -1,4 +1,4 @@
-// backends/vulkan/launch_morph.cpp - K1 launcher (kernels/morph/morph.comp).
+// backends/vulkan/morph.cpp - K1 launcher (kernels/morph/morph.comp).
 #include <algorithm>
 #include <cstdlib>
 

@@ -1,4 +1,4 @@
-// backends/opencl/fit_launcher.cpp - K3 launcher: kernels/fit/fit.cl.
+// backends/opencl/fit.cpp - K3 launcher: kernels/fit/fit.cl.
 #include <algorithm>
 #include <array>
 #include <cmath>

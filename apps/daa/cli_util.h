@@ -1,4 +1,4 @@
-// host/cli/cli_util.h - argument parsing and output helpers shared by the daa commands.
+// apps/daa/cli_util.h - argument parsing and output helpers shared by the daa commands.
 #pragma once
 
 #include <map>
