@@ -251,7 +251,7 @@ class OpenOptions {
 struct OptionSpec {
   std::string key;
   std::string kernel;                 ///< "K1".."K4", or "" when it is not a kernel variant
-  std::vector<std::string> variants;  ///< values the harness iterates
+  std::vector<std::string> variants;  ///< values the kernel suites also run (tests/harness.h)
   std::string help;                   ///< values, and what picks the default
 };
 

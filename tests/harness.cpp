@@ -19,6 +19,17 @@ std::vector<std::string> all_backends() {
   return names;
 }
 
+std::vector<std::string> backends_and_variants(const std::string& kernel) {
+  std::vector<std::string> specs = all_backends();
+  for (const auto& entry : detail::registry())
+    for (const auto& option : entry.options)
+      if (option.kernel == kernel)
+        for (const auto& value : option.variants) specs.push_back(entry.name + "," + option.key + "=" + value);
+  return specs;
+}
+
+std::string backend_of_spec(const std::string& spec) { return spec.substr(0, spec.find_first_of(":,")); }
+
 std::string backend_test_name(const ::testing::TestParamInfo<std::string>& info) {
   std::string name = info.param;
   for (char& c : name)
@@ -55,7 +66,7 @@ void add_default_options(const std::string& backend, const std::string& options)
 }
 
 Context open(const std::string& spec) {
-  const std::string name = spec.substr(0, spec.find_first_of(":,"));
+  const std::string name = backend_of_spec(spec);
   const auto it = default_options().find(name);
   return Context::open(it == default_options().end() ? spec : spec + "," + it->second);
 }
@@ -64,7 +75,7 @@ void open_or_skip(const std::string& backend, std::optional<Context>& out) {
   try {
     out.emplace(open(backend));
   } catch (const Error& e) {
-    if (required(backend)) {
+    if (required(backend_of_spec(backend))) {
       ADD_FAILURE() << "backend '" << backend << "' is listed in DAA_REQUIRE_BACKENDS but cannot run: " << e.what();
       return;
     }

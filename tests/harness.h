@@ -17,6 +17,13 @@ namespace daa::test {
 
 /// Every backend name in the registry (the reference too: its host path is checked as well).
 std::vector<std::string> all_backends();
+/// all_backends(), then every variant each backend declares for `kernel` ("K1".."K5") as an
+/// open spec: "opencl,k1=local", "vulkan,k4=plain", "halide,k4=untiled", ... (its registry
+/// row's OptionSpec::variants). The suite of that kernel runs on all of them, so each variant
+/// meets the same parameter edges, odd sizes and 16 MP frames as the backend's default.
+std::vector<std::string> backends_and_variants(const std::string& kernel);
+/// The backend name of an open spec: "opencl,k1=local" -> "opencl", "vulkan:1" -> "vulkan".
+std::string backend_of_spec(const std::string& spec);
 /// The gtest name of a backend parameter: "halide-opencl" -> "halide_opencl" (gtest allows
 /// only letters, digits and '_').
 std::string backend_test_name(const ::testing::TestParamInfo<std::string>& info);

@@ -685,7 +685,9 @@ TEST_P(FlowBackend, SixteenMegapixelFrame) {
   EXPECT_TRUE(within_tolerance(d)) << d.str();
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
+// Every backend, and every K4 variant each declares (harness.h: backends_and_variants).
+INSTANTIATE_TEST_SUITE_P(Backends, FlowBackend, ::testing::ValuesIn(test::backends_and_variants("K4")),
+                         test::backend_test_name);
 
 // ------------------------------------------------------------------ .flo files
 #if !DAA_KERNELS_ONLY

@@ -161,7 +161,9 @@ TEST_P(MorphBackend, SixteenMegapixelFrame) {
   EXPECT_EQ(test::bit_difference(ctx.download(maps.dark), reference_map(in, 2, false)), "");
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, MorphBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
+// Every backend, and every K1 variant each declares (harness.h: backends_and_variants).
+INSTANTIATE_TEST_SUITE_P(Backends, MorphBackend, ::testing::ValuesIn(test::backends_and_variants("K1")),
+                         test::backend_test_name);
 
 }  // namespace
 }  // namespace daa

@@ -463,7 +463,8 @@ std::vector<detail::BackendEntry> registry_entries() {
       if (const auto* device = device_interface(*pl)) require_device(row, device);
       return std::vector<DeviceInfo>{info(row)};
     };
-    e.options = {{"k4", "K4", {"fused", "untiled"}, "K4 path: fused tiles (default), or one sweep per call"}};
+    // "fused" is every device's default, run by the plain row: the harness adds "untiled".
+    e.options = {{"k4", "K4", {"untiled"}, "K4 path: fused tiles (default), or one sweep per call"}};
     // The test-only fault hook (backends/faults.h) on the GPU targets, whose device
     // allocations, copies and launches a driver can fail. The host CPU row declares none: it
     // has no device memory and no transfers to fail, no device to lose, and a pipeline call
