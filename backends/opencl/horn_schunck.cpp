@@ -18,6 +18,15 @@ std::size_t pow2_at_most(std::size_t cap) {
   return n;
 }
 
+// An odd number of ping-pong launches leaves the flow in (u2, v2): copy it into (u, v).
+void copy_back(Runtime& rt, const DeviceMemory& u2, const DeviceMemory& v2, ClBuffer& u, ClBuffer& v, std::size_t n) {
+  for (auto [from, to] : {std::pair{u2.get(), u.mem.get()}, std::pair{v2.get(), v.mem.get()}})
+    check(rt.transfer([&, from = from, to = to] {
+      return clEnqueueCopyBuffer(rt.queue(), from, to, 0, 0, n * sizeof(float), 0, nullptr, nullptr);
+    }),
+          "clEnqueueCopyBuffer");
+}
+
 }  // namespace
 
 int k4_fuse(const Runtime& rt, FlowVariant variant) {
@@ -97,14 +106,7 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
         rt.launch(k, 2, g2, l, "hs_jacobi");
       }
       if (p.iterations % 2 == 1) {
-        check(rt.transfer([&] {
-          return clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
-        }),
-              "clEnqueueCopyBuffer");
-        check(rt.transfer([&] {
-          return clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
-        }),
-              "clEnqueueCopyBuffer");
+        copy_back(rt, u2, v2, u, v, n);
       }
     } else {
       cl_kernel k = rt.kernel(kHornSchunckSource, options, "hs_colour");
@@ -148,14 +150,7 @@ void launch_horn_schunck(Runtime& rt, const ClBuffer& i1, const ClBuffer& i2, Cl
       done += iters;
     }
     if (launches % 2 == 1) {
-      check(rt.transfer([&] {
-        return clEnqueueCopyBuffer(rt.queue(), u2.get(), u.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
-      }),
-            "clEnqueueCopyBuffer");
-      check(rt.transfer([&] {
-        return clEnqueueCopyBuffer(rt.queue(), v2.get(), v.mem.get(), 0, 0, n * sizeof(float), 0, nullptr, nullptr);
-      }),
-            "clEnqueueCopyBuffer");
+      copy_back(rt, u2, v2, u, v, n);
     }
     rt.finish();  // u2, v2 are released on return
   }

@@ -2,14 +2,14 @@
 // Two schedules of the same update: "fused" (default on GPUs) runs K iterations per dispatch in
 // shared-memory tiles with halo K (Jacobi) or 4K (four-colour); "plain" runs one Jacobi
 // sweep (horn_schunck_jacobi.comp, vec4 accesses) or one colour step (horn_schunck.comp) per
-// dispatch. DAA_VULKAN_HS_PATH=plain|fused picks one (the
-// tests compare them).
+// dispatch. The open option k4=plain|fused picks one (the tests run both).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 
 #include "bands.h"
+#include "horn_schunck_push.h"
 
 namespace daa::vulkan {
 
@@ -17,33 +17,14 @@ namespace {
 struct DerivPush {
   std::int32_t width, height, stride, y_first, rows, in_origin, out_origin;
 };
-struct StepPush {
-  std::int32_t width, height, stride, colour;
-  float alpha2, omega;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
-};
-struct JacobiPush {
-  std::int32_t width, height, stride;
-  float alpha2;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
-};
 struct FusedPush {
   std::int32_t width, height, stride;
   float alpha2, omega;
   std::int32_t tile_y0, in_origin, out_origin;
 };
-struct FinishPush {
-  std::int32_t width, height, stride;
-  std::uint32_t flags;
-  float tau;
-  std::int32_t y_first, rows, f_origin, m_origin;
-};
-static_assert(sizeof(DerivPush) == 28 && sizeof(FinishPush) == 36 && sizeof(FusedPush) == 32 &&
-              sizeof(StepPush) == 44 && sizeof(JacobiPush) == 36);
+static_assert(sizeof(DerivPush) == 28 && sizeof(FusedPush) == 32);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
-constexpr std::uint32_t kRun = 16;        // RUN in horn_schunck.comp, horn_schunck_jacobi.comp, _derivatives.comp
-constexpr std::uint32_t kJacobiRows = 4;  // ROWS in horn_schunck_jacobi.comp
 
 // Default: fused on GPUs. On CPU devices plain: on lavapipe (LLVM 15, 2 shared cores,
 // 16 MP u8, 8 iterations) fused took 4.8 s per Jacobi iteration against plain's 2.0 s and
@@ -93,7 +74,7 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     const DerivPush dp{W, H, stride, y0, y1 - y0, a1.origin, ox.origin};
     batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)},
                    {a1.binding, a2.binding, ox.binding, oy.binding, ot.binding}, &dp,
-                   static_cast<std::uint32_t>(stride) / kRun * static_cast<std::uint32_t>(y1 - y0));
+                   static_cast<std::uint32_t>(stride) / kSweepRun * static_cast<std::uint32_t>(y1 - y0));
   }
   batch.barrier();
 
@@ -143,7 +124,7 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
             colour < 0 ? static_cast<std::uint32_t>(W) : static_cast<std::uint32_t>((W - cx + 1) / 2);
         const std::uint32_t ny = colour < 0 ? static_cast<std::uint32_t>(y1 - y0)
                                             : static_cast<std::uint32_t>(std::max(0, (y1 - y0 - cy + 1) / 2));
-        const std::uint32_t n = (nx + kRun - 1) / kRun * ny;
+        const std::uint32_t n = (nx + kSweepRun - 1) / kSweepRun * ny;
         if (n == 0) continue;
         const RowsBinding g0 = rows(gx.get(), y0, y1), g1 = rows(gy.get(), y0, y1), g2 = rows(gt.get(), y0, y1);
         const RowsBinding iu = rows(in_u, y0 - 1, y1 + 1), iv = rows(in_v, y0 - 1, y1 + 1);
@@ -155,7 +136,7 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
           const JacobiPush jp{W, H, stride, alpha2, y0, y1, g0.origin, iu.origin, ou.origin};
           batch.dispatch(hs_jacobi_k_, {wg},
                          {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &jp,
-                         static_cast<std::uint32_t>(stride) / kRun * ((ny + kJacobiRows - 1) / kJacobiRows));
+                         static_cast<std::uint32_t>(stride) / kSweepRun * ((ny + kJacobiRows - 1) / kJacobiRows));
           continue;
         }
         const StepPush sp{W, H, stride, colour, alpha2, omega, y0, y1, g0.origin, iu.origin, ou.origin};

@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "bands.h"
+#include "horn_schunck_push.h"
 #include "spirv/pyramid_flow.h"
 #include "vulkan_internal.h"
 
@@ -19,30 +20,10 @@ struct PyramidPush {
   std::int32_t width, height, stride, width2, height2, stride2, radius;
   float lo, range;
 };
-// The same layouts as horn_schunck.cpp's (the shaders' push blocks).
-struct StepPush {
-  std::int32_t width, height, stride, colour;
-  float alpha2, omega;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
-};
-struct JacobiPush {
-  std::int32_t width, height, stride;
-  float alpha2;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
-};
-struct FinishPush {
-  std::int32_t width, height, stride;
-  std::uint32_t flags;
-  float tau;
-  std::int32_t y_first, rows, f_origin, m_origin;
-};
-static_assert(sizeof(PyramidPush) == 36 && sizeof(StepPush) == 44 && sizeof(JacobiPush) == 36 &&
-              sizeof(FinishPush) == 36);
+static_assert(sizeof(PyramidPush) == 36);
 
 enum Op : std::int32_t { kRange = 0, kNormalise, kBlurRows, kBlurCols, kReduce, kProlong, kGradient, kWarp };
-constexpr std::uint32_t kRangeRun = 64;   // RUN in pyramid_flow.comp
-constexpr std::uint32_t kRun = 16;        // RUN in horn_schunck.comp, horn_schunck_jacobi.comp
-constexpr std::uint32_t kJacobiRows = 4;  // ROWS in horn_schunck_jacobi.comp
+constexpr std::uint32_t kRangeRun = 64;  // RUN in pyramid_flow.comp
 constexpr int kDispatchesPerSubmit = 64;
 
 float float_at_or_below(double t) {
@@ -199,8 +180,8 @@ void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buff
     const Allocation *a_u = u.mem.get(), *a_v = v.mem.get(), *b_u = image(*next_u).mem.get(),
                      *b_v = image(*next_v).mem.get();
     const JacobiPush jp{W, H, stride, alpha2, 0, H, 0, 0, 0};
-    const std::uint32_t n =
-        static_cast<std::uint32_t>(stride) / kRun * ((static_cast<std::uint32_t>(H) + kJacobiRows - 1) / kJacobiRows);
+    const std::uint32_t n = static_cast<std::uint32_t>(stride) / kSweepRun *
+                            ((static_cast<std::uint32_t>(H) + kJacobiRows - 1) / kJacobiRows);
     for (int i = 0; i < p.iterations; ++i) {
       batch.dispatch(hs_jacobi_k_, {wg}, {gx, gy, gt, a_u, a_v, b_u, b_v}, &jp, n);
       std::swap(a_u, b_u);
@@ -223,7 +204,7 @@ void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buff
                             ny = static_cast<std::uint32_t>((H - cy + 1) / 2);
         const StepPush sp{W, H, stride, c, alpha2, omega, 0, H, 0, 0, 0};
         batch.dispatch(hs_step_k_, {wg}, {gx, gy, gt, u.mem.get(), v.mem.get(), u.mem.get(), v.mem.get()}, &sp,
-                       (nx + kRun - 1) / kRun * ny);
+                       (nx + kSweepRun - 1) / kSweepRun * ny);
         flush();
       }
   }
