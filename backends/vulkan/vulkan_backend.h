@@ -17,7 +17,7 @@ detail::BackendEntry registry_entry();
 // skip) where this backend is not compiled in. Internal: libdaa does not export them.
 extern "C" {
 /// Validation-layer warnings and errors seen by every Vulkan instance of this process
-/// (DAA_VULKAN_VALIDATION=1 turns the layer on; the tests assert this stays zero).
+/// (the open option validation=1 turns the layer on; the tests assert this stays zero).
 std::size_t daa_vulkan_validation_message_count();
 /// Allocates and frees one device buffer of `bytes` on a vulkan backend (a
 /// daa::detail::Backend*), so a test can drive an allocation failure at any size.
