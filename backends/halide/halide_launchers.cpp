@@ -28,6 +28,18 @@ namespace daa::halide {
 // Every target's libraries come from the same generators with the same parameters, so one
 // function type per kernel fits them all; index [t] is the pixel type u8, u16, f32 and [v]
 // the K4 variant jacobi, gauss_seidel, sor.
+// K5's steps (kernels/pyramid_flow/pyramid_flow_generator.cpp), host CPU target only.
+struct PyramidSteps {
+  decltype(&daa_hl_pf_range_u8) range[3];
+  decltype(&daa_hl_pf_normalise_u8) normalise[3];
+  decltype(&daa_hl_pf_blur_rows) blur_rows, blur_cols;
+  decltype(&daa_hl_pf_reduce) reduce;
+  decltype(&daa_hl_pf_prolong) prolong;
+  decltype(&daa_hl_pf_gradient) gradient;
+  decltype(&daa_hl_pf_warp) warp;
+  decltype(&daa_hl_pf_rden) rden;
+};
+
 struct Pipelines {
   const char* backend;                           ///< "halide", "halide-opencl", ...
   const halide_device_interface_t* (*device)();  ///< null for the host CPU
@@ -38,6 +50,7 @@ struct Pipelines {
   decltype(&daa_hl_fit_u8) fit[3];
   decltype(&daa_hl_hs_jacobi_1) iterate_one[3];    ///< one sweep per call, untiled
   decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];  ///< kFusedJacobi / kFusedColour sweeps per call
+  const PyramidSteps* pyramid = nullptr;           ///< K5's steps; null: K5 unsupported
 };
 
 #define DAA_HL_TYPES(p, k) \
@@ -54,7 +67,15 @@ struct Pipelines {
   }
 
 const Pipelines* pipelines(Api api) {
-  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
+  static const PyramidSteps cpu_pyramid{
+      DAA_HL_TYPES(, pf_range), DAA_HL_TYPES(, pf_normalise), &daa_hl_pf_blur_rows, &daa_hl_pf_blur_cols,
+      &daa_hl_pf_reduce,        &daa_hl_pf_prolong,           &daa_hl_pf_gradient,  &daa_hl_pf_warp,
+      &daa_hl_pf_rden};
+  static const Pipelines cpu = [] {
+    Pipelines pl = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
+    pl.pyramid = &cpu_pyramid;
+    return pl;
+  }();
 #if DAA_HALIDE_OPENCL
   static const Pipelines opencl =
       DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_, DAA_HL_NO_RUNS);
@@ -299,10 +320,15 @@ constexpr int kFusedColour = 2;
 
 }  // namespace
 
-void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
-                         std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
-                         HlBuffer& v, const detail::FlowArgs& args, bool untiled) {
-  const FlowParams& p = args.params;
+namespace {
+
+// `p.iterations` sweeps of hs_iterate on (ix, iy, it, rden), ping-ponging between the
+// caller's u, v and u2, v2 (a sweep reads its neighbours, so it cannot write in place); an
+// odd number of calls ends in the second pair, whose storage then changes places with the
+// caller's. K4 and K5's sweeps both run here.
+void run_sweeps(const Pipelines& pl, FaultHook* hook, const HlBuffer& ix, const HlBuffer& iy, const HlBuffer& it,
+                const HlBuffer& rden, HlBuffer& u, HlBuffer& v, HlBuffer& u2, HlBuffer& v2, const FlowParams& p,
+                bool untiled) {
   int variant = 0, per_call = 1;
   switch (p.variant) {
     case FlowVariant::jacobi:
@@ -319,25 +345,7 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
   }
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   if (untiled) per_call = 1;
-  const int w = u.width, h = u.height;
-
-  // Coefficients once per frame pair.
-  if (!scratch || scratch->ix.width != w || scratch->ix.height != h) {
-    scratch.reset();
-    scratch = std::make_unique<FlowScratch>(memory, w, h, u.device, hook);
-  }
-  HlBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
-  halide_buffer_t* f1 = i1.in();
-  halide_buffer_t* f2 = i2.in();
-  run_pipeline(pl, hook, "hs_derivs", [&](Call& call) {
-    return pl.derivs[type_index(i1.type)](&call, f1, f2, static_cast<float>(p.alpha), ix.out(), iy.out(), it.out(),
-                                          rden.out());
-  });
-
-  // Ping-pong between the caller's u, v and a second pair (a sweep reads its neighbours, so
-  // it cannot write in place); an odd number of calls ends in the second pair, whose
-  // storage then changes places with the caller's.
-  HlBuffer *su = &u, *sv = &v, *du = &scratch->u2, *dv = &scratch->v2;
+  HlBuffer *su = &u, *sv = &v, *du = &u2, *dv = &v2;
   const float omega = static_cast<float>(p.omega);
   int left = p.iterations;
   while (left > 0) {
@@ -355,22 +363,153 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
     v.swap_storage(*sv);
   }
   wait_for_device(pl, v, "hs_iterate");
-  if (!args.magnitude && !args.mask) return;
-  // |w|^2 and the mask on the host (SPEC compares in double), from u, v there.
+}
+
+// |w|^2 and the mask on the host (SPEC compares in double), from u, v there.
+void magnitude_on_host(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,
+                       double tau) {
+  if (!magnitude && !mask) return;
   u.to_host();
   v.to_host();
-  const std::size_t n = static_cast<std::size_t>(w) * h;
+  const std::size_t n = static_cast<std::size_t>(u.width) * u.height;
   const float* pu = static_cast<const float*>(u.data);
   const float* pv = static_cast<const float*>(v.data);
-  float* mag = args.magnitude ? static_cast<float*>(hl(*args.magnitude).data) : nullptr;
-  std::uint8_t* mask = args.mask ? static_cast<std::uint8_t*>(hl(*args.mask).data) : nullptr;
+  float* mag = magnitude ? static_cast<float*>(hl(*magnitude).data) : nullptr;
+  std::uint8_t* m = mask ? static_cast<std::uint8_t*>(hl(*mask).data) : nullptr;
   for (std::size_t k = 0; k < n; ++k) {
     const float m2 = pu[k] * pu[k] + pv[k] * pv[k];
     if (mag) mag[k] = m2;
-    if (mask) mask[k] = m2 > p.tau ? 255 : 0;  // in double, as the reference compares
+    if (m) m[k] = m2 > tau ? 255 : 0;  // in double, as the reference compares
   }
-  if (mag) hl(*args.magnitude).host_written();
-  if (mask) hl(*args.mask).host_written();
+  if (mag) hl(*magnitude).host_written();
+  if (m) hl(*mask).host_written();
+}
+
+}  // namespace
+
+void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
+                         std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
+                         HlBuffer& v, const detail::FlowArgs& args, bool untiled) {
+  const FlowParams& p = args.params;
+  if (p.variant == FlowVariant::gauss_seidel_lex)  // the host refuses it first (Backend::runs)
+    throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run gauss_seidel_lex");
+  const int w = u.width, h = u.height;
+
+  // Coefficients once per frame pair.
+  if (!scratch || scratch->ix.width != w || scratch->ix.height != h) {
+    scratch.reset();
+    scratch = std::make_unique<FlowScratch>(memory, w, h, u.device, hook);
+  }
+  HlBuffer &ix = scratch->ix, &iy = scratch->iy, &it = scratch->it, &rden = scratch->rden;
+  halide_buffer_t* f1 = i1.in();
+  halide_buffer_t* f2 = i2.in();
+  run_pipeline(pl, hook, "hs_derivs", [&](Call& call) {
+    return pl.derivs[type_index(i1.type)](&call, f1, f2, static_cast<float>(p.alpha), ix.out(), iy.out(), it.out(),
+                                          rden.out());
+  });
+  run_sweeps(pl, hook, ix, iy, it, rden, u, v, scratch->u2, scratch->v2, p, untiled);
+  magnitude_on_host(u, v, args.magnitude, args.mask, p.tau);
+}
+
+// ---------------------------------------------------------------- K5 steps
+
+namespace {
+const PyramidSteps& steps(const Pipelines& pl) {
+  if (!pl.pyramid) throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run K5's steps");
+  return *pl.pyramid;
+}
+}  // namespace
+
+bool runs_pyramid(const Pipelines& pl) { return pl.pyramid != nullptr; }
+
+std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, const HlBuffer& a,
+                                               const HlBuffer& b) {
+  const auto& k = steps(pl);
+  Halide::Runtime::Buffer<float, 1> lo(a.height), hi(a.height);
+  halide_buffer_t *fa = a.in(), *fb = b.in();
+  run_pipeline(pl, hook, "pf_range", [&](Call& call) {
+    return k.range[type_index(a.type)](&call, fa, fb, lo.raw_buffer(), hi.raw_buffer());
+  });
+  float mn = lo(0), mx = hi(0);
+  for (int y = 1; y < a.height; ++y) mn = std::min(mn, lo(y)), mx = std::max(mx, hi(y));
+  // f(I) in double, as the host defines it (raw u8/u16 values are exact in float).
+  const double scale = a.type == PixelType::u8 ? 255.0 : a.type == PixelType::u16 ? 65535.0 : 1.0;
+  return {mn / scale, mx / scale};
+}
+
+void launch_pyramid_normalise(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out, double lo,
+                              double hi) {
+  const auto& k = steps(pl);
+  halide_buffer_t* src = in.in();
+  run_pipeline(pl, hook, "pf_normalise", [&](Call& call) {
+    return k.normalise[type_index(in.type)](&call, src, static_cast<float>(lo), static_cast<float>(hi - lo), out.out());
+  });
+}
+
+void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& tmp, HlBuffer& out,
+                         std::span<const double> weights) {
+  const auto& k = steps(pl);
+  Halide::Runtime::Buffer<float, 1> g(static_cast<int>(weights.size()));
+  for (std::size_t i = 0; i < weights.size(); ++i) g(static_cast<int>(i)) = static_cast<float>(weights[i]);
+  halide_buffer_t* src = in.in();
+  run_pipeline(pl, hook, "pf_blur_rows",
+               [&](Call& call) { return k.blur_rows(&call, src, g.raw_buffer(), tmp.out()); });
+  halide_buffer_t* mid = tmp.in();
+  run_pipeline(pl, hook, "pf_blur_cols",
+               [&](Call& call) { return k.blur_cols(&call, mid, g.raw_buffer(), out.out()); });
+}
+
+void launch_pyramid_reduce(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out) {
+  const auto& k = steps(pl);
+  halide_buffer_t* src = in.in();
+  run_pipeline(pl, hook, "pf_reduce", [&](Call& call) { return k.reduce(&call, src, out.out()); });
+}
+
+void launch_pyramid_prolong(const Pipelines& pl, FaultHook* hook, const HlBuffer& coarse, HlBuffer& fine) {
+  const auto& k = steps(pl);
+  halide_buffer_t* src = coarse.in();
+  run_pipeline(pl, hook, "pf_prolong", [&](Call& call) { return k.prolong(&call, src, fine.out()); });
+}
+
+void launch_pyramid_gradient(const Pipelines& pl, FaultHook* hook, const HlBuffer& b, HlBuffer& bx, HlBuffer& by) {
+  const auto& k = steps(pl);
+  halide_buffer_t* src = b.in();
+  run_pipeline(pl, hook, "pf_gradient", [&](Call& call) { return k.gradient(&call, src, bx.out(), by.out()); });
+}
+
+void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a, const HlBuffer& b, const HlBuffer& bx,
+                         const HlBuffer& by, const HlBuffer& u, const HlBuffer& v, HlBuffer& ix, HlBuffer& iy,
+                         HlBuffer& it) {
+  const auto& k = steps(pl);
+  halide_buffer_t* in[] = {a.in(), b.in(), bx.in(), by.in(), u.in(), v.in()};
+  run_pipeline(pl, hook, "pf_warp", [&](Call& call) {
+    return k.warp(&call, in[0], in[1], in[2], in[3], in[4], in[5], ix.out(), iy.out(), it.out());
+  });
+}
+
+void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, SweepScratch& scratch, const HlBuffer& ix,
+                           const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
+                           bool untiled) {
+  const auto& k = steps(pl);
+  SweepScratch::Level& s = scratch.level(u.width, u.height, u.device, hook);
+  halide_buffer_t *gx = ix.in(), *gy = iy.in();
+  run_pipeline(pl, hook, "pf_rden",
+               [&](Call& call) { return k.rden(&call, gx, gy, static_cast<float>(p.alpha), s.rden.out()); });
+  run_sweeps(pl, hook, ix, iy, it, s.rden, u, v, s.u2, s.v2, p, untiled);
+}
+
+void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,
+                              double tau) {
+  magnitude_on_host(u, v, magnitude, mask, tau);
+}
+
+SweepScratch::Level& SweepScratch::level(int w, int h, const halide_device_interface_t* device, FaultHook* hook) {
+  for (auto& l : levels_)
+    if (l->rden.width == w && l->rden.height == h) return *l;
+  // A pyramid has a handful of level sizes; a plan for another frame size replaces them all.
+  if (levels_.size() >= 32) levels_.clear();
+  levels_.push_back(std::make_unique<Level>(memory_, w, h, device, hook));
+  return *levels_.back();
 }
 
 }  // namespace daa::halide

@@ -50,4 +50,42 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
                          HlBuffer& v, const detail::FlowArgs& args, bool untiled);
 
+/// K5's steps (SPEC K5, kernels/pyramid_flow): where runs_pyramid() is false (the GPU
+/// targets) each throws ErrorCategory::unsupported. The sweeps are K4's hs_iterate on the
+/// warp's Ix, Iy, It; |w|^2 and the mask are computed on the host as K4's are.
+bool runs_pyramid(const Pipelines& pl);
+/// The sweeps' coefficient and ping-pong buffers, one set per level size, kept between calls
+/// (a video reuses them every frame; a new frame size replaces them), counted in `memory`.
+class SweepScratch {
+ public:
+  struct Level {
+    Level(detail::MemoryCounter& m, int w, int h, const halide_device_interface_t* d, FaultHook* f)
+        : rden(m, PixelType::f32, w, h, d, f), u2(m, PixelType::f32, w, h, d, f), v2(m, PixelType::f32, w, h, d, f) {}
+    HlBuffer rden, u2, v2;
+  };
+  explicit SweepScratch(detail::MemoryCounter& memory) : memory_(memory) {}
+  Level& level(int w, int h, const halide_device_interface_t* device, FaultHook* hook);
+
+ private:
+  detail::MemoryCounter& memory_;
+  std::vector<std::unique_ptr<Level>> levels_;
+};
+std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, const HlBuffer& a,
+                                               const HlBuffer& b);
+void launch_pyramid_normalise(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out, double lo,
+                              double hi);
+void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& tmp, HlBuffer& out,
+                         std::span<const double> weights);
+void launch_pyramid_reduce(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out);
+void launch_pyramid_prolong(const Pipelines& pl, FaultHook* hook, const HlBuffer& coarse, HlBuffer& fine);
+void launch_pyramid_gradient(const Pipelines& pl, FaultHook* hook, const HlBuffer& b, HlBuffer& bx, HlBuffer& by);
+void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a, const HlBuffer& b, const HlBuffer& bx,
+                         const HlBuffer& by, const HlBuffer& u, const HlBuffer& v, HlBuffer& ix, HlBuffer& iy,
+                         HlBuffer& it);
+void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, SweepScratch& scratch, const HlBuffer& ix,
+                           const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
+                           bool untiled);
+void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,
+                              double tau);
+
 }  // namespace daa::halide

@@ -134,7 +134,7 @@ void run_pyramid_flow(Backend& backend, PyramidFlowState& s, const Buffer& i1, c
 namespace {
 [[noreturn]] void no_pyramid(const Backend& backend, const char* primitive) {
   throw Error(ErrorCategory::unsupported, "backend '" + backend.name() + "' does not implement K5 (its primitive " +
-                                              primitive + " is missing); use reference, opencl or vulkan");
+                                              primitive + " is missing); use reference, opencl, vulkan or halide");
 }
 }  // namespace
 

@@ -1,0 +1,203 @@
+// kernels/pyramid_flow/pyramid_flow_generator.cpp - K5's device steps (docs/SPEC.md, K5) as
+// Halide AOT generators, one per step; the host runs the pyramid on them
+// (host/src/pyramid_flow.cpp) and the sweeps are K4's own hs_iterate on the warp's Ix, Iy, It.
+//
+//   pf_range      per row y: min and max of the raw pixel values of both frames (the host
+//                 combines the rows and applies f(I) in float64)
+//   pf_normalise  (f(I) - lo) / range
+//   pf_blur       one pass of the separable blur, along x (columns=false) or y; weights g[0..2r]
+//   pf_reduce     the 2x2 mean onto the output's (ceil(W/2) x ceil(H/2)) grid
+//   pf_prolong    fine = 2 * bilinear(coarse, (x - 1/2) / 2, (y - 1/2) / 2)
+//   pf_gradient   central differences (Bx, By)
+//   pf_warp       bicubic (Keys, a = -0.5) B, Bx, By at (x + u, y + v): Ix, Iy and
+//                 It = B(x + u, y + v) - A - Ix u - Iy v
+//   pf_rden       1 / (alpha^2 + Ix^2 + Iy^2), the coefficient hs_iterate takes
+//
+// Every read goes through the replicate border, as in pyramid_flow.cl; the arithmetic is in
+// the same order as that kernel's. Host CPU schedules only (strips of rows in parallel,
+// vectorised along x): the GPU targets of the Halide backend do not run K5 yet.
+#include "Halide.h"
+
+using namespace Halide;
+
+namespace {
+
+Expr intensity(const Expr& v) {
+  const Type t = v.type();
+  if (t.is_float()) return v;
+  return cast<float>(v) / (t.bits() == 8 ? 255.0f : 65535.0f);  // f(I) = I / 255 or I / 65535
+}
+
+// The CPU schedule of a 2-D image stage: strips of 16 rows in parallel, vectorised along x.
+void strips(Func f, const Var& x, const Var& y, const Target& t) {
+  Var yo{"yo"}, yi{"yi"};
+  f.split(y, yo, yi, 16, TailStrategy::GuardWithIf)
+      .parallel(yo)
+      .vectorize(x, t.natural_vector_size<float>(), TailStrategy::GuardWithIf);
+}
+
+class PfRange : public Generator<PfRange> {
+ public:
+  Input<Buffer<void, 2>> a{"a"}, b{"b"};                 // a.type = b.type = uint8|uint16|float32
+  Output<Func> rows{"rows", {Float(32), Float(32)}, 1};  // (min, max) of row y, raw values
+  Var y{"y"};
+  void generate() {
+    RDom r(0, a.width());
+    Expr fa = cast<float>(a(r, y)), fb = cast<float>(b(r, y));
+    rows(y) = Tuple(cast<float>(a(0, y)), cast<float>(a(0, y)));
+    rows(y) = Tuple(min(rows(y)[0], min(fa, fb)), max(rows(y)[1], max(fa, fb)));
+    rows.parallel(y, 8, TailStrategy::GuardWithIf);
+    rows.update().parallel(y, 8, TailStrategy::GuardWithIf);
+  }
+};
+
+class PfNormalise : public Generator<PfNormalise> {
+ public:
+  Input<Buffer<void, 2>> in{"in"};  // in.type = uint8|uint16|float32
+  Input<float> lo{"lo"}, range{"range"};
+  Output<Buffer<float, 2>> out{"out"};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    out(x, y) = (intensity(in(x, y)) - lo) / range;
+    strips(out, x, y, get_target());
+  }
+};
+
+class PfBlur : public Generator<PfBlur> {
+ public:
+  GeneratorParam<bool> columns{"columns", false};
+  Input<Buffer<float, 2>> in{"in"};
+  Input<Buffer<float, 1>> g{"g"};  // 2r + 1 weights, the centre in the middle
+  Output<Buffer<float, 2>> out{"out"};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    Func c = BoundaryConditions::repeat_edge(in);
+    const Expr r = g.dim(0).extent() / 2;
+    RDom t(0, g.dim(0).extent());
+    Func sum("sum");
+    sum(x, y) = 0.0f;
+    if (columns)
+      sum(x, y) += g(t) * c(x, y + t - r);
+    else
+      sum(x, y) += g(t) * c(x + t - r, y);
+    out(x, y) = sum(x, y);
+    strips(out, x, y, get_target());
+    sum.compute_at(out, x).vectorize(x);
+    sum.update().vectorize(x);
+  }
+};
+
+class PfReduce : public Generator<PfReduce> {
+ public:
+  Input<Buffer<float, 2>> in{"in"};
+  Output<Buffer<float, 2>> out{"out"};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    Func c = BoundaryConditions::repeat_edge(in);
+    out(x, y) = 0.25f * (((c(2 * x, 2 * y) + c(2 * x + 1, 2 * y)) + c(2 * x, 2 * y + 1)) + c(2 * x + 1, 2 * y + 1));
+    strips(out, x, y, get_target());
+  }
+};
+
+class PfProlong : public Generator<PfProlong> {
+ public:
+  Input<Buffer<float, 2>> coarse{"coarse"};
+  Output<Buffer<float, 2>> fine{"fine"};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    Func c = BoundaryConditions::repeat_edge(coarse);
+    Expr px = (cast<float>(x) - 0.5f) * 0.5f, py = (cast<float>(y) - 0.5f) * 0.5f;
+    Expr x0 = floor(px), y0 = floor(py), fx = px - x0, fy = py - y0;
+    Expr ix = cast<int>(x0), iy = cast<int>(y0);
+    Expr top = (1.0f - fx) * c(ix, iy) + fx * c(ix + 1, iy);
+    Expr bot = (1.0f - fx) * c(ix, iy + 1) + fx * c(ix + 1, iy + 1);
+    fine(x, y) = 2.0f * ((1.0f - fy) * top + fy * bot);
+    strips(fine, x, y, get_target());
+  }
+};
+
+class PfGradient : public Generator<PfGradient> {
+ public:
+  Input<Buffer<float, 2>> b{"b"};
+  Output<Func> grad{"grad", {Float(32), Float(32)}, 2};  // (Bx, By)
+  Var x{"x"}, y{"y"};
+  void generate() {
+    Func c = BoundaryConditions::repeat_edge(b);
+    grad(x, y) = Tuple(0.5f * (c(x + 1, y) - c(x - 1, y)), 0.5f * (c(x, y + 1) - c(x, y - 1)));
+    strips(grad, x, y, get_target());
+  }
+};
+
+class PfWarp : public Generator<PfWarp> {
+ public:
+  Input<Buffer<float, 2>> a{"a"}, b{"b"}, bx{"bx"}, by{"by"}, u{"u"}, v{"v"};
+  Output<Func> lin{"lin", {Float(32), Float(32), Float(32)}, 2};  // (Ix, Iy, It)
+  Var x{"x"}, y{"y"};
+
+  // Keys' cubic convolution weight (a = -0.5) of tap i in -1..2 at fraction t.
+  static Expr keys(int i, const Expr& t) {
+    Expr t2 = t * t, t3 = t2 * t;
+    switch (i) {
+      case 0:
+        return -0.5f * t3 + t2 - 0.5f * t;
+      case 1:
+        return 1.5f * t3 - 2.5f * t2 + 1.0f;
+      case 2:
+        return -1.5f * t3 + 2.0f * t2 + 0.5f * t;
+      default:
+        return 0.5f * t3 - 0.5f * t2;
+    }
+  }
+
+  void generate() {
+    const Expr w = a.width(), h = a.height();
+    Expr uu = u(x, y), vv = v(x, y);
+    // Far outside the frame every tap is the replicated corner; clamp first so the int
+    // conversion stays defined for any flow.
+    Expr px = clamp(cast<float>(x) + uu, -4.0f, cast<float>(w) + 4.0f);
+    Expr py = clamp(cast<float>(y) + vv, -4.0f, cast<float>(h) + 4.0f);
+    Expr x0 = floor(px), y0 = floor(py);
+    Expr ix0 = cast<int>(x0), iy0 = cast<int>(y0);
+    Expr sb = 0.0f, sx = 0.0f, sy = 0.0f;
+    for (int j = 0; j < 4; ++j) {
+      Expr cy = clamp(iy0 - 1 + j, 0, h - 1);
+      Expr rb = 0.0f, rx = 0.0f, ry = 0.0f;
+      for (int i = 0; i < 4; ++i) {
+        Expr cx = clamp(ix0 - 1 + i, 0, w - 1);
+        Expr wx = keys(i, px - x0);
+        rb = rb + wx * b(cx, cy);
+        rx = rx + wx * bx(cx, cy);
+        ry = ry + wx * by(cx, cy);
+      }
+      Expr wy = keys(j, py - y0);
+      sb = sb + wy * rb;
+      sx = sx + wy * rx;
+      sy = sy + wy * ry;
+    }
+    lin(x, y) = Tuple(sx, sy, ((sb - a(x, y)) - sx * uu) - sy * vv);
+    strips(lin, x, y, get_target());
+  }
+};
+
+class PfRden : public Generator<PfRden> {
+ public:
+  Input<Buffer<float, 2>> ix{"ix"}, iy{"iy"};
+  Input<float> alpha{"alpha"};
+  Output<Buffer<float, 2>> rden{"rden"};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    rden(x, y) = 1.0f / (alpha * alpha + ix(x, y) * ix(x, y) + iy(x, y) * iy(x, y));  // as hs_derivs
+    strips(rden, x, y, get_target());
+  }
+};
+
+}  // namespace
+
+HALIDE_REGISTER_GENERATOR(PfRange, pf_range)
+HALIDE_REGISTER_GENERATOR(PfNormalise, pf_normalise)
+HALIDE_REGISTER_GENERATOR(PfBlur, pf_blur)
+HALIDE_REGISTER_GENERATOR(PfReduce, pf_reduce)
+HALIDE_REGISTER_GENERATOR(PfProlong, pf_prolong)
+HALIDE_REGISTER_GENERATOR(PfGradient, pf_gradient)
+HALIDE_REGISTER_GENERATOR(PfWarp, pf_warp)
+HALIDE_REGISTER_GENERATOR(PfRden, pf_rden)
