@@ -25,9 +25,6 @@ namespace daa::halide {
 
 // ---------------------------------------------------------------- targets
 
-// Every target's libraries come from the same generators with the same parameters, so one
-// function type per kernel fits them all; index [t] is the pixel type u8, u16, f32 and [v]
-// the K4 variant jacobi, gauss_seidel, sor.
 // K5's steps (kernels/pyramid_flow/pyramid_flow_generator.cpp), host CPU target only.
 struct PyramidSteps {
   decltype(&daa_hl_pf_range_u8) range[3];
@@ -40,6 +37,9 @@ struct PyramidSteps {
   decltype(&daa_hl_pf_rden) rden;
 };
 
+// Every target's libraries come from the same generators with the same parameters, so one
+// function type per kernel fits them all; index [t] is the pixel type u8, u16, f32 and [v]
+// the K4 variant jacobi, gauss_seidel, sor.
 struct Pipelines {
   const char* backend;                           ///< "halide", "halide-opencl", ...
   const halide_device_interface_t* (*device)();  ///< null for the host CPU
@@ -391,8 +391,6 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
                          HlBuffer& v, const detail::FlowArgs& args, bool untiled) {
   const FlowParams& p = args.params;
-  if (p.variant == FlowVariant::gauss_seidel_lex)  // the host refuses it first (Backend::runs)
-    throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run gauss_seidel_lex");
   const int w = u.width, h = u.height;
 
   // Coefficients once per frame pair.

@@ -19,17 +19,14 @@
 #include <array>
 
 #include "../halide_gpu_schedule.h"
+#include "../halide_intensity.h"
 #include "Halide.h"
 
 using namespace Halide;
 
 namespace {
 
-Expr intensity(const Expr& v) {
-  const Type t = v.type();
-  if (t.is_float()) return v;
-  return cast<float>(v) / (t.bits() == 8 ? 255.0f : 65535.0f);  // f(I) = I / 255 or I / 65535
-}
+using daa_hl::intensity;
 
 class HsDerivs : public Generator<HsDerivs> {
  public:

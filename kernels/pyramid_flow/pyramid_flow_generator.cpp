@@ -16,17 +16,14 @@
 // Every read goes through the replicate border, as in pyramid_flow.cl; the arithmetic is in
 // the same order as that kernel's. Host CPU schedules only (strips of rows in parallel,
 // vectorised along x): the GPU targets of the Halide backend do not run K5 yet.
+#include "../halide_intensity.h"
 #include "Halide.h"
 
 using namespace Halide;
 
 namespace {
 
-Expr intensity(const Expr& v) {
-  const Type t = v.type();
-  if (t.is_float()) return v;
-  return cast<float>(v) / (t.bits() == 8 ? 255.0f : 65535.0f);  // f(I) = I / 255 or I / 65535
-}
+using daa_hl::intensity;
 
 // The CPU schedule of a 2-D image stage: strips of 16 rows in parallel, vectorised along x.
 void strips(Func f, const Var& x, const Var& y, const Target& t) {
