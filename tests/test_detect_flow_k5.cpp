@@ -77,12 +77,16 @@ void moving_camera_check(Context& ctx, const std::string& backend, bool claims,
 
 std::vector<std::pair<double, std::uint64_t>> fresh_sequences(const std::string& backend) {
   // lavapipe runs K5 ~20x slower than PoCL on CI's 2 cores (all three shifts: 211 s on
-  // vulkan against 10 s on opencl): it gets the 10 px/frame case, K4's hardest, alone.
-  if (backend.starts_with("vulkan")) return {{10.0, 0}};
+  // vulkan against 10 s on opencl): it gets the 10 px/frame case, K4's hardest, alone. So do
+  // Halide's GPU targets: what they change is K5's flow, which PyramidBackend holds to the
+  // reference, and the detector's host code is the same on every backend.
+  if (backend.starts_with("vulkan") || backend.starts_with("halide-")) return {{10.0, 0}};
   return {{2.0, 0}, {5.0, 0}, {10.0, 0}};
 }
 
 TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
+  if (GetParam() == "halide-vulkan")  // Halide's Vulkan runtime on lavapipe: 176 s a sequence
+    GTEST_SKIP() << "halide-vulkan's K5 is PyramidBackend's to check (lavapipe: 3 minutes a sequence here)";
   DAA_OPEN_OR_SKIP(ctx, GetParam());
   moving_camera_check(ctx, GetParam(), false, fresh_sequences(GetParam()));
 }
@@ -155,11 +159,8 @@ void moving_camera_check(Context& ctx, const std::string& backend, bool claims,
                  std::to_string(config.camera_dy) + " rot " + std::to_string(config.camera_rotation));
     const SynthScene scene = synthesize(config);
     FlowDetector fd(ctx);
-    if (fd.flow_used() != FlowDetectorParams::Flow::pyramid) {
-      // A backend without K5 falls back to K4 on the host pre-warp and says so.
-      EXPECT_NE(fd.flow_note().find("no K5"), std::string::npos) << fd.flow_note();
-      GTEST_SKIP() << fd.flow_note();
-    }
+    ASSERT_EQ(fd.flow_used(), FlowDetectorParams::Flow::pyramid);
+    EXPECT_TRUE(fd.flow_note().empty()) << fd.flow_note();
     FlowDetectorParams single;
     single.flow_method = FlowDetectorParams::Flow::single;
     FlowDetector k4(ctx, single);

@@ -38,39 +38,31 @@ Flow reference_pyramid(const HostImage& i1, const HostImage& i2, const PyramidFl
   return f;
 }
 
-/// Runs K5 on a backend; false (after GTEST_SKIP's message) when it does not implement K5.
-bool backend_pyramid(Context& ctx, const HostImage& i1, const HostImage& i2, const PyramidFlowParams& p, Flow& out) {
-  try {
-    const FlowResult r = ctx.horn_schunck_pyramid(ctx.upload(i1), ctx.upload(i2), p);
-    out = {ctx.download(r.u), ctx.download(r.v)};
-    return true;
-  } catch (const Error& e) {
-    if (e.category() != ErrorCategory::unsupported) throw;
-    return false;
-  }
+/// K5 on a backend, the flow downloaded. Every backend implements K5: an `unsupported` from
+/// one is a failure, not a skip.
+Flow backend_pyramid(Context& ctx, const HostImage& i1, const HostImage& i2, const PyramidFlowParams& p) {
+  const FlowResult r = ctx.horn_schunck_pyramid(ctx.upload(i1), ctx.upload(i2), p);
+  return {ctx.download(r.u), ctx.download(r.v)};
 }
-
-#define DAA_PYRAMID_OR_SKIP(ctx, i1, i2, p, out)                                             \
-  if (!backend_pyramid(ctx, i1, i2, p, out)) {                                               \
-    GTEST_SKIP() << "backend " << ctx.backend_name() << " does not implement K5 primitives"; \
-  }
 
 /// Relative L2 and max absolute difference over (u, v); non-finite values are counted.
 struct FlowDiff {
   double rel_l2 = 0.0, max_abs = 0.0;
-  /// max_abs over the pixels whose flow (the expected one) samples the second frame inside
-  /// it: elsewhere the warped frame is the replicated border, with no data term to pin the flow.
-  double max_abs_in_frame = 0.0;
+  /// rel_l2 and max_abs over the pixels whose flow (the expected one) samples the second
+  /// frame inside it: elsewhere the warped frame is the replicated border, with no data term
+  /// to pin the flow, and two float32 runs drift apart there without bound.
+  double rel_l2_in_frame = 0.0, max_abs_in_frame = 0.0;
   long long non_finite = 0;
   std::string str() const {
     return "rel_l2=" + std::to_string(rel_l2) + " max_abs=" + std::to_string(max_abs) +
+           " rel_l2_in_frame=" + std::to_string(rel_l2_in_frame) +
            " max_abs_in_frame=" + std::to_string(max_abs_in_frame) + " non_finite=" + std::to_string(non_finite);
   }
 };
 
 FlowDiff compare(const Flow& got, const Flow& want) {
   FlowDiff d;
-  double num = 0.0, den = 0.0;
+  double num = 0.0, den = 0.0, num_in = 0.0, den_in = 0.0;
   for (int y = 0; y < want.u.height(); ++y)
     for (int x = 0; x < want.u.width(); ++x)
       for (int c = 0; c < 2; ++c) {
@@ -83,10 +75,14 @@ FlowDiff compare(const Flow& got, const Flow& want) {
         den += w * w;
         d.max_abs = std::max(d.max_abs, std::fabs(g - w));
         const double sx = x + want.u.at<float>(x, y), sy = y + want.v.at<float>(x, y);
-        if (sx >= 0 && sx <= want.u.width() - 1 && sy >= 0 && sy <= want.u.height() - 1)
+        if (sx >= 0 && sx <= want.u.width() - 1 && sy >= 0 && sy <= want.u.height() - 1) {
+          num_in += (g - w) * (g - w);
+          den_in += w * w;
           d.max_abs_in_frame = std::max(d.max_abs_in_frame, std::fabs(g - w));
+        }
       }
   d.rel_l2 = den > 0 ? std::sqrt(num / den) : std::sqrt(num);
+  d.rel_l2_in_frame = den_in > 0 ? std::sqrt(num_in / den_in) : std::sqrt(num_in);
   return d;
 }
 
@@ -486,66 +482,61 @@ TEST_P(PyramidBackend, PrimitivesMatchReferenceSteps) {
     Image o1 = test::poisoned(ctx, PixelType::f32, w, h), o2 = test::poisoned(ctx, PixelType::f32, w, h),
           o3 = test::poisoned(ctx, PixelType::f32, w, h);
     auto buf = [](const Image& i) -> detail::Buffer& { return detail::buffer_of(i); };
-    try {
-      // range and normalise on every pixel type
-      for (PixelType t : test::kAllTypes) {
-        const HostImage i1 = test::random_image(t, w, h, rng), i2 = test::random_image(t, w, h, rng);
-        const Image d1 = ctx.upload(i1), d2 = ctx.upload(i2);
-        const auto [lo, hi] = be.pyramid_range(buf(d1), buf(d2));
-        const auto [rlo, rhi] = reference::pyramid::range(i1.view(), i2.view());
-        EXPECT_EQ(lo, rlo) << to_string(t);
-        EXPECT_EQ(hi, rhi) << to_string(t);
-        if (!(rhi > rlo)) continue;
-        be.pyramid_normalise(buf(d1), buf(o1), rlo, rhi);
-        Field want = field_of(i1);
-        for (double& x : want.values) x = (x - rlo) / (rhi - rlo);
-        EXPECT_LE(field_error(ctx.download(o1), want), tol) << "normalise " << to_string(t);
-      }
-      const std::vector<double> g = reference::pyramid::gaussian_weights(0.8);
-      be.pyramid_blur(buf(da), buf(o2), buf(o1), g);
-      EXPECT_LE(field_error(ctx.download(o1), reference::pyramid::blur(field_of(a), g)), tol) << "blur";
-      Image half = test::poisoned(ctx, PixelType::f32, (w + 1) / 2, (h + 1) / 2);
-      be.pyramid_reduce(buf(da), buf(half));
-      EXPECT_LE(field_error(ctx.download(half), reference::pyramid::reduce(field_of(a))), tol) << "reduce";
-      const HostImage coarse = random_field((w + 1) / 2, (h + 1) / 2, rng, -3, 3);
-      be.pyramid_prolong(buf(ctx.upload(coarse)), buf(o1));
-      EXPECT_LE(field_error(ctx.download(o1), reference::pyramid::prolong(field_of(coarse), w, h)), tol) << "prolong";
-      be.pyramid_gradient(buf(db), buf(o1), buf(o2));
-      Field bx, by;
-      reference::pyramid::gradient(field_of(b), bx, by);
-      EXPECT_LE(field_error(ctx.download(o1), bx), tol) << "gradient x";
-      EXPECT_LE(field_error(ctx.download(o2), by), tol) << "gradient y";
-      const Image dbx = ctx.upload(random_field(w, h, rng, -0.5, 0.5)),
-                  dby = ctx.upload(random_field(w, h, rng, -0.5, 0.5));
-      be.pyramid_warp(buf(da), buf(db), buf(dbx), buf(dby), buf(du), buf(dv), buf(o1), buf(o2), buf(o3));
-      Field ix, iy, it;
-      reference::pyramid::warp(field_of(a), field_of(b), field_of(ctx.download(dbx)), field_of(ctx.download(dby)),
-                               field_of(u), field_of(v), ix, iy, it);
-      EXPECT_LE(field_error(ctx.download(o1), ix), tol) << "warp Ix";
-      EXPECT_LE(field_error(ctx.download(o2), iy), tol) << "warp Iy";
-      EXPECT_LE(field_error(ctx.download(o3), it), tol) << "warp It";
-      // K4 sweeps on the given derivatives, every variant, from a random flow.
-      for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor}) {
-        FlowParams k4;
-        k4.alpha = 0.0275;
-        k4.iterations = 40;
-        k4.variant = var;
-        k4.omega = 1.6;
-        const HostImage gx = random_field(w, h, rng, -0.2, 0.2), gy = random_field(w, h, rng, -0.2, 0.2),
-                        gt = random_field(w, h, rng, -0.2, 0.2), u0 = random_field(w, h, rng, -2, 2),
-                        v0 = random_field(w, h, rng, -2, 2);
-        Image su = ctx.upload(u0), sv = ctx.upload(v0);
-        Image nu = test::poisoned(ctx, PixelType::f32, w, h), nv = test::poisoned(ctx, PixelType::f32, w, h);
-        be.pyramid_sweeps(buf(ctx.upload(gx)), buf(ctx.upload(gy)), buf(ctx.upload(gt)), buf(su), buf(sv), &buf(nu),
-                          &buf(nv), k4);
-        Field fu = field_of(u0), fv = field_of(v0);
-        reference::horn_schunck_sweeps(field_of(gx), field_of(gy), field_of(gt), fu, fv, k4);
-        EXPECT_LE(field_error(ctx.download(su), fu), tol) << "sweeps u " << to_string(var);
-        EXPECT_LE(field_error(ctx.download(sv), fv), tol) << "sweeps v " << to_string(var);
-      }
-    } catch (const Error& e) {
-      if (e.category() != ErrorCategory::unsupported) throw;
-      GTEST_SKIP() << e.what();
+    // range and normalise on every pixel type
+    for (PixelType t : test::kAllTypes) {
+      const HostImage i1 = test::random_image(t, w, h, rng), i2 = test::random_image(t, w, h, rng);
+      const Image d1 = ctx.upload(i1), d2 = ctx.upload(i2);
+      const auto [lo, hi] = be.pyramid_range(buf(d1), buf(d2));
+      const auto [rlo, rhi] = reference::pyramid::range(i1.view(), i2.view());
+      EXPECT_EQ(lo, rlo) << to_string(t);
+      EXPECT_EQ(hi, rhi) << to_string(t);
+      if (!(rhi > rlo)) continue;
+      be.pyramid_normalise(buf(d1), buf(o1), rlo, rhi);
+      Field want = field_of(i1);
+      for (double& x : want.values) x = (x - rlo) / (rhi - rlo);
+      EXPECT_LE(field_error(ctx.download(o1), want), tol) << "normalise " << to_string(t);
+    }
+    const std::vector<double> g = reference::pyramid::gaussian_weights(0.8);
+    be.pyramid_blur(buf(da), buf(o2), buf(o1), g);
+    EXPECT_LE(field_error(ctx.download(o1), reference::pyramid::blur(field_of(a), g)), tol) << "blur";
+    Image half = test::poisoned(ctx, PixelType::f32, (w + 1) / 2, (h + 1) / 2);
+    be.pyramid_reduce(buf(da), buf(half));
+    EXPECT_LE(field_error(ctx.download(half), reference::pyramid::reduce(field_of(a))), tol) << "reduce";
+    const HostImage coarse = random_field((w + 1) / 2, (h + 1) / 2, rng, -3, 3);
+    be.pyramid_prolong(buf(ctx.upload(coarse)), buf(o1));
+    EXPECT_LE(field_error(ctx.download(o1), reference::pyramid::prolong(field_of(coarse), w, h)), tol) << "prolong";
+    be.pyramid_gradient(buf(db), buf(o1), buf(o2));
+    Field bx, by;
+    reference::pyramid::gradient(field_of(b), bx, by);
+    EXPECT_LE(field_error(ctx.download(o1), bx), tol) << "gradient x";
+    EXPECT_LE(field_error(ctx.download(o2), by), tol) << "gradient y";
+    const Image dbx = ctx.upload(random_field(w, h, rng, -0.5, 0.5)),
+                dby = ctx.upload(random_field(w, h, rng, -0.5, 0.5));
+    be.pyramid_warp(buf(da), buf(db), buf(dbx), buf(dby), buf(du), buf(dv), buf(o1), buf(o2), buf(o3));
+    Field ix, iy, it;
+    reference::pyramid::warp(field_of(a), field_of(b), field_of(ctx.download(dbx)), field_of(ctx.download(dby)),
+                             field_of(u), field_of(v), ix, iy, it);
+    EXPECT_LE(field_error(ctx.download(o1), ix), tol) << "warp Ix";
+    EXPECT_LE(field_error(ctx.download(o2), iy), tol) << "warp Iy";
+    EXPECT_LE(field_error(ctx.download(o3), it), tol) << "warp It";
+    // K4 sweeps on the given derivatives, every variant, from a random flow.
+    for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor}) {
+      FlowParams k4;
+      k4.alpha = 0.0275;
+      k4.iterations = 40;
+      k4.variant = var;
+      k4.omega = 1.6;
+      const HostImage gx = random_field(w, h, rng, -0.2, 0.2), gy = random_field(w, h, rng, -0.2, 0.2),
+                      gt = random_field(w, h, rng, -0.2, 0.2), u0 = random_field(w, h, rng, -2, 2),
+                      v0 = random_field(w, h, rng, -2, 2);
+      Image su = ctx.upload(u0), sv = ctx.upload(v0);
+      Image nu = test::poisoned(ctx, PixelType::f32, w, h), nv = test::poisoned(ctx, PixelType::f32, w, h);
+      be.pyramid_sweeps(buf(ctx.upload(gx)), buf(ctx.upload(gy)), buf(ctx.upload(gt)), buf(su), buf(sv), &buf(nu),
+                        &buf(nv), k4);
+      Field fu = field_of(u0), fv = field_of(v0);
+      reference::horn_schunck_sweeps(field_of(gx), field_of(gy), field_of(gt), fu, fv, k4);
+      EXPECT_LE(field_error(ctx.download(su), fu), tol) << "sweeps u " << to_string(var);
+      EXPECT_LE(field_error(ctx.download(sv), fv), tol) << "sweeps v " << to_string(var);
     }
   }
 }
@@ -589,11 +580,14 @@ TEST_P(PyramidBackend, WholePyramidMatchesReferenceAtEveryLevelCount) {
       SCOPED_TRACE(
           test::trace(GetParam(), seed,
                       std::string(to_string(type)) + " levels=" + std::to_string(levels) + " " + to_string(p.variant)));
-      Flow got;
-      DAA_PYRAMID_OR_SKIP(ctx, pr.i1, pr.i2, p, got);
+      const Flow got = backend_pyramid(ctx, pr.i1, pr.i2, p);
       const Flow ref = reference_pyramid(pr.i1, pr.i2, p);
       const FlowDiff d = compare(got, ref);
-      EXPECT_LT(d.rel_l2, kPyramidRelL2) << d.str();
+      // Both bounds where the flow samples frame 2 inside it (FlowDiff): seed
+      // 2406019071376544509 (u16, levels=3, sor) had a whole-field rel_l2 of 1.002e-3 on
+      // opencl and 1.095e-3 on halide from the border pixels alone (max_abs there 0.18 px,
+      // inside 0.014 px; in frame rel_l2 1.2e-4 and 1.3e-4).
+      EXPECT_LT(d.rel_l2_in_frame, kPyramidRelL2) << d.str();
       EXPECT_LT(d.max_abs_in_frame, kPyramidMaxAbs) << d.str();
       EXPECT_EQ(d.non_finite, 0);
     }
@@ -616,16 +610,14 @@ TEST_P(PyramidBackend, OddSizesMatchReference) {
     PyramidFlowParams p;
     p.warps = 2;
     p.iterations = 10;
-    Flow got;
-    DAA_PYRAMID_OR_SKIP(ctx, i1, i2, p, got);
+    const Flow got = backend_pyramid(ctx, i1, i2, p);
     const FlowDiff d = compare(got, reference_pyramid(i1, i2, p));
     EXPECT_LT(d.rel_l2, kPyramidRelL2) << d.str();
     EXPECT_EQ(d.non_finite, 0);
   }
   // A flat pair has zero flow.
   HostImage flat(PixelType::u8, 20, 20);
-  Flow got;
-  DAA_PYRAMID_OR_SKIP(ctx, flat, flat, PyramidFlowParams{}, got);
+  const Flow got = backend_pyramid(ctx, flat, flat, PyramidFlowParams{});
   EXPECT_EQ(test::bit_difference(got.u, zero_flow(20, 20).u), "");
 }
 
@@ -637,8 +629,7 @@ TEST_P(PyramidBackend, RubberWhaleWithinTwoPercentOfReference) {
   DAA_OPEN_OR_SKIP(ctx, GetParam());
   const HostImage i1 = read_image(kRubberWhale + "/frame10.png"), i2 = read_image(kRubberWhale + "/frame11.png");
   const FlowField gt = read_flo(kRubberWhale + "/flow10.flo");
-  Flow got;
-  DAA_PYRAMID_OR_SKIP(ctx, i1, i2, PyramidFlowParams{}, got);
+  const Flow got = backend_pyramid(ctx, i1, i2, PyramidFlowParams{});
   const double epe = middlebury_epe(got, gt), ref = middlebury_epe(reference_pyramid(i1, i2, PyramidFlowParams{}), gt);
   std::printf("[ k5 rubber] %s EPE %.4f px, reference %.4f px\n", GetParam().c_str(), epe, ref);
   EXPECT_LT(std::fabs(epe - ref), 0.02 * ref);
@@ -665,13 +656,7 @@ TEST_P(PyramidBackend, PlanReusesBuffersAndValidates) {
   for (int frame = 0; frame < 6; ++frame) {
     const Pair pr = moving_pair(t, Motion{1.0 + frame, -2.0, 0, 1, "f"}, 80, 64, PixelType::u8);
     const Image d1 = ctx.upload(pr.i1), d2 = ctx.upload(pr.i2);
-    FlowResult r;
-    try {
-      r = ctx.horn_schunck_pyramid(d1, d2, plan);
-    } catch (const Error& e) {
-      if (e.category() != ErrorCategory::unsupported) throw;
-      GTEST_SKIP() << e.what();
-    }
+    FlowResult r = ctx.horn_schunck_pyramid(d1, d2, plan);
     const Flow got{ctx.download(r.u), ctx.download(r.v)};
     const FlowDiff d = compare(got, reference_pyramid(pr.i1, pr.i2, p));
     EXPECT_LT(d.rel_l2, kPyramidRelL2) << d.str();
@@ -741,8 +726,7 @@ TEST_P(PyramidBackend, SixteenMegapixelFrame) {
   PyramidFlowParams p;
   p.warps = 1;
   p.iterations = 2;
-  Flow got;
-  DAA_PYRAMID_OR_SKIP(ctx, i1, i2, p, got);
+  const Flow got = backend_pyramid(ctx, i1, i2, p);
   const FlowDiff d = compare(got, reference_pyramid(i1, i2, p));
   EXPECT_LT(d.rel_l2, kPyramidRelL2) << d.str();
   EXPECT_EQ(d.non_finite, 0);

@@ -417,47 +417,38 @@ class HalideBackend final : public detail::Backend {
     launch_horn_schunck(pl_, hook_.get(), memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, untiled_);
   }
 
-  // K5's steps: the host CPU target's pipelines; elsewhere Backend's defaults (unsupported).
+  // K5's steps (the host runs the pyramid on them: host/src/pyramid_flow.cpp).
   std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_range(i1, i2);
-    return launch_pyramid_range(pl_, hook_.get(), hl(i1), hl(i2));
+    return launch_pyramid_range(pl_, hook_.get(), pyramid_scratch_, hl(i1), hl(i2));
   }
   void pyramid_normalise(const detail::Buffer& in, detail::Buffer& out, double lo, double hi) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_normalise(in, out, lo, hi);
     launch_pyramid_normalise(pl_, hook_.get(), hl(in), hl(out), lo, hi);
   }
   void pyramid_blur(const detail::Buffer& in, detail::Buffer& tmp, detail::Buffer& out,
                     std::span<const double> weights) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_blur(in, tmp, out, weights);
-    launch_pyramid_blur(pl_, hook_.get(), hl(in), hl(tmp), hl(out), weights);
+    launch_pyramid_blur(pl_, hook_.get(), pyramid_scratch_, hl(in), hl(tmp), hl(out), weights);
   }
   void pyramid_reduce(const detail::Buffer& in, detail::Buffer& out) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_reduce(in, out);
     launch_pyramid_reduce(pl_, hook_.get(), hl(in), hl(out));
   }
   void pyramid_prolong(const detail::Buffer& coarse, detail::Buffer& fine) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_prolong(coarse, fine);
     launch_pyramid_prolong(pl_, hook_.get(), hl(coarse), hl(fine));
   }
   void pyramid_gradient(const detail::Buffer& b, detail::Buffer& bx, detail::Buffer& by) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_gradient(b, bx, by);
     launch_pyramid_gradient(pl_, hook_.get(), hl(b), hl(bx), hl(by));
   }
   void pyramid_warp(const detail::Buffer& a, const detail::Buffer& b, const detail::Buffer& bx,
                     const detail::Buffer& by, const detail::Buffer& u, const detail::Buffer& v, detail::Buffer& ix,
                     detail::Buffer& iy, detail::Buffer& it) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_warp(a, b, bx, by, u, v, ix, iy, it);
     launch_pyramid_warp(pl_, hook_.get(), hl(a), hl(b), hl(bx), hl(by), hl(u), hl(v), hl(ix), hl(iy), hl(it));
   }
   void pyramid_sweeps(const detail::Buffer& ix, const detail::Buffer& iy, const detail::Buffer& it, detail::Buffer& u,
-                      detail::Buffer& v, detail::Buffer* next_u, detail::Buffer* next_v,
+                      detail::Buffer& v, detail::Buffer* /*next_u*/, detail::Buffer* /*next_v*/,
                       const FlowParams& params) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_sweeps(ix, iy, it, u, v, next_u, next_v, params);
-    launch_pyramid_sweeps(pl_, hook_.get(), sweep_scratch_, hl(ix), hl(iy), hl(it), hl(u), hl(v), params, untiled_);
+    launch_pyramid_sweeps(pl_, hook_.get(), pyramid_scratch_, hl(ix), hl(iy), hl(it), hl(u), hl(v), params, untiled_);
   }
   void pyramid_magnitude(const detail::Buffer& u, const detail::Buffer& v, detail::Buffer* magnitude,
                          detail::Buffer* mask, double tau) override {
-    if (!runs_pyramid(pl_)) return Backend::pyramid_magnitude(u, v, magnitude, mask, tau);
     launch_pyramid_magnitude(hl(u), hl(v), magnitude, mask, tau);
   }
 
@@ -468,7 +459,7 @@ class HalideBackend final : public detail::Backend {
   bool untiled_;
   std::unique_ptr<FaultHook> hook_;  // GPU targets (null: the host CPU); before the buffers using it
   std::unique_ptr<FlowScratch> flow_scratch_;
-  SweepScratch sweep_scratch_{memory_};
+  PyramidScratch pyramid_scratch_{memory_};
 };
 
 }  // namespace

@@ -25,7 +25,7 @@ namespace daa::halide {
 
 // ---------------------------------------------------------------- targets
 
-// K5's steps (kernels/pyramid_flow/pyramid_flow_generator.cpp), host CPU target only.
+// K5's steps (kernels/pyramid_flow/pyramid_flow_generator.cpp).
 struct PyramidSteps {
   decltype(&daa_hl_pf_range_u8) range[3];
   decltype(&daa_hl_pf_normalise_u8) normalise[3];
@@ -50,7 +50,7 @@ struct Pipelines {
   decltype(&daa_hl_fit_u8) fit[3];
   decltype(&daa_hl_hs_jacobi_1) iterate_one[3];    ///< one sweep per call, untiled
   decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];  ///< kFusedJacobi / kFusedColour sweeps per call
-  const PyramidSteps* pyramid = nullptr;           ///< K5's steps; null: K5 unsupported
+  PyramidSteps pyramid;                            ///< K5's steps
 };
 
 #define DAA_HL_TYPES(p, k) \
@@ -60,22 +60,20 @@ struct Pipelines {
 #define DAA_HL_CPU_RUNS DAA_HL_TYPES(, select_runs)
 #define DAA_HL_NO_RUNS \
   { nullptr, nullptr, nullptr }
+#define DAA_HL_PYRAMID(p)                                                                                           \
+  PyramidSteps {                                                                                                    \
+    DAA_HL_TYPES(p, pf_range), DAA_HL_TYPES(p, pf_normalise), &daa_hl_##p##pf_blur_rows, &daa_hl_##p##pf_blur_cols, \
+        &daa_hl_##p##pf_reduce, &daa_hl_##p##pf_prolong, &daa_hl_##p##pf_gradient, &daa_hl_##p##pf_warp,            \
+        &daa_hl_##p##pf_rden                                                                                        \
+  }
 #define DAA_HL_PIPELINES(name, device, p, runs)                                                      \
   Pipelines {                                                                                        \
     name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), runs, DAA_HL_TYPES(p, hs_derivs), \
-        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f)                         \
+        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f), DAA_HL_PYRAMID(p)      \
   }
 
 const Pipelines* pipelines(Api api) {
-  static const PyramidSteps cpu_pyramid{
-      DAA_HL_TYPES(, pf_range), DAA_HL_TYPES(, pf_normalise), &daa_hl_pf_blur_rows, &daa_hl_pf_blur_cols,
-      &daa_hl_pf_reduce,        &daa_hl_pf_prolong,           &daa_hl_pf_gradient,  &daa_hl_pf_warp,
-      &daa_hl_pf_rden};
-  static const Pipelines cpu = [] {
-    Pipelines pl = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
-    pl.pyramid = &cpu_pyramid;
-    return pl;
-  }();
+  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
 #if DAA_HALIDE_OPENCL
   static const Pipelines opencl =
       DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_, DAA_HL_NO_RUNS);
@@ -411,25 +409,19 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
 
 // ---------------------------------------------------------------- K5 steps
 
-namespace {
-const PyramidSteps& steps(const Pipelines& pl) {
-  if (!pl.pyramid) throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run K5's steps");
-  return *pl.pyramid;
-}
-}  // namespace
-
-bool runs_pyramid(const Pipelines& pl) { return pl.pyramid != nullptr; }
-
-std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, const HlBuffer& a,
-                                               const HlBuffer& b) {
-  const auto& k = steps(pl);
-  Halide::Runtime::Buffer<float, 1> lo(a.height), hi(a.height);
+std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch,
+                                               const HlBuffer& a, const HlBuffer& b) {
+  PyramidScratch::Rows& rows = scratch.rows(a.height, a.device, hook);
   halide_buffer_t *fa = a.in(), *fb = b.in();
   run_pipeline(pl, hook, "pf_range", [&](Call& call) {
-    return k.range[type_index(a.type)](&call, fa, fb, lo.raw_buffer(), hi.raw_buffer());
+    return pl.pyramid.range[type_index(a.type)](&call, fa, fb, rows.lo.out(), rows.hi.out());
   });
-  float mn = lo(0), mx = hi(0);
-  for (int y = 1; y < a.height; ++y) mn = std::min(mn, lo(y)), mx = std::max(mx, hi(y));
+  rows.lo.to_host();
+  rows.hi.to_host();
+  const float* lo = static_cast<const float*>(rows.lo.data);
+  const float* hi = static_cast<const float*>(rows.hi.data);
+  float mn = lo[0], mx = hi[0];
+  for (int y = 1; y < a.height; ++y) mn = std::min(mn, lo[y]), mx = std::max(mx, hi[y]);
   // f(I) in double, as the host defines it (raw u8/u16 values are exact in float).
   const double scale = a.type == PixelType::u8 ? 255.0 : a.type == PixelType::u16 ? 65535.0 : 1.0;
   return {mn / scale, mx / scale};
@@ -437,62 +429,54 @@ std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* h
 
 void launch_pyramid_normalise(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out, double lo,
                               double hi) {
-  const auto& k = steps(pl);
   halide_buffer_t* src = in.in();
   run_pipeline(pl, hook, "pf_normalise", [&](Call& call) {
-    return k.normalise[type_index(in.type)](&call, src, static_cast<float>(lo), static_cast<float>(hi - lo), out.out());
+    return pl.pyramid.normalise[type_index(in.type)](&call, src, static_cast<float>(lo), static_cast<float>(hi - lo),
+                                                     out.out());
   });
 }
 
-void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& tmp, HlBuffer& out,
-                         std::span<const double> weights) {
-  const auto& k = steps(pl);
-  Halide::Runtime::Buffer<float, 1> g(static_cast<int>(weights.size()));
-  for (std::size_t i = 0; i < weights.size(); ++i) g(static_cast<int>(i)) = static_cast<float>(weights[i]);
-  halide_buffer_t* src = in.in();
-  run_pipeline(pl, hook, "pf_blur_rows",
-               [&](Call& call) { return k.blur_rows(&call, src, g.raw_buffer(), tmp.out()); });
+void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& in,
+                         HlBuffer& tmp, HlBuffer& out, std::span<const double> weights) {
+  HlBuffer& g = scratch.weights(weights, in.device, hook);
+  halide_buffer_t *src = in.in(), *gb = g.in();
+  run_pipeline(pl, hook, "pf_blur_rows", [&](Call& call) { return pl.pyramid.blur_rows(&call, src, gb, tmp.out()); });
   halide_buffer_t* mid = tmp.in();
-  run_pipeline(pl, hook, "pf_blur_cols",
-               [&](Call& call) { return k.blur_cols(&call, mid, g.raw_buffer(), out.out()); });
+  run_pipeline(pl, hook, "pf_blur_cols", [&](Call& call) { return pl.pyramid.blur_cols(&call, mid, gb, out.out()); });
 }
 
 void launch_pyramid_reduce(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out) {
-  const auto& k = steps(pl);
   halide_buffer_t* src = in.in();
-  run_pipeline(pl, hook, "pf_reduce", [&](Call& call) { return k.reduce(&call, src, out.out()); });
+  run_pipeline(pl, hook, "pf_reduce", [&](Call& call) { return pl.pyramid.reduce(&call, src, out.out()); });
 }
 
 void launch_pyramid_prolong(const Pipelines& pl, FaultHook* hook, const HlBuffer& coarse, HlBuffer& fine) {
-  const auto& k = steps(pl);
   halide_buffer_t* src = coarse.in();
-  run_pipeline(pl, hook, "pf_prolong", [&](Call& call) { return k.prolong(&call, src, fine.out()); });
+  run_pipeline(pl, hook, "pf_prolong", [&](Call& call) { return pl.pyramid.prolong(&call, src, fine.out()); });
 }
 
 void launch_pyramid_gradient(const Pipelines& pl, FaultHook* hook, const HlBuffer& b, HlBuffer& bx, HlBuffer& by) {
-  const auto& k = steps(pl);
   halide_buffer_t* src = b.in();
-  run_pipeline(pl, hook, "pf_gradient", [&](Call& call) { return k.gradient(&call, src, bx.out(), by.out()); });
+  run_pipeline(pl, hook, "pf_gradient",
+               [&](Call& call) { return pl.pyramid.gradient(&call, src, bx.out(), by.out()); });
 }
 
 void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a, const HlBuffer& b, const HlBuffer& bx,
                          const HlBuffer& by, const HlBuffer& u, const HlBuffer& v, HlBuffer& ix, HlBuffer& iy,
                          HlBuffer& it) {
-  const auto& k = steps(pl);
   halide_buffer_t* in[] = {a.in(), b.in(), bx.in(), by.in(), u.in(), v.in()};
   run_pipeline(pl, hook, "pf_warp", [&](Call& call) {
-    return k.warp(&call, in[0], in[1], in[2], in[3], in[4], in[5], ix.out(), iy.out(), it.out());
+    return pl.pyramid.warp(&call, in[0], in[1], in[2], in[3], in[4], in[5], ix.out(), iy.out(), it.out());
   });
 }
 
-void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, SweepScratch& scratch, const HlBuffer& ix,
+void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& ix,
                            const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
                            bool untiled) {
-  const auto& k = steps(pl);
-  SweepScratch::Level& s = scratch.level(u.width, u.height, u.device, hook);
+  PyramidScratch::Level& s = scratch.level(u.width, u.height, u.device, hook);
   halide_buffer_t *gx = ix.in(), *gy = iy.in();
   run_pipeline(pl, hook, "pf_rden",
-               [&](Call& call) { return k.rden(&call, gx, gy, static_cast<float>(p.alpha), s.rden.out()); });
+               [&](Call& call) { return pl.pyramid.rden(&call, gx, gy, static_cast<float>(p.alpha), s.rden.out()); });
   run_sweeps(pl, hook, ix, iy, it, s.rden, u, v, s.u2, s.v2, p, untiled);
 }
 
@@ -501,13 +485,34 @@ void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buff
   magnitude_on_host(u, v, magnitude, mask, tau);
 }
 
-SweepScratch::Level& SweepScratch::level(int w, int h, const halide_device_interface_t* device, FaultHook* hook) {
+// A pyramid has a handful of level sizes and two sets of blur weights; a plan for another
+// frame size replaces them all.
+PyramidScratch::Level& PyramidScratch::level(int w, int h, const halide_device_interface_t* device, FaultHook* hook) {
   for (auto& l : levels_)
     if (l->rden.width == w && l->rden.height == h) return *l;
-  // A pyramid has a handful of level sizes; a plan for another frame size replaces them all.
   if (levels_.size() >= 32) levels_.clear();
   levels_.push_back(std::make_unique<Level>(memory_, w, h, device, hook));
   return *levels_.back();
+}
+
+PyramidScratch::Rows& PyramidScratch::rows(int h, const halide_device_interface_t* device, FaultHook* hook) {
+  if (!rows_ || rows_->lo.height != h) {
+    rows_.reset();
+    rows_ = std::make_unique<Rows>(memory_, h, device, hook);
+  }
+  return *rows_;
+}
+
+HlBuffer& PyramidScratch::weights(std::span<const double> g, const halide_device_interface_t* device, FaultHook* hook) {
+  std::vector<float> key(g.begin(), g.end());
+  for (auto& [k, buffer] : weights_)
+    if (k == key) return *buffer;
+  if (weights_.size() >= 8) weights_.clear();
+  auto buffer = std::make_unique<HlBuffer>(memory_, PixelType::f32, static_cast<int>(key.size()), 1, device, hook);
+  std::copy(key.begin(), key.end(), static_cast<float*>(buffer->data));
+  buffer->host_written();  // the first pipeline that reads it copies it to the device
+  weights_.emplace_back(std::move(key), std::move(buffer));
+  return *weights_.back().second;
 }
 
 }  // namespace daa::halide

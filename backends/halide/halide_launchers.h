@@ -50,39 +50,49 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
                          HlBuffer& v, const detail::FlowArgs& args, bool untiled);
 
-/// K5's steps (SPEC K5, kernels/pyramid_flow): where runs_pyramid() is false (the GPU
-/// targets) each throws ErrorCategory::unsupported. The sweeps are K4's hs_iterate on the
-/// warp's Ix, Iy, It; |w|^2 and the mask are computed on the host as K4's are.
-bool runs_pyramid(const Pipelines& pl);
-/// The sweeps' coefficient and ping-pong buffers, one set per level size, kept between calls
-/// (a video reuses them every frame; a new frame size replaces them), counted in `memory`.
-class SweepScratch {
+/// K5's steps (SPEC K5, kernels/pyramid_flow), on every target. The sweeps are K4's
+/// hs_iterate on the warp's Ix, Iy, It; |w|^2 and the mask are computed on the host as K4's are.
+/// What the steps keep between calls (a video reuses it every frame; a new frame size
+/// replaces it), counted in `memory`: the sweeps' coefficient and ping-pong buffers per level
+/// size, the per-row range of the frames, and the blur weights, all of them device buffers
+/// of the backend's kind (on Vulkan padded to 64 bytes, halide_runtime.h).
+class PyramidScratch {
  public:
   struct Level {
     Level(detail::MemoryCounter& m, int w, int h, const halide_device_interface_t* d, FaultHook* f)
         : rden(m, PixelType::f32, w, h, d, f), u2(m, PixelType::f32, w, h, d, f), v2(m, PixelType::f32, w, h, d, f) {}
     HlBuffer rden, u2, v2;
   };
-  explicit SweepScratch(detail::MemoryCounter& memory) : memory_(memory) {}
+  struct Rows {  ///< pf_range's per-row (min, max), 1 x height
+    Rows(detail::MemoryCounter& m, int h, const halide_device_interface_t* d, FaultHook* f)
+        : lo(m, PixelType::f32, 1, h, d, f), hi(m, PixelType::f32, 1, h, d, f) {}
+    HlBuffer lo, hi;
+  };
+  explicit PyramidScratch(detail::MemoryCounter& memory) : memory_(memory) {}
   Level& level(int w, int h, const halide_device_interface_t* device, FaultHook* hook);
+  Rows& rows(int h, const halide_device_interface_t* device, FaultHook* hook);
+  /// The weights as a (2r + 1) x 1 f32 buffer, made once per set.
+  HlBuffer& weights(std::span<const double> g, const halide_device_interface_t* device, FaultHook* hook);
 
  private:
   detail::MemoryCounter& memory_;
   std::vector<std::unique_ptr<Level>> levels_;
+  std::unique_ptr<Rows> rows_;
+  std::vector<std::pair<std::vector<float>, std::unique_ptr<HlBuffer>>> weights_;
 };
-std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, const HlBuffer& a,
-                                               const HlBuffer& b);
+std::pair<double, double> launch_pyramid_range(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch,
+                                               const HlBuffer& a, const HlBuffer& b);
 void launch_pyramid_normalise(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out, double lo,
                               double hi);
-void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& tmp, HlBuffer& out,
-                         std::span<const double> weights);
+void launch_pyramid_blur(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& in,
+                         HlBuffer& tmp, HlBuffer& out, std::span<const double> weights);
 void launch_pyramid_reduce(const Pipelines& pl, FaultHook* hook, const HlBuffer& in, HlBuffer& out);
 void launch_pyramid_prolong(const Pipelines& pl, FaultHook* hook, const HlBuffer& coarse, HlBuffer& fine);
 void launch_pyramid_gradient(const Pipelines& pl, FaultHook* hook, const HlBuffer& b, HlBuffer& bx, HlBuffer& by);
 void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a, const HlBuffer& b, const HlBuffer& bx,
                          const HlBuffer& by, const HlBuffer& u, const HlBuffer& v, HlBuffer& ix, HlBuffer& iy,
                          HlBuffer& it);
-void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, SweepScratch& scratch, const HlBuffer& ix,
+void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& ix,
                            const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
                            bool untiled);
 void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,

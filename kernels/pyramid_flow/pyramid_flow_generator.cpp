@@ -14,8 +14,12 @@
 //   pf_rden       1 / (alpha^2 + Ix^2 + Iy^2), the coefficient hs_iterate takes
 //
 // Every read goes through the replicate border, as in pyramid_flow.cl; the arithmetic is in
-// the same order as that kernel's. Host CPU schedules only (strips of rows in parallel,
-// vectorised along x): the GPU targets of the Halide backend do not run K5 yet.
+// the same order as that kernel's. Two schedules: on the host CPU strips of rows in
+// parallel, vectorised along x; on a GPU target one kernel per step, gpu_tile blocks of
+// gpu_tile_x x gpu_tile_y work-items (kernels/halide_gpu_schedule.h). No step has an
+// intermediate in device memory (the blur's sum is per work-item), so Vulkan's 64-byte
+// rule concerns only the buffers the backend passes in.
+#include "../halide_gpu_schedule.h"
 #include "../halide_intensity.h"
 #include "Halide.h"
 
@@ -25,30 +29,55 @@ namespace {
 
 using daa_hl::intensity;
 
-// The CPU schedule of a 2-D image stage: strips of 16 rows in parallel, vectorised along x.
-void strips(Func f, const Var& x, const Var& y, const Target& t) {
-  Var yo{"yo"}, yi{"yi"};
-  f.split(y, yo, yi, 16, TailStrategy::GuardWithIf)
-      .parallel(yo)
-      .vectorize(x, t.natural_vector_size<float>(), TailStrategy::GuardWithIf);
-}
-
-class PfRange : public Generator<PfRange> {
+// Every step's generator parameters: the work-group size of the GPU schedule.
+template <class G>
+class Step : public Generator<G> {
  public:
-  Input<Buffer<void, 2>> a{"a"}, b{"b"};                 // a.type = b.type = uint8|uint16|float32
-  Output<Func> rows{"rows", {Float(32), Float(32)}, 1};  // (min, max) of row y, raw values
-  Var y{"y"};
-  void generate() {
-    RDom r(0, a.width());
-    Expr fa = cast<float>(a(r, y)), fb = cast<float>(b(r, y));
-    rows(y) = Tuple(cast<float>(a(0, y)), cast<float>(a(0, y)));
-    rows(y) = Tuple(min(rows(y)[0], min(fa, fb)), max(rows(y)[1], max(fa, fb)));
-    rows.parallel(y, 8, TailStrategy::GuardWithIf);
-    rows.update().parallel(y, 8, TailStrategy::GuardWithIf);
+  GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
+
+ protected:
+  // A 2-D image stage: on a GPU gpu_tile blocks; on the CPU strips of 16 rows in parallel,
+  // vectorised along x.
+  void image_2d(Func f, const Var& x, const Var& y) {
+    const Target t = this->get_target();
+    if (t.has_gpu_feature()) {
+      daa_gpu::tile_2d(f, x, y, gpu_tile_x, gpu_tile_y);
+      return;
+    }
+    Var yo{"yo"}, yi{"yi"};
+    f.split(y, yo, yi, 16, TailStrategy::GuardWithIf)
+        .parallel(yo)
+        .vectorize(x, t.natural_vector_size<float>(), TailStrategy::GuardWithIf);
   }
 };
 
-class PfNormalise : public Generator<PfNormalise> {
+class PfRange : public Step<PfRange> {
+ public:
+  Input<Buffer<void, 2>> a{"a"}, b{"b"};  // a.type = b.type = uint8|uint16|float32
+  // (min, max) of row y, raw values, in a 1 x height image (x is 0: the backend's buffers
+  // are 2-D).
+  Output<Func> rows{"rows", {Float(32), Float(32)}, 2};
+  Var x{"x"}, y{"y"};
+  void generate() {
+    RDom r(0, a.width());
+    Expr fa = cast<float>(a(r, y)), fb = cast<float>(b(r, y));
+    Func acc("acc");  // the row's running (min, max), per thread: no device intermediate
+    acc(x, y) = Tuple(cast<float>(a(0, y)), cast<float>(a(0, y)));
+    acc(x, y) = Tuple(min(acc(x, y)[0], min(fa, fb)), max(acc(x, y)[1], max(fa, fb)));
+    rows(x, y) = Tuple(acc(x, y)[0], acc(x, y)[1]);
+    Var yo{"yo"}, yi{"yi"};
+    if (get_target().has_gpu_feature()) {
+      // One work-item per row: a few thousand rows fill an embedded GPU.
+      const int tx = gpu_tile_x, ty = gpu_tile_y;
+      rows.gpu_tile(y, yo, yi, tx * ty, TailStrategy::GuardWithIf);
+    } else {
+      rows.split(y, yo, yi, 8, TailStrategy::GuardWithIf).parallel(yo);
+    }
+    acc.compute_at(rows, yi);
+  }
+};
+
+class PfNormalise : public Step<PfNormalise> {
  public:
   Input<Buffer<void, 2>> in{"in"};  // in.type = uint8|uint16|float32
   Input<float> lo{"lo"}, range{"range"};
@@ -56,15 +85,15 @@ class PfNormalise : public Generator<PfNormalise> {
   Var x{"x"}, y{"y"};
   void generate() {
     out(x, y) = (intensity(in(x, y)) - lo) / range;
-    strips(out, x, y, get_target());
+    image_2d(out, x, y);
   }
 };
 
-class PfBlur : public Generator<PfBlur> {
+class PfBlur : public Step<PfBlur> {
  public:
   GeneratorParam<bool> columns{"columns", false};
   Input<Buffer<float, 2>> in{"in"};
-  Input<Buffer<float, 1>> g{"g"};  // 2r + 1 weights, the centre in the middle
+  Input<Buffer<float, 2>> g{"g"};  // (2r + 1) x 1 weights, the centre in the middle
   Output<Buffer<float, 2>> out{"out"};
   Var x{"x"}, y{"y"};
   void generate() {
@@ -74,17 +103,24 @@ class PfBlur : public Generator<PfBlur> {
     Func sum("sum");
     sum(x, y) = 0.0f;
     if (columns)
-      sum(x, y) += g(t) * c(x, y + t - r);
+      sum(x, y) += g(t, 0) * c(x, y + t - r);
     else
-      sum(x, y) += g(t) * c(x + t - r, y);
+      sum(x, y) += g(t, 0) * c(x + t - r, y);
     out(x, y) = sum(x, y);
-    strips(out, x, y, get_target());
-    sum.compute_at(out, x).vectorize(x);
-    sum.update().vectorize(x);
+    if (get_target().has_gpu_feature()) {
+      const int tx = gpu_tile_x, ty = gpu_tile_y;
+      Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
+      out.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
+      sum.compute_at(out, xi);  // per work-item: no device intermediate
+    } else {
+      image_2d(out, x, y);
+      sum.compute_at(out, x).vectorize(x);
+      sum.update().vectorize(x);
+    }
   }
 };
 
-class PfReduce : public Generator<PfReduce> {
+class PfReduce : public Step<PfReduce> {
  public:
   Input<Buffer<float, 2>> in{"in"};
   Output<Buffer<float, 2>> out{"out"};
@@ -92,11 +128,11 @@ class PfReduce : public Generator<PfReduce> {
   void generate() {
     Func c = BoundaryConditions::repeat_edge(in);
     out(x, y) = 0.25f * (((c(2 * x, 2 * y) + c(2 * x + 1, 2 * y)) + c(2 * x, 2 * y + 1)) + c(2 * x + 1, 2 * y + 1));
-    strips(out, x, y, get_target());
+    image_2d(out, x, y);
   }
 };
 
-class PfProlong : public Generator<PfProlong> {
+class PfProlong : public Step<PfProlong> {
  public:
   Input<Buffer<float, 2>> coarse{"coarse"};
   Output<Buffer<float, 2>> fine{"fine"};
@@ -109,11 +145,11 @@ class PfProlong : public Generator<PfProlong> {
     Expr top = (1.0f - fx) * c(ix, iy) + fx * c(ix + 1, iy);
     Expr bot = (1.0f - fx) * c(ix, iy + 1) + fx * c(ix + 1, iy + 1);
     fine(x, y) = 2.0f * ((1.0f - fy) * top + fy * bot);
-    strips(fine, x, y, get_target());
+    image_2d(fine, x, y);
   }
 };
 
-class PfGradient : public Generator<PfGradient> {
+class PfGradient : public Step<PfGradient> {
  public:
   Input<Buffer<float, 2>> b{"b"};
   Output<Func> grad{"grad", {Float(32), Float(32)}, 2};  // (Bx, By)
@@ -121,11 +157,11 @@ class PfGradient : public Generator<PfGradient> {
   void generate() {
     Func c = BoundaryConditions::repeat_edge(b);
     grad(x, y) = Tuple(0.5f * (c(x + 1, y) - c(x - 1, y)), 0.5f * (c(x, y + 1) - c(x, y - 1)));
-    strips(grad, x, y, get_target());
+    image_2d(grad, x, y);
   }
 };
 
-class PfWarp : public Generator<PfWarp> {
+class PfWarp : public Step<PfWarp> {
  public:
   Input<Buffer<float, 2>> a{"a"}, b{"b"}, bx{"bx"}, by{"by"}, u{"u"}, v{"v"};
   Output<Func> lin{"lin", {Float(32), Float(32), Float(32)}, 2};  // (Ix, Iy, It)
@@ -172,11 +208,11 @@ class PfWarp : public Generator<PfWarp> {
       sy = sy + wy * ry;
     }
     lin(x, y) = Tuple(sx, sy, ((sb - a(x, y)) - sx * uu) - sy * vv);
-    strips(lin, x, y, get_target());
+    image_2d(lin, x, y);
   }
 };
 
-class PfRden : public Generator<PfRden> {
+class PfRden : public Step<PfRden> {
  public:
   Input<Buffer<float, 2>> ix{"ix"}, iy{"iy"};
   Input<float> alpha{"alpha"};
@@ -184,7 +220,7 @@ class PfRden : public Generator<PfRden> {
   Var x{"x"}, y{"y"};
   void generate() {
     rden(x, y) = 1.0f / (alpha * alpha + ix(x, y) * ix(x, y) + iy(x, y) * iy(x, y));  // as hs_derivs
-    strips(rden, x, y, get_target());
+    image_2d(rden, x, y);
   }
 };
 

@@ -191,7 +191,7 @@ void bind_detect(nb::module_& m) {
           "min_area"_a = fd.min_area, "max_area"_a = fd.max_area, "flow"_a = "pyramid", "pyramid_alpha"_a = nb::none(),
           "pyramid_iterations"_a = nb::none(), "warps"_a = fd.pyramid.warps, "levels"_a = fd.pyramid.levels,
           "motion: background model, 'similarity', 'affine' or 'homography'. flow: 'pyramid' (K5, the "
-          "default; a backend without K5 runs 'single') or 'single' (K4 on the host pre-warp); alpha and "
+          "default) or 'single' (K4 on the host pre-warp); alpha and "
           "iterations are K4's, pyramid_alpha, pyramid_iterations (per warp), warps and levels K5's.")
       .def_prop_ro(
           "flow_used",

@@ -42,18 +42,17 @@ grep -q "| TP% | Stage 1 FP/frame | Stage 2 FP/frame | Stage 3 FP/frame" out.txt
 python3 -c "import json; j=json.load(open('e.json')); assert j['frames']==14 and len(j['roc'])==3" || fail "eval JSON"
 
 # flow detector on a moving camera
-# (reference: it has K5, as have opencl, vulkan and halide; Halide's GPU targets have not: below)
+# (reference: every backend has K5)
 expect_code 0 "" -- "$daa" detect --backend reference --method flow "synth:frames=4,seed=6,width=200,height=150,targets=2,sbr=1.5,dx=1" -o f.jsonl
 [ "$(wc -l < f.jsonl)" -eq 4 ] || fail "flow wrote $(wc -l < f.jsonl) lines"
 grep -qF "flow (K5) on" out.txt || fail "flow summary does not name K5: $(cat out.txt)"
 grep -qF "ms per frame: decode" out.txt || fail "no per-stage times: $(cat out.txt)"
 grep -qF " background_fit " out.txt || fail "the flow detector's stages are not reported: $(cat out.txt)"
-# A backend without K5 (Halide's GPU targets) runs K4 on the host pre-warp and says so.
-for nok5 in halide-opencl halide-vulkan; do
-  "$daa" info --backend "$nok5" >/dev/null 2>&1 || continue
-  expect_code 0 "" -- "$daa" detect --backend "$nok5" --method flow "synth:frames=3,seed=6,width=200,height=150" -o fh.jsonl
-  grep -qF "flow (K4, host pre-warp) on $nok5" out.txt || fail "$nok5 flow summary: $(cat out.txt)"
-  [ -s err.txt ] || fail "$nok5 flow: no note on stderr about the K4 fallback"
+# Halide's GPU targets run the flow detector on K5 as every backend does.
+for gpu in halide-opencl halide-vulkan; do
+  "$daa" info --backend "$gpu" >/dev/null 2>&1 || continue
+  expect_code 0 "" -- "$daa" detect --backend "$gpu" --method flow "synth:frames=3,seed=6,width=200,height=150" -o fh.jsonl
+  grep -qF "flow (K5) on $gpu" out.txt || fail "$gpu flow summary: $(cat out.txt)"
   break
 done
 # K4 + host pre-warp, and --motion: one line per frame pair with the fit and its error

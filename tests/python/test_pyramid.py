@@ -1,5 +1,5 @@
 """K5 (coarse-to-fine Horn-Schunck with warping) through Python: a known translation larger than
-K4 can follow, recovered on every backend that has K5 (the others raise daa.Unsupported). The
+K4 can follow, recovered on every backend (each implements K5). The
 per-pixel bound against the float64 reading is the C++ suite's (tests/test_pyramid_flow.cpp, on
 its own textures): on white-noise texture two float32 runs of K5 may settle a few percent apart
 where the coarse levels alias, so here the backends are held to the motion, not to each other."""
@@ -29,11 +29,7 @@ def test_pyramid_recovers_translation_and_backends_match(ctx, ref, rng):
     assert abs(np.median(want_u[inner]) - dx) < 0.25 and abs(np.median(want_v[inner]) - dy) < 0.25
     if ctx.backend == "reference":
         return
-    try:
-        u, v = ctx.horn_schunck_pyramid(a, b, warps=3, iterations=30)
-    except daa.Unsupported as e:
-        assert "pyramid" in str(e) or "K5" in str(e), str(e)
-        return
+    u, v = ctx.horn_schunck_pyramid(a, b, warps=3, iterations=30)
     assert u.dtype == np.float32 and u.shape == a.shape
     assert abs(np.median(u[inner]) - dx) < 0.25 and abs(np.median(v[inner]) - dy) < 0.25, (
         f"median flow ({np.median(u[inner]):.3f}, {np.median(v[inner]):.3f}) on {ctx.backend}, "

@@ -325,8 +325,7 @@ inline HorizonParams flow_horizon_defaults() {
 struct DAA_API FlowDetectorParams {
   /// The flow between consecutive frames: K5 (coarse-to-fine with warping, which carries the
   /// background's motion itself), or K4 on the previous frame pre-warped on the host by the
-  /// last background fit (single scale: K4 only measures ~2 px). A backend without K5 runs
-  /// `single` instead (FlowDetector::flow_used() says which ran).
+  /// last background fit (single scale: K4 only measures ~2 px). Every backend runs both.
   enum class Flow : std::uint8_t { pyramid, single };
   Flow flow_method = Flow::pyramid;
   /// K5's parameters for `pyramid` (SPEC's defaults: fewer warps or sweeps leave the flow
@@ -383,10 +382,9 @@ class DAA_API FlowDetector {
   /// The last background motion fit, frame k-1 -> k, row-major: 2x3 (similarity, affine) or
   /// 3x3 (homography).
   std::vector<double> last_background_motion() const;
-  /// The flow the detector runs: params.flow_method, or `single` when that was `pyramid` and
-  /// the context's backend has no K5 (flow_note() then says so).
+  /// The flow the detector runs: params.flow_method (every backend runs K5 and K4).
   FlowDetectorParams::Flow flow_used() const;
-  /// Empty, or why flow_used() differs from params.flow_method.
+  /// Empty: kept from when a backend without K5 ran `single` and said so here.
   const std::string& flow_note() const;
   const Horizon& horizon() const;
 

@@ -48,25 +48,6 @@ TrackerParams persistence_tracker(const FlowDetectorParams& p) {
   return t;
 }
 
-// Whether the context's backend has K5's primitives: a backend without them throws
-// unsupported from the first one (backends/backend.h), before any work.
-bool runs_pyramid_flow(Context& ctx) {
-  HostImage a(PixelType::u8, 16, 16);
-  for (int y = 0; y < 16; ++y)
-    for (int x = 0; x < 16; ++x) a.row<std::uint8_t>(y)[x] = static_cast<std::uint8_t>(16 * x + y);
-  PyramidFlowParams q;
-  q.levels = q.warps = 1;
-  q.iterations = 0;
-  try {
-    const Image i = ctx.upload(a);
-    ctx.horn_schunck_pyramid(i, i, q);
-    return true;
-  } catch (const Error& e) {
-    if (e.category() != ErrorCategory::unsupported) throw;
-    return false;
-  }
-}
-
 // Background fit samples: the best-textured valid pixel of each grid cell (the flow is only
 // determined where the image has gradient), from x to x + (u, v).
 void grid_samples(const cv::Mat& valid, const cv::Mat& grad, const cv::Mat& u, const cv::Mat& v, int grid,
@@ -163,9 +144,9 @@ struct DAA_LOCAL FlowDetector::Impl {
   Horizon horizon;
   int frame = 0, width = 0, height = 0;
   PixelType type = PixelType::u8;
-  FlowDetectorParams::Flow flow;  ///< the flow that runs (params.flow_method unless no K5)
-  std::string flow_note;
-  PyramidFlowPlan plan;  ///< K5's buffers, made on the first pair and kept
+  FlowDetectorParams::Flow flow;  ///< params.flow_method
+  std::string flow_note;          ///< empty: every backend runs K5 (kept for flow_note())
+  PyramidFlowPlan plan;           ///< K5's buffers, made on the first pair and kept
   bool planned = false;
   Image cur_image, prev_image;  ///< K5's frames on the device, swapped each frame
   float sample_gradient = 0;    ///< params.sample_gradient resolved
@@ -196,10 +177,6 @@ struct DAA_LOCAL FlowDetector::Impl {
     if (p.horizon.margin < 0) bad("horizon.margin = " + std::to_string(p.horizon.margin) + ", must be >= 0");
     if (p.flow_method != FlowDetectorParams::Flow::pyramid && p.flow_method != FlowDetectorParams::Flow::single)
       bad("flow_method = " + std::to_string(static_cast<int>(p.flow_method)) + ", must be pyramid or single");
-    if (flow == FlowDetectorParams::Flow::pyramid && !runs_pyramid_flow(ctx)) {
-      flow = FlowDetectorParams::Flow::single;
-      flow_note = "backend '" + ctx.backend_name() + "' has no K5: the flow detector runs K4 on the host pre-warp";
-    }
     // K5's coarse levels carry the flow into weak texture, where single-scale K4 only smooths.
     const double automatic = flow == FlowDetectorParams::Flow::pyramid ? 0.008 : 0.02;
     sample_gradient = static_cast<float>(p.sample_gradient < 0 ? automatic : p.sample_gradient);
