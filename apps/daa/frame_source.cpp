@@ -130,7 +130,8 @@ class SequenceSource : public FrameSource {
   SequenceSource(const std::string& pattern, std::vector<std::string> files) : files_(std::move(files)) {
     name_ = pattern;
     if (files_.empty()) throw Error(ErrorCategory::io, "image sequence '" + pattern + "' matches no file");
-    const cv::Mat first = cv::imread(files_[0], cv::IMREAD_UNCHANGED);  // unreadable: next() says so
+    // Only a format read_image takes reaches a decoder; anything else: next() says so.
+    const cv::Mat first = image_format(files_[0]).empty() ? cv::Mat() : cv::imread(files_[0], cv::IMREAD_UNCHANGED);
     colour_ = !first.empty() && is_colour(first);
   }
   bool next(HostImage& frame) override {

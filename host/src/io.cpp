@@ -26,10 +26,26 @@ int cv_depth(PixelType t) {
 }
 }  // namespace
 
+std::string image_format(const std::string& path) {
+  unsigned char b[8] = {};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return "";
+  const std::size_t n = std::fread(b, 1, sizeof b, f);
+  std::fclose(f);
+  if (n >= 8 && std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0) return "png";
+  if (n >= 4 && (std::memcmp(b, "II*\0", 4) == 0 || std::memcmp(b, "MM\0*", 4) == 0)) return "tiff";
+  if (n >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return "jpeg";
+  if (n >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') return "pnm";
+  return "";
+}
+
 HostImage read_image(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     throw Error(ErrorCategory::io, "cannot read image '" + path + "': no such file");
+  if (image_format(path).empty())
+    throw Error(ErrorCategory::io,
+                "cannot read image '" + path + "': not a PNG, TIFF, PGM/PPM or JPEG file (by its first bytes)");
   cv::Mat m;
   try {
     m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);

@@ -37,4 +37,9 @@ expect_code 1 "cannot open video 'junk.avi' (OpenCV VideoCapture)" -- "$daa" det
 # fuzz_cli_args: a sequence pattern with %s went to snprintf with an int (SEGV); a pattern
 # must hold exactly one %d / %0Nd, else it matches no file.
 expect_code 1 "image sequence 'a%s.png' matches no file" -- "$daa" detect --method cascade --model none -o d.jsonl 'a%s.png'
+# fuzz_image_decode: bytes with "DICM" at offset 128 went to OpenCV's DICOM decoder, whose gdcm
+# asserted (abort) on them; read_image now takes only what its first bytes name as PNG, TIFF,
+# PGM/PPM or JPEG (fuzz/corpus/image_decode/dicom_signature_gdcm_assert.bin is the input).
+python3 -c "import sys; sys.stdout.buffer.write(b'\x8d' * 128 + b'DICM?')" > dicm.png
+expect_code 1 "not a PNG, TIFF, PGM/PPM or JPEG file" -- "$daa" horizon dicm.png -o mask.png
 echo "PASS"

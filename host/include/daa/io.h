@@ -13,6 +13,12 @@ namespace daa {
 /// grey with BT.601 luma. Throws ErrorCategory::io naming the file on failure.
 DAA_API HostImage read_image(const std::string& path);
 
+/// The format the file's first bytes name: "png", "tiff", "pnm" (PGM/PPM/PBM) or "jpeg"; ""
+/// for anything else, unreadable files included. read_image refuses what this does not name
+/// before any decoder sees it (OpenCV's other decoders, DICOM's among them, abort the process
+/// on some malformed files).
+DAA_API std::string image_format(const std::string& path);
+
 /// Writes u8/u16 as PNG (or whatever the extension says), f32 as TIFF. The file appears
 /// complete or not at all (written to a temporary name, then renamed).
 DAA_API void write_image(const std::string& path, ConstImageView image);
