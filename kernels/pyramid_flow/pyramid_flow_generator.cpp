@@ -191,24 +191,35 @@ class PfWarp : public Step<PfWarp> {
     Expr py = clamp(cast<float>(y) + vv, -4.0f, cast<float>(h) + 4.0f);
     Expr x0 = floor(px), y0 = floor(py);
     Expr ix0 = cast<int>(x0), iy0 = cast<int>(y0);
-    Expr sb = 0.0f, sx = 0.0f, sy = 0.0f;
-    for (int j = 0; j < 4; ++j) {
-      Expr cy = clamp(iy0 - 1 + j, 0, h - 1);
-      Expr rb = 0.0f, rx = 0.0f, ry = 0.0f;
-      for (int i = 0; i < 4; ++i) {
-        Expr cx = clamp(ix0 - 1 + i, 0, w - 1);
-        Expr wx = keys(i, px - x0);
-        rb = rb + wx * b(cx, cy);
-        rx = rx + wx * bx(cx, cy);
-        ry = ry + wx * by(cx, cy);
+    // One Func per warped image: each tap's index and weight arithmetic is repeated three
+    // times, but a vector of one image's 16 taps fits the registers where all 48 do not.
+    auto bicubic = [&](const Input<Buffer<float, 2>>& img, const char* name) {
+      Expr s = 0.0f;
+      for (int j = 0; j < 4; ++j) {
+        Expr cy = clamp(iy0 - 1 + j, 0, h - 1);
+        Expr r = 0.0f;
+        for (int i = 0; i < 4; ++i) r = r + keys(i, px - x0) * img(clamp(ix0 - 1 + i, 0, w - 1), cy);
+        s = s + keys(j, py - y0) * r;
       }
-      Expr wy = keys(j, py - y0);
-      sb = sb + wy * rb;
-      sx = sx + wy * rx;
-      sy = sy + wy * ry;
+      Func f(name);
+      f(x, y) = s;
+      return f;
+    };
+    Func wb = bicubic(b, "wb"), wx = bicubic(bx, "wx"), wy = bicubic(by, "wy");
+    lin(x, y) = Tuple(wx(x, y), wy(x, y), ((wb(x, y) - a(x, y)) - wx(x, y) * uu) - wy(x, y) * vv);
+    if (get_target().has_gpu_feature()) {
+      image_2d(lin, x, y);  // the three inlined: per work-item registers
+      return;
     }
-    lin(x, y) = Tuple(sx, sy, ((sb - a(x, y)) - sx * uu) - sy * vv);
-    image_2d(lin, x, y);
+    // CPU: each image's taps one vector at a time (its gathers are scalar loads: 48 at once
+    // spilled; 2048x2048 at 2 cores: 190 -> 110 ms a warp).
+    const int vec = get_target().natural_vector_size<float>();
+    Var xo{"xo"}, xi{"xi"}, yo{"yo"}, yi{"yi"};
+    lin.split(y, yo, yi, 16, TailStrategy::GuardWithIf)
+        .parallel(yo)
+        .split(x, xo, xi, vec, TailStrategy::GuardWithIf)
+        .vectorize(xi);
+    for (Func f : {wb, wx, wy}) f.compute_at(lin, xo).vectorize(x, vec, TailStrategy::GuardWithIf);
   }
 };
 
