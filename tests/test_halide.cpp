@@ -173,7 +173,7 @@ TEST(Halide, FusedTilesEqualUntiledDefinition) {
   DAA_NEED_HALIDE();
   const std::uint64_t seed = test::fresh_seed();
   std::mt19937_64 rng(seed);
-  Context fused = Context::open("halide");
+  Context fused = Context::open("halide,k4=fused");  // auto would pick untiled at these sizes
   Context untiled = Context::open("halide,k4=untiled");
   std::vector<std::pair<int, int>> sizes = test::odd_sizes();
   sizes.push_back({523, 301});  // several 256 x 64 tiles, none whole at the right/bottom

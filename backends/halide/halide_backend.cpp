@@ -376,8 +376,8 @@ DeviceInfo info(const TargetRow& row) {
 
 class HalideBackend final : public detail::Backend {
  public:
-  HalideBackend(const TargetRow& row, const Pipelines& pl, bool untiled, std::unique_ptr<FaultHook> hook)
-      : row_(row), pl_(pl), device_(device_interface(pl)), untiled_(untiled), hook_(std::move(hook)) {
+  HalideBackend(const TargetRow& row, const Pipelines& pl, K4Path k4, std::unique_ptr<FaultHook> hook)
+      : row_(row), pl_(pl), device_(device_interface(pl)), k4_(k4), hook_(std::move(hook)) {
     install_error_handler();
   }
 
@@ -414,7 +414,7 @@ class HalideBackend final : public detail::Backend {
   }
   void horn_schunck(const detail::Buffer& i1, const detail::Buffer& i2, detail::Buffer& u, detail::Buffer& v,
                     const detail::FlowArgs& args) override {
-    launch_horn_schunck(pl_, hook_.get(), memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, untiled_);
+    launch_horn_schunck(pl_, hook_.get(), memory_, flow_scratch_, hl(i1), hl(i2), hl(u), hl(v), args, k4_);
   }
 
   // K5's steps (the host runs the pyramid on them: host/src/pyramid_flow.cpp).
@@ -445,7 +445,7 @@ class HalideBackend final : public detail::Backend {
   void pyramid_sweeps(const detail::Buffer& ix, const detail::Buffer& iy, const detail::Buffer& it, detail::Buffer& u,
                       detail::Buffer& v, detail::Buffer* /*next_u*/, detail::Buffer* /*next_v*/,
                       const FlowParams& params) override {
-    launch_pyramid_sweeps(pl_, hook_.get(), pyramid_scratch_, hl(ix), hl(iy), hl(it), hl(u), hl(v), params, untiled_);
+    launch_pyramid_sweeps(pl_, hook_.get(), pyramid_scratch_, hl(ix), hl(iy), hl(it), hl(u), hl(v), params, k4_);
   }
   void pyramid_magnitude(const detail::Buffer& u, const detail::Buffer& v, detail::Buffer* magnitude,
                          detail::Buffer* mask, double tau) override {
@@ -456,7 +456,7 @@ class HalideBackend final : public detail::Backend {
   const TargetRow& row_;
   const Pipelines& pl_;
   const halide_device_interface_t* device_;
-  bool untiled_;
+  K4Path k4_;
   std::unique_ptr<FaultHook> hook_;  // GPU targets (null: the host CPU); before the buffers using it
   std::unique_ptr<FlowScratch> flow_scratch_;
   PyramidScratch pyramid_scratch_{memory_};
@@ -499,8 +499,12 @@ std::vector<detail::BackendEntry> registry_entries() {
       if (const auto* device = device_interface(*pl)) require_device(row, device);
       return std::vector<DeviceInfo>{info(row)};
     };
-    // "fused" is every device's default, run by the plain row: the harness adds "untiled".
-    e.options = {{"k4", "K4", {"untiled"}, "K4 path: fused tiles (default), or one sweep per call"}};
+    // "auto" is the default, run by the plain row; the harness adds the forced paths (on a
+    // GPU target auto is fused, so only "untiled" differs there).
+    const bool gpu = row.api != Api::cpu;
+    e.options = {{"k4", "K4", gpu ? std::vector<std::string>{"untiled"} : std::vector<std::string>{"fused", "untiled"},
+                  "K4 path: auto (default: fused tiles, on the host CPU from 1 Mpixel), fused tiles, or one sweep "
+                  "per call"}};
     // The test-only fault hook (backends/faults.h) on the GPU targets, whose device
     // allocations, copies and launches a driver can fail. The host CPU row declares none: it
     // has no device memory and no transfers to fail, no device to lose, and a pipeline call
@@ -508,16 +512,16 @@ std::vector<detail::BackendEntry> registry_entries() {
     // argument, host memory). Its launchers are the GPU rows' own code, so the error path an
     // injected launch fault takes is tested there; a CPU fail_launch would add nothing, and
     // options that inject nothing (fail_alloc, fail_transfer) would mislead.
-    const bool gpu = row.api != Api::cpu;
     if (gpu)
       for (auto& spec : detail::fault_options()) e.options.push_back(std::move(spec));
     e.open = [&row, pl, gpu](const std::string& selector,
                              const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
       detail::pick_device(row.name, {gpu ? "gpu" : "cpu"}, 0, selector);
-      const bool untiled = o.choice("k4", {"fused", "untiled"}, "fused") == "untiled";
+      const std::string k4 = o.choice("k4", {"auto", "fused", "untiled"}, "auto");
+      const K4Path path = k4 == "fused" ? K4Path::fused : k4 == "untiled" ? K4Path::untiled : K4Path::automatic;
       auto hook = gpu ? std::make_unique<FaultHook>(detail::FaultPlan(o)) : nullptr;
       if (const auto* device = device_interface(*pl)) require_device(row, device);
-      return std::make_unique<HalideBackend>(row, *pl, untiled, std::move(hook));
+      return std::make_unique<HalideBackend>(row, *pl, path, std::move(hook));
     };
     out.push_back(std::move(e));
   }

@@ -315,6 +315,12 @@ namespace {
 // Sweeps per call of each fused library (the `fused` of CMakeLists.txt).
 constexpr int kFusedJacobi = 8;
 constexpr int kFusedColour = 2;
+// K4Path::automatic on the host CPU: fused tiles from this many pixels. Below it the frame's
+// planes stay in cache between full-image passes, and the tiles' edge vectors (clamped,
+// scalar loads: most tiles of a small frame touch its edge) cost more than the passes
+// save. EPYC, 2 cores, 40 sweeps (bench/results/2026-12-24-k4-small-frames/): 640x512
+// jacobi untiled 4x faster than tiled, gauss_seidel 3x; 2048x2048 tiled 1.2x faster.
+constexpr long long kTiledMinPixels = 1 << 20;
 
 }  // namespace
 
@@ -326,7 +332,7 @@ namespace {
 // caller's. K4 and K5's sweeps both run here.
 void run_sweeps(const Pipelines& pl, FaultHook* hook, const HlBuffer& ix, const HlBuffer& iy, const HlBuffer& it,
                 const HlBuffer& rden, HlBuffer& u, HlBuffer& v, HlBuffer& u2, HlBuffer& v2, const FlowParams& p,
-                bool untiled) {
+                K4Path path) {
   int variant = 0, per_call = 1;
   switch (p.variant) {
     case FlowVariant::jacobi:
@@ -342,7 +348,8 @@ void run_sweeps(const Pipelines& pl, FaultHook* hook, const HlBuffer& ix, const 
       throw Error(ErrorCategory::unsupported, std::string(pl.backend) + " does not run gauss_seidel_lex");
   }
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
-  if (untiled) per_call = 1;
+  const bool small = static_cast<long long>(u.width) * u.height < kTiledMinPixels;
+  if (path == K4Path::untiled || (path == K4Path::automatic && !pl.device && small)) per_call = 1;
   HlBuffer *su = &u, *sv = &v, *du = &u2, *dv = &v2;
   const float omega = static_cast<float>(p.omega);
   int left = p.iterations;
@@ -387,7 +394,7 @@ void magnitude_on_host(const HlBuffer& u, const HlBuffer& v, detail::Buffer* mag
 
 void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
-                         HlBuffer& v, const detail::FlowArgs& args, bool untiled) {
+                         HlBuffer& v, const detail::FlowArgs& args, K4Path path) {
   const FlowParams& p = args.params;
   const int w = u.width, h = u.height;
 
@@ -403,7 +410,7 @@ void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCou
     return pl.derivs[type_index(i1.type)](&call, f1, f2, static_cast<float>(p.alpha), ix.out(), iy.out(), it.out(),
                                           rden.out());
   });
-  run_sweeps(pl, hook, ix, iy, it, rden, u, v, scratch->u2, scratch->v2, p, untiled);
+  run_sweeps(pl, hook, ix, iy, it, rden, u, v, scratch->u2, scratch->v2, p, path);
   magnitude_on_host(u, v, args.magnitude, args.mask, p.tau);
 }
 
@@ -472,12 +479,12 @@ void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a
 
 void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& ix,
                            const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
-                           bool untiled) {
+                           K4Path path) {
   PyramidScratch::Level& s = scratch.level(u.width, u.height, u.device, hook);
   halide_buffer_t *gx = ix.in(), *gy = iy.in();
   run_pipeline(pl, hook, "pf_rden",
                [&](Call& call) { return pl.pyramid.rden(&call, gx, gy, static_cast<float>(p.alpha), s.rden.out()); });
-  run_sweeps(pl, hook, ix, iy, it, s.rden, u, v, s.u2, s.v2, p, untiled);
+  run_sweeps(pl, hook, ix, iy, it, s.rden, u, v, s.u2, s.v2, p, path);
 }
 
 void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,

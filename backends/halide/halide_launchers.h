@@ -46,9 +46,12 @@ struct FlowScratch {
         v2(m, PixelType::f32, w, h, d, f) {}
   HlBuffer ix, iy, it, rden, u2, v2;
 };
+/// How K4's sweeps run: fused tiles (`fused` sweeps per call), one full-image sweep per call,
+/// or (the default) by frame size on the host CPU, fused tiles on a GPU target.
+enum class K4Path { automatic, fused, untiled };
 void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
-                         HlBuffer& v, const detail::FlowArgs& args, bool untiled);
+                         HlBuffer& v, const detail::FlowArgs& args, K4Path path);
 
 /// K5's steps (SPEC K5, kernels/pyramid_flow), on every target. The sweeps are K4's
 /// hs_iterate on the warp's Ix, Iy, It; |w|^2 and the mask are computed on the host as K4's are.
@@ -94,7 +97,7 @@ void launch_pyramid_warp(const Pipelines& pl, FaultHook* hook, const HlBuffer& a
                          HlBuffer& it);
 void launch_pyramid_sweeps(const Pipelines& pl, FaultHook* hook, PyramidScratch& scratch, const HlBuffer& ix,
                            const HlBuffer& iy, const HlBuffer& it, HlBuffer& u, HlBuffer& v, const FlowParams& p,
-                           bool untiled);
+                           K4Path path);
 void launch_pyramid_magnitude(const HlBuffer& u, const HlBuffer& v, detail::Buffer* magnitude, detail::Buffer* mask,
                               double tau);
 
