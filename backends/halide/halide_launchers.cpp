@@ -319,7 +319,7 @@ constexpr int kFusedColour = 2;
 // planes stay in cache between full-image passes, and the tiles' edge vectors (clamped,
 // scalar loads: most tiles of a small frame touch its edge) cost more than the passes
 // save. EPYC, 2 cores, 40 sweeps (bench/results/2026-12-24-k4-small-frames/): 640x512
-// jacobi untiled 4x faster than tiled, gauss_seidel 3x; 2048x2048 tiled 1.2x faster.
+// jacobi untiled 5.5x faster than tiled, gauss_seidel 2.1x; 2048x2048 tiled 1.4x and 1.6x.
 constexpr long long kTiledMinPixels = 1 << 20;
 
 }  // namespace
