@@ -165,6 +165,18 @@ TEST(DetectFlow, FrameSizeChangeIsAnError) {
   p.downscale = 1;
   p.flow_method = static_cast<FlowDetectorParams::Flow>(7);
   EXPECT_THROW(FlowDetector(ctx, p), Error);
+  p.flow_method = FlowDetectorParams::Flow::pyramid;
+  for (const double bad : {0.5, -1.0, std::nan("")}) {
+    p.max_elongation = bad;
+    try {
+      FlowDetector fd2(ctx, p);
+      ADD_FAILURE() << "max_elongation " << bad << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("max_elongation"), std::string::npos) << e.what();
+    }
+  }
+  p.max_elongation = 0;  // off
+  EXPECT_NO_THROW(FlowDetector(ctx, p));
 }
 
 // Both detectors report where each frame's time went: named stages, consecutive laps of one

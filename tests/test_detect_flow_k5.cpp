@@ -106,7 +106,16 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
 //   textured cloud (one 10 px from a target) whose flow erred by 0.75-0.95 px, tracked for 3
 //   frames (now a blob must peak at residual_core_px, 1.0 with K5);
 // - 10087239 at 10 px/frame: a target declared 4-6 px from where it was (the blob's plain
-//   centroid; now its residual-weighted centre).
+//   centroid; now its residual-weighted centre);
+// - 11999977224328429152 and 13836195864789442258 at 10 px/frame (the first failed a CI
+//   run): strips of residual along the edge of the valid region, where the background
+//   entered from outside the previous frame or at the frame's margin (now a blob touching
+//   that edge waits until it is inside);
+// - 8323947429773143707 (failed a CI run), 10150591, 15694937418479488007 and
+//   9491411672893910828 at 10 px/frame: strips 4-7 times longer than wide on barely textured
+//   cloud, K5's flow 1.0-2.1 px off the background's for 3-4 frames (now max_elongation);
+// - 13129870345083764938 at 10 px/frame: a target's blob merged with such a strip, its
+//   weighted centre 5.2 px off the target (the merged blob is now too elongated to keep).
 TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
   if (GetParam() != "opencl") GTEST_SKIP() << "the fixed sequences run on opencl (time); fresh ones run here";
   DAA_OPEN_OR_SKIP(ctx, GetParam());
@@ -117,24 +126,14 @@ TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
                        {10.0, 17503825002636689561ull},
                        {5.0, 7020476377533963916ull},
                        {10.0, 11190016035628854512ull},
-                       {10.0, 10087239ull}});
-}
-
-// Not met yet (issue 14), so disabled rather than weakened: on about 1 sequence in 40 at
-// 10 px/frame (fresh sequences, opencl) a patch of barely textured sky (smoothed gradient
-// 0.010-0.015, just over motion_gradient) gets a K5 flow 1.0-2.1 px off the background's for
-// 3-4 frames and is declared. Its residual is what the weakest targets show (the
-// evaluation's SBR 1.12 wings peak at 1.0-1.5 px with the same texture), so neither the core
-// nor the texture gate can tell them apart; tried and measured (2026-12-22), each costing
-// most of the TP at 10 px/frame (scripts/eval_flow_detector's scene: 76 % -> 10-56 %): a
-// core scaled with the background's motion, and starting tracks only where the blob's
-// median flow leads back to a blob of the last frame.
-// - 8323947429773143707: a cloud patch near the top, peak 1.0-1.3 px (this failed a CI run);
-// - 10150591: a blob in the top rows drifting at half the background's speed, 1.0-1.2 px.
-TEST_P(FlowDetectorK5, DISABLED_MovingCameraCloudPatchSequences) {
-  if (GetParam() != "opencl") GTEST_SKIP() << "the fixed sequences run on opencl";
-  DAA_OPEN_OR_SKIP(ctx, GetParam());
-  moving_camera_check(ctx, GetParam(), false, {{10.0, 8323947429773143707ull}, {10.0, 10150591ull}});
+                       {10.0, 10087239ull},
+                       {10.0, 11999977224328429152ull},
+                       {10.0, 13836195864789442258ull},
+                       {10.0, 8323947429773143707ull},
+                       {10.0, 10150591ull},
+                       {10.0, 15694937418479488007ull},
+                       {10.0, 9491411672893910828ull},
+                       {10.0, 13129870345083764938ull}});
 }
 
 // Not met on every sequence yet (issue 14), so disabled rather than weakened (run it with

@@ -219,8 +219,16 @@ class FlowDetector:
         use_horizon: bool = True,
         min_area: int = 3,
         max_area: int = 2000,
+        flow: str = "pyramid",
+        pyramid_alpha: float | None = None,
+        pyramid_iterations: int | None = None,
+        warps: int = 5,
+        levels: int = 0,
+        max_elongation: float = 3.0,
     ) -> None: ...
     def process(self, frame: ImageArray) -> FrameDetections: ...
+    @property
+    def flow_used(self) -> str: ...
     @property
     def background_motion(self) -> list[float]: ...
     @property

@@ -359,6 +359,10 @@ struct DAA_API FlowDetectorParams {
   int close_px = 2;     ///< morphological closing radius (0: none)
   int min_area = 3;     ///< smallest blob kept, pixels (at K4 resolution)
   int max_area = 2000;  ///< largest blob kept
+  /// Largest blob elongation kept: the ratio of its principal axes (from its second
+  /// moments). A target's residual is compact; a strip along a cloud's rim or the frame's
+  /// edge is not. 0: any shape.
+  double max_elongation = 3.0;
   bool use_horizon = true;
   /// The horizon's estimate; its `margin` (here 6 px by default) counts blobs whose centre is
   /// that close above the line as ground: the sky/ground edge is the frame's strongest, and

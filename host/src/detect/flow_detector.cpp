@@ -171,6 +171,8 @@ struct DAA_LOCAL FlowDetector::Impl {
     if (p.open_px < 0 || p.close_px < 0 || p.open_px > 16 || p.close_px > 16)
       bad("open_px/close_px allowed range [0, 16]");
     if (p.min_area < 1 || p.max_area < p.min_area) bad("min_area/max_area: need 1 <= min_area <= max_area");
+    if (!(p.max_elongation == 0 || p.max_elongation >= 1))
+      bad("max_elongation = " + std::to_string(p.max_elongation) + ", must be 0 (off) or >= 1");
     if (p.persist_frames < 1 || p.persist_window < p.persist_frames)
       bad("persist_frames/persist_window: need 1 <= frames <= window");
     if (p.horizon_every < 1) bad("horizon_every must be >= 1");
@@ -368,6 +370,13 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * p.close_px + 1, 2 * p.close_px + 1)));
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  // A blob that reaches the edge of the valid region (the frame's margin, or where the
+  // background came from outside the previous frame) is not measured whole: K5 fills the
+  // rows without data by smoothness, and a strip of residual along that edge was declared
+  // (seeds 11999977224328429152 and 13836195864789442258, 10 px/frame). Such a blob waits
+  // until it is inside.
+  cv::Mat inner;
+  cv::erode(valid, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
   std::vector<TrackInput> inputs;
   std::vector<std::size_t> input_of;
   for (int i = 1; i < n; ++i) {
@@ -377,9 +386,11 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
     // The blob's peak and its residual-weighted centre: the blob drawn at residual_px
     // reaches into the flow K5's smoothness spreads behind a fast target, and its plain
-    // centroid then lay 4-6 px off the target (seed 10087239, 10 px/frame).
+    // centroid then lay 4-6 px off the target (seed 10087239, 10 px/frame). Its second
+    // moments give its elongation (below).
     float peak = 0;
-    double sum = 0, sum_x = 0, sum_y = 0;
+    bool at_edge = false;
+    double sum = 0, sum_x = 0, sum_y = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
     for (int y = by; y < by + bh; ++y)
       for (int x = bx; x < bx + bw; ++x)
         if (labels.at<int>(y, x) == i) {
@@ -388,9 +399,24 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
           sum += r;
           sum_x += r * x;
           sum_y += r * y;
+          mx += x, my += y, mxx += double(x) * x, mxy += double(x) * y, myy += double(y) * y;
+          at_edge = at_edge || !inner.at<std::uint8_t>(y, x);
         }
+    if (peak < s.residual_core || at_edge) continue;
+    // A moving target's residual is compact: its footprint at two positions, blurred by the
+    // texture's smoothing (the clips' truth boxes are <= 1.65:1). Strips 4-7 times longer
+    // than wide along weakly textured cloud (residual 1.0-1.3 px, K5's flow off by as much
+    // there) were declared on about 1 sequence in 100 at 10 px/frame (seeds
+    // 15694937418479488007, 9491411672893910828). At 3, 1 of 960 target sightings at
+    // 10 px/frame was lost and none in scripts/eval_flow_detector's scenes and clips.
+    if (p.max_elongation > 0) {
+      mx /= area, my /= area;
+      // Each pixel a unit square (+1/12): a one-row blob is not infinitely thin.
+      const double cxx = mxx / area - mx * mx + 1.0 / 12, cyy = myy / area - my * my + 1.0 / 12;
+      const double cxy = mxy / area - mx * my, half = std::hypot((cxx - cyy) / 2, cxy);
+      if ((cxx + cyy) / 2 + half > p.max_elongation * p.max_elongation * ((cxx + cyy) / 2 - half)) continue;
+    }
     const double cx = sum_x / sum, cy = sum_y / sum;
-    if (peak < s.residual_core) continue;
     Detection d;
     d.x = cx * scale + off;
     d.y = cy * scale + off;
