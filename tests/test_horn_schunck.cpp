@@ -469,8 +469,12 @@ TEST(FlowReference, SixteenMegapixelMatchesWindows) {
 // - f(I) rounded to f32 is off by <= eps |E| (|E| <= 1.5 for the f32 test frames); each
 //   derivative sums eight such values: |dI| <= 8 * 1.5 * eps ~ 7e-7.
 // - u = ubar - Ix (Ix ubar + Iy vbar + It) / (alpha^2 + Ix^2 + Iy^2). In the worst, flat
-//   pixel (|grad E| << alpha) a derivative error moves u by |dI| |It| / alpha^2 <=
-//   7e-7 * 0.5 / 0.02^2 ~ 9e-4 px: max abs error 1e-3 px.
+//   pixel (|grad E| << alpha) a derivative error moves u by |dI| |It| / alpha^2, and |It|
+//   reaches 2 on these f32 frames (values in [-0.5, 1.5]): 7e-7 * 2 / 0.02^2 = 3.5e-3 px,
+//   the max abs error. (This bound read 1e-3 until session 15, from a typical |It| of 0.5; a
+//   sanitizer run in CI met a flat pixel with |It| = 1.65 - f32 53x1 SOR, halide, seed
+//   375947151422533300: the v of that 1-row frame, pure smoothing, off by 1.1e-3 px there,
+//   relative L2 over the pinned components below 1e-6.)
 // - In a typical textured pixel (|grad E| ~ 0.1 >> alpha) the relative error is
 //   |dI| / |grad E| ~ 7e-6; the sweeps are contractive, so the ~10 roundings per update
 //   (eps each) do not grow but add up over N = 12-20 sweeps to ~ 20 * 10 * eps ~ 1.2e-5:
@@ -487,7 +491,7 @@ TEST(FlowReference, SixteenMegapixelMatchesWindows) {
 // too; FlowTolerance checks that, and that one sweep fewer, alpha 1% off or another scheme
 // do not pass.
 constexpr double kRelL2Tol = 2e-5;
-constexpr double kMaxAbsTol = 1e-3;
+constexpr double kMaxAbsTol = 3.5e-3;
 
 /// compare() with the relative L2 error taken over the components the data pin (u where
 /// |Ix| >= 5 alpha, v where |Iy| >= 5 alpha, see above); max_abs and non_finite over all.
