@@ -408,7 +408,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     // than wide along weakly textured cloud (residual 1.0-1.3 px, K5's flow off by as much
     // there) were declared on about 1 sequence in 100 at 10 px/frame (seeds
     // 15694937418479488007, 9491411672893910828). At 3, 1 of 960 target sightings at
-    // 10 px/frame was lost and none in scripts/eval_flow_detector's scenes and clips.
+    // 10 px/frame was lost, and no K5 TP in scripts/eval_flow_detector's scenes and clips.
     if (p.max_elongation > 0) {
       mx /= area, my /= area;
       // Each pixel a unit square (+1/12): a one-row blob is not infinitely thin.
