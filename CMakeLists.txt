@@ -97,7 +97,7 @@ daa_add_part(daa_validate host/src/validate.cpp)
 daa_add_part(daa_synth_part host/src/synth.cpp)
 target_link_libraries(daa_synth_part PRIVATE nlohmann_json::nlohmann_json)
 if(NOT DAA_KERNELS_ONLY)
-  daa_add_part(daa_io_part host/src/io.cpp host/src/io_flow.cpp)
+  daa_add_part(daa_io_part host/src/io.cpp host/src/image_header.cpp host/src/io_flow.cpp)
   target_link_libraries(daa_io_part PRIVATE ${OpenCV_LIBS})
   daa_add_part(daa_detect_part
     host/src/detect/detect_util.cpp host/src/detect/hungarian.cpp host/src/detect/horizon.cpp

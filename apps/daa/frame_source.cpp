@@ -130,8 +130,14 @@ class SequenceSource : public FrameSource {
   SequenceSource(const std::string& pattern, std::vector<std::string> files) : files_(std::move(files)) {
     name_ = pattern;
     if (files_.empty()) throw Error(ErrorCategory::io, "image sequence '" + pattern + "' matches no file");
-    // Only a format read_image takes reaches a decoder; anything else: next() says so.
-    const cv::Mat first = image_format(files_[0]).empty() ? cv::Mat() : cv::imread(files_[0], cv::IMREAD_UNCHANGED);
+    // Only a file read_image takes (format and size, from its header) reaches a decoder;
+    // anything else: next() says so, naming the frame.
+    cv::Mat first;
+    try {
+      check_image_file(files_[0]);
+      first = cv::imread(files_[0], cv::IMREAD_UNCHANGED);
+    } catch (const Error&) {
+    }
     colour_ = !first.empty() && is_colour(first);
   }
   bool next(HostImage& frame) override {

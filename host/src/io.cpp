@@ -39,13 +39,30 @@ std::string image_format(const std::string& path) {
   return "";
 }
 
-HostImage read_image(const std::string& path) {
+ImageInfo check_image_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     throw Error(ErrorCategory::io, "cannot read image '" + path + "': no such file");
-  if (image_format(path).empty())
+  const ImageInfo info = read_image_info(path);
+  const std::string announced =
+      "its header announces " + std::to_string(info.width) + "x" + std::to_string(info.height) + " pixels";
+  if (info.width < 1 || info.width > detail::kMaxSide || info.height < 1 || info.height > detail::kMaxSide ||
+      info.width * info.height > detail::kMaxPixels)
+    throw Error(ErrorCategory::io, "cannot read image '" + path + "': " + announced + "; read_image takes 1 to " +
+                                       std::to_string(detail::kMaxSide) + " per side and at most " +
+                                       std::to_string(detail::kMaxPixels) + " pixels");
+  // Sides of at most 2^16 and channels of at most 2^16: no overflow.
+  const long long decoded = info.width * info.height * info.channels * info.bytes_per_sample;
+  if (decoded > kMaxImageDecodeBytes)
     throw Error(ErrorCategory::io,
-                "cannot read image '" + path + "': not a PNG, TIFF, PGM/PPM or JPEG file (by its first bytes)");
+                "cannot read image '" + path + "': " + announced + " of " + std::to_string(info.channels) +
+                    " channel(s) x " + std::to_string(info.bytes_per_sample) + " byte(s), " + std::to_string(decoded) +
+                    " bytes decoded; read_image decodes at most " + std::to_string(kMaxImageDecodeBytes));
+  return info;
+}
+
+HostImage read_image(const std::string& path) {
+  check_image_file(path);
   cv::Mat m;
   try {
     m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);

@@ -42,4 +42,8 @@ expect_code 1 "image sequence 'a%s.png' matches no file" -- "$daa" detect --meth
 # PGM/PPM or JPEG (fuzz/corpus/image_decode/dicom_signature_gdcm_assert.bin is the input).
 python3 -c "import sys; sys.stdout.buffer.write(b'\x8d' * 128 + b'DICM?')" > dicm.png
 expect_code 1 "not a PNG, TIFF, PGM/PPM or JPEG file" -- "$daa" horizon dicm.png -o mask.png
+# fuzz_image_decode: a 286-byte TIFF announcing 12038 x 58884 float pixels made OpenCV
+# allocate 2.8 GB (libFuzzer: out-of-memory); read_image now checks the header's size first.
+expect_code 1 "its header announces 12038x58884 pixels; read_image takes 1 to 65536 per side and at most 268435456 pixels" -- \
+  "$daa" horizon "$(dirname "$0")/../../fuzz/corpus/image_decode/tiff_float_12038x58884_oom.tif" -o mask.png
 echo "PASS"

@@ -10,8 +10,32 @@
 namespace daa {
 
 /// Reads PNG, TIFF, PGM/PPM or JPEG (8/16-bit, or 32-bit float TIFF). Colour is turned to
-/// grey with BT.601 luma. Throws ErrorCategory::io naming the file on failure.
+/// grey with BT.601 luma. Throws ErrorCategory::io naming the file on failure. Before any
+/// decoder runs, the header's size must fit (check_image_file): at most 65536 per side and
+/// 2^28 pixels (every frame the kernels take), and at most kMaxImageDecodeBytes decoded.
 DAA_API HostImage read_image(const std::string& path);
+
+/// The most bytes read_image lets a decoder produce for one file (width x height x channels
+/// x bytes per sample, before the grey conversion): 1 GiB, a grey float frame of 2^28 pixels.
+inline constexpr long long kMaxImageDecodeBytes = 1LL << 30;
+
+/// What an image file's header says, read without decoding its pixels.
+struct ImageInfo {
+  std::string format;  ///< as image_format()
+  long long width = 0, height = 0;
+  /// The channels the decoder yields at most: 1 grey, 2 grey + alpha, 3 colour, 4 colour +
+  /// alpha (a palette PNG counts 4: its palette may hold alpha).
+  int channels = 0;
+  int bytes_per_sample = 0;  ///< 1, 2, 4 or 8 (float TIFF: 4)
+};
+
+/// The header of a file read_image would decode: its format is one read_image takes and its
+/// size is within read_image's limits; else throws ErrorCategory::io naming the file.
+DAA_API ImageInfo check_image_file(const std::string& path);
+
+/// Reads the header of a file image_format() names. Throws ErrorCategory::io naming the file
+/// when it is not one or its header is malformed. The size is the header's, unchecked.
+DAA_API ImageInfo read_image_info(const std::string& path);
 
 /// The format the file's first bytes name: "png", "tiff", "pnm" (PGM/PPM/PBM) or "jpeg"; ""
 /// for anything else, unreadable files included. read_image refuses what this does not name
