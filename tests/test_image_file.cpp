@@ -128,6 +128,22 @@ TEST(ImageFile, HeaderMatchesWhatWasWritten) {
   }
 }
 
+TEST(ImageFile, PnmCommentEndsAtCarriageReturn) {
+  // OpenCV's PNM reader ends a comment at '\r' as well as '\n' (fuzz_image_decode: the header
+  // said 1x66 where OpenCV read 1x1).
+  Bytes pgm = text("P5 3 #comment\r2 255\n");
+  pgm.insert(pgm.end(), {1, 2, 3, 4, 5, 6});
+  const std::string path = write_file("cr.pgm", pgm);
+  const ImageInfo info = read_image_info(path);
+  EXPECT_EQ(info.width, 3);
+  EXPECT_EQ(info.height, 2);
+  const HostImage image = read_image(path);
+  EXPECT_EQ(image.width(), 3);
+  EXPECT_EQ(image.height(), 2);
+  EXPECT_EQ(image.at<std::uint8_t>(2, 1), 6);
+  std::filesystem::remove(path);
+}
+
 TEST(ImageFile, RealFrameHeader) {
   const ImageInfo info = read_image_info(DAA_DATA_DIR "/middlebury_rubberwhale/frame10.png");
   EXPECT_EQ(info.format, "png");

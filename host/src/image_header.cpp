@@ -75,7 +75,8 @@ ImageInfo png_info(HeaderReader& r) {
 }
 
 // PNM: "P<n>", then whitespace-separated width, height and (but for bitmaps) maxval; '#'
-// starts a comment to the end of the line.
+// starts a comment to the end of the line, '\n' or '\r' (OpenCV's reader ends it at either:
+// fuzz_image_decode found "P1 1#\r1\n..." read as 1x1).
 ImageInfo pnm_info(HeaderReader& r) {
   const char kind = static_cast<char>(r.u8(1));
   std::uint64_t at = 2;
@@ -84,7 +85,8 @@ ImageInfo pnm_info(HeaderReader& r) {
       if (at >= r.size()) r.malformed("it ends before the " + std::string(what));
       const char c = static_cast<char>(r.u8(at));
       if (c == '#') {
-        while (at < r.size() && r.u8(at) != '\n') ++at;
+        ++at;
+        while (at < r.size() && r.u8(at) != '\n' && r.u8(at) != '\r') ++at;
       } else if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\v' || c == '\f') {
         ++at;
       } else {
@@ -99,6 +101,7 @@ ImageInfo pnm_info(HeaderReader& r) {
       v = std::min<std::uint64_t>(v * 10 + static_cast<unsigned>(c - '0'), std::uint64_t{1} << 40);
     }
     if (digits == 0) r.malformed("the " + std::string(what) + " is not a number");
+    ++at;  // OpenCV's reader takes the character after a number with it, whatever it is
     return v;
   };
   ImageInfo info;

@@ -35,6 +35,7 @@ from ._daa import (  # noqa: F401  (the public API)
     evaluate,
     read_flo,
     read_image,
+    read_image_info,
     synthesize,
     version,
     write_detections,
@@ -47,6 +48,6 @@ __version__ = version()
 __all__ = [
     "BRIGHT", "DARK", "MOTION", "CascadeDetector", "Context", "DeviceError", "Error", "FlowDetector",
     "FrameDetections", "InvalidArgument", "IoError", "OutOfMemory", "Pipeline", "PipelineResult", "Scene",
-    "Unsupported", "backends", "descriptor_names", "evaluate", "read_flo", "read_image", "synthesize", "version",
-    "write_detections", "write_flo", "write_image",
+    "Unsupported", "backends", "descriptor_names", "evaluate", "read_flo", "read_image", "read_image_info",
+    "synthesize", "version", "write_detections", "write_flo", "write_image",
 ]

@@ -166,6 +166,21 @@ void bind_synth_io(nb::module_& m) {
       "read_image", [](nb::handle path) { return to_numpy(read_image(path_of(path))); }, "path"_a,
       "Reads PNG/TIFF/PGM/JPEG as a 2-D array (uint8, uint16 or float32; colour to grey, BT.601).");
   m.def(
+      "read_image_info",
+      [](nb::handle path) {
+        const ImageInfo i = read_image_info(path_of(path));
+        nb::dict d;
+        d["format"] = i.format;
+        d["width"] = i.width;
+        d["height"] = i.height;
+        d["channels"] = i.channels;
+        d["bytes_per_sample"] = i.bytes_per_sample;
+        return d;
+      },
+      "path"_a,
+      "The file's header, pixels not decoded: {format, width, height, channels, bytes_per_sample} "
+      "(channels: the most the decoder yields before the grey conversion).");
+  m.def(
       "write_image",
       [](nb::handle path, nb::handle img) {
         const InputImage in = input_image(img, "img");

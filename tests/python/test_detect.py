@@ -131,3 +131,6 @@ def test_image_round_trip(tmp_path, rng):
     a = rng.integers(0, 65536, (9, 13)).astype(np.uint16)
     daa.write_image(tmp_path / "a.png", a)
     assert np.array_equal(daa.read_image(tmp_path / "a.png"), a)
+    info = daa.read_image_info(tmp_path / "a.png")
+    assert info == {"format": "png", "width": a.shape[1], "height": a.shape[0], "channels": 1,
+                    "bytes_per_sample": a.itemsize}
