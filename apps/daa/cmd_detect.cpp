@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -81,8 +82,14 @@ CascadeParams cascade_params(const Args& a) {
     std::ifstream in(f);
     if (!in) throw Error(ErrorCategory::io, "cannot open --dead-pixels '" + f + "'");
     try {
-      for (const auto& xy : nlohmann::json::parse(in))
-        p.dead_pixels.push_back({xy.at(0).get<int>(), xy.at(1).get<int>()});
+      // Integers only: nlohmann's get<int>() of a float such as 1e30 is undefined behaviour.
+      for (const auto& xy : nlohmann::json::parse(in)) {
+        if (!xy.is_array() || xy.size() != 2 || !xy[0].is_number_integer() || !xy[1].is_number_integer() ||
+            xy[0].get<long long>() < INT_MIN || xy[0].get<long long>() > INT_MAX || xy[1].get<long long>() < INT_MIN ||
+            xy[1].get<long long>() > INT_MAX)
+          throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' entry " + xy.dump() + " is not [x, y] (integers)");
+        p.dead_pixels.push_back({xy[0].get<int>(), xy[1].get<int>()});
+      }
     } catch (const nlohmann::json::exception& e) {
       throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' is not a JSON list of [x, y]: " + e.what());
     }
@@ -146,7 +153,9 @@ ChosenModel choose_model(const Args& args, const FrameSource& source) {
   if (!args.has("scales")) {
     std::ifstream in(m.path);
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-    if (j.is_object() && j.contains("stage1") && j["stage1"].contains("scales") && j["stage1"]["scales"].is_number())
+    if (j.is_object() && j.contains("stage1") && j["stage1"].contains("scales") &&
+        j["stage1"]["scales"].is_number_integer() && j["stage1"]["scales"].get<long long>() >= INT_MIN &&
+        j["stage1"]["scales"].get<long long>() <= INT_MAX)
       m.params.scales = j["stage1"]["scales"].get<int>();
   }
   return m;

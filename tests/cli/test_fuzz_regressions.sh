@@ -46,4 +46,19 @@ expect_code 1 "not a PNG, TIFF, PGM/PPM or JPEG file" -- "$daa" horizon dicm.png
 # allocate 2.8 GB (libFuzzer: out-of-memory); read_image now checks the header's size first.
 expect_code 1 "its header announces 12038x58884 pixels; read_image takes 1 to 65536 per side and at most 268435456 pixels" -- \
   "$daa" horizon "$(dirname "$0")/../../fuzz/corpus/image_decode/tiff_float_12038x58884_oom.tif" -o mask.png
+# fuzz_detections_jsonl and fuzz_truth_json (300 s local runs, session 16): a float such as
+# 5.5e21 in an integer field went through nlohmann's get<int>(), undefined behaviour
+# (UBSan); now an error naming the field (host/src/detect/json_int.h). The same for a model's
+# counts and --dead-pixels.
+printf '{"frame": 0, "width": 64, "height": 5.5e21, "detections": []}\n' > big.jsonl
+printf '{"frame": 0, "width": 64, "height": 48, "detections": []}\n' > ok.jsonl
+printf '{"config":{"frames":2,"width":64,"height":48},"frames":[{"index":5.5e25,"targets":[]}]}' > big.json
+printf '{"config":{"frames":2,"width":64,"height":48},"frames":[{"index":0,"targets":[]}]}' > ok.json
+expect_code 1 "detections 'big.jsonl' line 1: [json.exception.out_of_range.406] height = 5.5e+21 is not an int" -- \
+  "$daa" eval big.jsonl ok.json
+expect_code 1 "[json.exception.out_of_range.406] index = 5.5e+25 is not an int" -- "$daa" eval ok.jsonl big.json
+expect_code 0 "" -- "$daa" eval ok.jsonl ok.json
+echo '[[1, 2], [3.5, 4]]' > dead.json
+expect_code 1 "--dead-pixels 'dead.json' entry [3.5,4] is not [x, y] (integers)" -- \
+  "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
 echo "PASS"

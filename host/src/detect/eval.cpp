@@ -11,6 +11,7 @@
 
 #include "daa/detect.h"
 #include "daa/error.h"
+#include "json_int.h"
 
 namespace daa {
 
@@ -54,9 +55,9 @@ std::vector<FrameDetections> read_detections(const std::string& path) {
     try {
       const json j = json::parse(line);
       FrameDetections f;
-      f.frame = j.at("frame").get<int>();
-      f.width = j.value("width", 0);
-      f.height = j.value("height", 0);
+      f.frame = detail::json_int(j.at("frame"), "frame");
+      f.width = detail::json_int_or(j, "width", 0);
+      f.height = detail::json_int_or(j, "height", 0);
       f.ms = j.value("ms", 0.0);
       for (const auto& d : j.at("detections")) {
         Detection e;
@@ -67,14 +68,14 @@ std::vector<FrameDetections> read_detections(const std::string& path) {
         e.score = d.value("score", 0.0);
         const std::string pol = d.value("polarity", "bright");
         e.kind = pol == "dark" ? DetectionKind::dark : pol == "motion" ? DetectionKind::motion : DetectionKind::bright;
-        e.track_id = d.value("track", -1);
-        e.track_length = d.value("track_length", 0);
+        e.track_id = detail::json_int_or(d, "track", -1);
+        e.track_length = detail::json_int_or(d, "track_length", 0);
         e.moving = d.value("moving", false);
-        e.stage = d.at("stage").get<int>();
+        e.stage = detail::json_int(d.at("stage"), "stage");
         e.response = d.value("response", 0.0);
         e.llr = d.value("llr", 0.0);
         e.above_horizon = d.value("above_horizon", true);
-        e.level = d.value("level", 0);
+        e.level = detail::json_int_or(d, "level", 0);
         f.detections.push_back(e);
       }
       r.push_back(std::move(f));
@@ -92,13 +93,13 @@ GroundTruth read_ground_truth(const std::string& path) {
   try {
     const json j = json::parse(in);
     if (j.contains("truth")) {  // data/labels/*.json (scripts/convert_labels.py)
-      g.frames = j.at("frames").get<int>();
-      g.width = j.at("width").get<int>();
-      g.height = j.at("height").get<int>();
+      g.frames = detail::json_int(j.at("frames"), "frames");
+      g.width = detail::json_int(j.at("width"), "width");
+      g.height = detail::json_int(j.at("height"), "height");
       for (const auto& t : j.at("truth")) {
         TruthEntry e;
-        e.frame = t.at("frame").get<int>();
-        e.id = t.value("id", 0);
+        e.frame = detail::json_int(t.at("frame"), "frame");
+        e.id = detail::json_int_or(t, "id", 0);
         e.x = t.at("x").get<double>();
         e.y = t.at("y").get<double>();
         if (t.contains("box"))
@@ -108,16 +109,16 @@ GroundTruth read_ground_truth(const std::string& path) {
       }
     } else {  // daa synth ground truth (write_truth_json)
       const auto& c = j.at("config");
-      g.frames = c.at("frames").get<int>();
-      g.width = c.at("width").get<int>();
-      g.height = c.at("height").get<int>();
+      g.frames = detail::json_int(c.at("frames"), "frames");
+      g.width = detail::json_int(c.at("width"), "width");
+      g.height = detail::json_int(c.at("height"), "height");
       for (const auto& f : j.at("frames")) {
-        const int k = f.at("index").get<int>();
+        const int k = detail::json_int(f.at("index"), "index");
         for (const auto& t : f.at("targets")) {
           if (!t.value("visible", true)) continue;
           TruthEntry e;
           e.frame = k;
-          e.id = t.at("id").get<int>();
+          e.id = detail::json_int(t.at("id"), "id");
           e.x = t.at("x").get<double>();
           e.y = t.at("y").get<double>();
           e.sbr = t.value("sbr", 0.0);

@@ -15,6 +15,7 @@
 
 #include "daa/detect.h"
 #include "daa/error.h"
+#include "json_int.h"
 
 namespace daa {
 
@@ -331,8 +332,8 @@ CascadeModel CascadeModel::load(const std::string& path) {
     im.sign = j.at("sign").get<double>();
     im.c = j.value("svm_c", 0.0);
     im.gamma = j.value("svm_gamma", 0.0);
-    im.positives = j.value("positives", 0);
-    im.negatives = j.value("negatives", 0);
+    im.positives = detail::json_int_or(j, "positives", 0);
+    im.negatives = detail::json_int_or(j, "negatives", 0);
     const auto& l = j.at("lut");
     im.lut = ScoreLut::from_table(l.at("lo").get<double>(), l.at("hi").get<double>(), l.at("bandwidth").get<double>(),
                                   l.at("llr").get<std::vector<double>>());
