@@ -82,6 +82,7 @@ daa_add_part(daa_host
   host/src/registry.cpp
   host/src/backend_support.cpp
   host/src/bands.cpp
+  host/src/bands_pyramid.cpp
   backends/reference/reference_backend.cpp
   backends/reference/morph.cpp
   backends/reference/select.cpp

@@ -78,6 +78,10 @@ struct Limits {
   std::size_t max_buffer_bytes = SIZE_MAX;
   /// The largest buffer a kernel takes whole; larger images are banded (Buffer::banded()).
   std::size_t max_window_bytes = SIZE_MAX;
+  /// What bounds a window, for the error when no window fits: an allocation (out_of_memory)
+  /// or, on Vulkan, the range one descriptor binds (unsupported).
+  ErrorCategory window_error = ErrorCategory::out_of_memory;
+  const char* window_limit = "largest buffer";
 };
 
 /// A frame pipeline (host/src/pipeline.cpp: one for every backend, on the calls below).
@@ -134,6 +138,11 @@ class Backend {
   virtual FaultPlan* faults() { return nullptr; }
 
   virtual std::unique_ptr<Buffer> allocate(PixelType type, int width, int height) = 0;
+  /// Device bytes of one row of such an image (rows may be padded), which the host's window
+  /// plans divide Limits::max_window_bytes by.
+  virtual std::size_t row_pitch(PixelType type, int width) const {
+    return pixel_size(type) * static_cast<std::size_t>(width);
+  }
   virtual void upload(ConstImageView src, Buffer& dst) = 0;
   virtual void download(const Buffer& src, ImageView dst) = 0;
   /// Queues a copy of rows [y0, y1) of src to rows [dst_y, ...) of dst (same type and width;

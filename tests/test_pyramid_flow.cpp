@@ -20,6 +20,7 @@
 #include "backends/reference/reference.h"
 #include "harness.h"
 #include "host/src/access.h"
+#include "host/src/bands.h"
 
 namespace daa {
 namespace {
@@ -731,6 +732,175 @@ TEST_P(PyramidBackend, SixteenMegapixelFrame) {
   EXPECT_LT(d.rel_l2, kPyramidRelL2) << d.str();
   EXPECT_EQ(d.non_finite, 0);
 }
+
+// ------------------------------------------------------------------ bands
+
+// K5 on images above a device's window limit (host/src/bands_pyramid.cpp): opencl with its
+// largest allocation lowered (max_alloc_bytes), vulkan with its descriptor range lowered
+// (max_range_bytes), both to 64 KiB, so a 301x211 f32 level is cut into windows of about 50
+// rows and its half-size level into two. Every primitive but the warp must equal the same
+// backend unbanded bit for bit (the same operations on the same values, only the window
+// moves). The warp samples B at y + v rounded in window coordinates: both roundings are at
+// most half an f32 ulp of H + reach, so a sample moves by at most 2^-23 (H + reach), which
+// moves the result by at most that times the interpolant's slope: at most
+// 1.5 (max B - min B) per pixel (Keys' kernel, a = -0.5: its derivative's taps sum to zero,
+// the positive ones to at most 1.5), so 3 x 2^-24 (H + reach) for the fields here, whose
+// range is 1. The whole K5 is held to the bounds of the unbanded backends against the
+// float64 reference.
+class PyramidBands : public ::testing::TestWithParam<std::string> {};
+
+std::string band_knob(const std::string& backend) {
+  return backend + (backend == "opencl" ? ",max_alloc_bytes=65536" : ",max_range_bytes=65536");
+}
+
+TEST_P(PyramidBands, BandedPrimitivesEqualUnbanded) {
+  DAA_OPEN_OR_SKIP(whole, GetParam());
+  Context banded = test::open(band_knob(GetParam()));
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  auto& bb = detail::backend_of(banded);
+  auto& bw = detail::backend_of(whole);
+  auto buf = [](const Image& i) -> detail::Buffer& { return detail::buffer_of(i); };
+  const int w = 301, h = 211;
+  SCOPED_TRACE(test::trace(GetParam() + "(banded)", seed, "f32 301x211"));
+  // The same host images on both contexts; outputs poisoned on both.
+  struct Both {
+    Image b, w;
+  };
+  auto up = [&](const HostImage& img) { return Both{banded.upload(img), whole.upload(img)}; };
+  auto out = [&](int ow, int oh) {
+    return Both{test::poisoned(banded, PixelType::f32, ow, oh), test::poisoned(whole, PixelType::f32, ow, oh)};
+  };
+  auto same = [&](const Both& x, const char* what) {
+    EXPECT_TRUE(buf(x.b).banded() || x.b.height() < h) << what;
+    EXPECT_EQ(test::bit_difference(banded.download(x.b), whole.download(x.w)), "") << what;
+  };
+  const Both a = up(random_field(w, h, rng, 0, 1)), b = up(random_field(w, h, rng, 0, 1));
+  for (PixelType t : test::kAllTypes) {
+    const Both i1 = up(test::random_image(t, w, h, rng)), i2 = up(test::random_image(t, w, h, rng));
+    const auto r = detail::banded_pyramid_range(bb, buf(i1.b), buf(i2.b));
+    EXPECT_EQ(r, bw.pyramid_range(buf(i1.w), buf(i2.w))) << to_string(t);
+    const Both n = out(w, h);
+    detail::banded_pyramid_normalise(bb, buf(i1.b), buf(n.b), r.first, r.second);
+    bw.pyramid_normalise(buf(i1.w), buf(n.w), r.first, r.second);
+    same(n, "normalise");
+  }
+  for (double sigma : {0.8, 1.0, 2.5}) {
+    const std::vector<double> g = reference::pyramid::gaussian_weights(sigma);
+    const Both o = out(w, h), tmp = out(w, h), in_place = up(random_field(w, h, rng, 0, 1));
+    const HostImage host_in = whole.download(in_place.w);
+    detail::banded_pyramid_blur(bb, buf(a.b), buf(tmp.b), buf(o.b), g);
+    bw.pyramid_blur(buf(a.w), buf(tmp.w), buf(o.w), g);
+    same(o, "blur");
+    // In place, as K5 presmooths (out = in).
+    detail::banded_pyramid_blur(bb, buf(in_place.b), buf(tmp.b), buf(in_place.b), g);
+    bw.pyramid_blur(buf(in_place.w), buf(tmp.w), buf(in_place.w), g);
+    same(in_place, "blur in place");
+  }
+  for (auto [fw, fh] : {std::pair{w, h}, std::pair{w, h - 1}}) {  // odd and even fine heights
+    const Both fine = up(random_field(fw, fh, rng, 0, 1)), half = out((fw + 1) / 2, (fh + 1) / 2);
+    detail::banded_pyramid_reduce(bb, buf(fine.b), buf(half.b));
+    bw.pyramid_reduce(buf(fine.w), buf(half.w));
+    same(half, "reduce");
+    const Both coarse = up(random_field((fw + 1) / 2, (fh + 1) / 2, rng, -3, 3)), prolonged = out(fw, fh);
+    detail::banded_pyramid_prolong(bb, buf(coarse.b), buf(prolonged.b));
+    bw.pyramid_prolong(buf(coarse.w), buf(prolonged.w));
+    same(prolonged, "prolong");
+  }
+  const Both bx = out(w, h), by = out(w, h);
+  detail::banded_pyramid_gradient(bb, buf(b.b), buf(bx.b), buf(by.b));
+  bw.pyramid_gradient(buf(b.w), buf(bx.w), buf(by.w));
+  same(bx, "gradient x");
+  same(by, "gradient y");
+  // The warp: flows of 0.5 to 6 px; the reach of a window follows its own v.
+  for (double reach : {0.5, 6.0}) {
+    const Both u = up(random_field(w, h, rng, -reach, reach)), v = up(random_field(w, h, rng, -reach, reach));
+    const Both ix = out(w, h), iy = out(w, h), it = out(w, h);
+    detail::banded_pyramid_warp(bb, buf(a.b), buf(b.b), buf(bx.b), buf(by.b), buf(u.b), buf(v.b), buf(ix.b), buf(iy.b),
+                                buf(it.b));
+    bw.pyramid_warp(buf(a.w), buf(b.w), buf(bx.w), buf(by.w), buf(u.w), buf(v.w), buf(ix.w), buf(iy.w), buf(it.w));
+    // B in [0, 1], Bx and By in [-0.5, 0.5]: ranges of 1; It =
+    // Bw - A - Ix u - Iy v carries Ix's and Iy's differences times |u|, |v| <= reach; 1e-6
+    // for the roundings of the operations after the sample, which differ with their inputs.
+    const double per_sample = 3 * std::ldexp(h + reach, -24);
+    for (const auto& [x, what] : {std::pair{&ix, "Ix"}, std::pair{&iy, "Iy"}, std::pair{&it, "It"}}) {
+      const double bound = per_sample * (x == &it ? 1 + 2 * reach : 1) + 1e-6;
+      const HostImage gb = banded.download(x->b), gw = whole.download(x->w);
+      double err = 0;
+      for (int y = 0; y < h; ++y)
+        for (int xx = 0; xx < w; ++xx)
+          err = std::max<double>(err, std::fabs(gb.at<float>(xx, y) - gw.at<float>(xx, y)));
+      EXPECT_LE(err, bound) << "warp " << what << " reach " << reach;
+    }
+  }
+  // Sweeps, every variant, from a random flow (Jacobi with its double buffers).
+  for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor}) {
+    FlowParams k4;
+    k4.alpha = 0.0275;
+    k4.iterations = 13;
+    k4.variant = var;
+    k4.omega = 1.6;
+    const Both gx = up(random_field(w, h, rng, -0.2, 0.2)), gy = up(random_field(w, h, rng, -0.2, 0.2)),
+               gt = up(random_field(w, h, rng, -0.2, 0.2));
+    const HostImage u0 = random_field(w, h, rng, -2, 2), v0 = random_field(w, h, rng, -2, 2);
+    const Both su = up(u0), sv = up(v0), nu = out(w, h), nv = out(w, h);
+    detail::banded_pyramid_sweeps(bb, buf(gx.b), buf(gy.b), buf(gt.b), buf(su.b), buf(sv.b), &buf(nu.b), &buf(nv.b),
+                                  k4);
+    bw.pyramid_sweeps(buf(gx.w), buf(gy.w), buf(gt.w), buf(su.w), buf(sv.w), &buf(nu.w), &buf(nv.w), k4);
+    same(su, "sweeps u");
+    same(sv, "sweeps v");
+  }
+  const Both u = up(random_field(w, h, rng, -2, 2)), v = up(random_field(w, h, rng, -2, 2)), mag = out(w, h);
+  Both mask{test::poisoned(banded, PixelType::u8, w, h), test::poisoned(whole, PixelType::u8, w, h)};
+  detail::banded_pyramid_magnitude(bb, buf(u.b), buf(v.b), &buf(mag.b), &buf(mask.b), 1.5);
+  bw.pyramid_magnitude(buf(u.w), buf(v.w), &buf(mag.w), &buf(mask.w), 1.5);
+  same(mag, "|w|^2");
+  EXPECT_EQ(test::bit_difference(banded.download(mask.b), whole.download(mask.w)), "") << "mask";
+}
+
+// The whole K5 banded, with every variant, against the float64 reference and the same
+// backend unbanded.
+TEST_P(PyramidBands, BandedPyramidMatchesReference) {
+  DAA_OPEN_OR_SKIP(whole, GetParam());
+  Context banded = test::open(band_knob(GetParam()));
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  const int w = 301, h = 211;  // 4 levels: 301x211 and 151x106 banded, 76x53, 38x27 whole
+  const Texture t(w, h, rng);
+  std::uniform_real_distribution<double> shift(-6, 6);
+  int index = 0;
+  for (PixelType type : {PixelType::u8, PixelType::f32}) {
+    const Pair pr = moving_pair(t, Motion{shift(rng), shift(rng), 0.01, 1.02, "moving"}, w, h, type);
+    for (FlowVariant var : {FlowVariant::gauss_seidel, FlowVariant::jacobi, FlowVariant::sor}) {
+      PyramidFlowParams p;
+      p.warps = 2;
+      p.iterations = 10 + index++;
+      p.variant = var;
+      p.omega = 1.5;
+      p.want_magnitude = p.want_mask = true;
+      SCOPED_TRACE(test::trace(GetParam() + "(banded)", seed, std::string(to_string(type)) + " " + to_string(var)));
+      const FlowResult rb = banded.horn_schunck_pyramid(banded.upload(pr.i1), banded.upload(pr.i2), p);
+      EXPECT_TRUE(detail::buffer_of(rb.u).banded());
+      const Flow got{banded.download(rb.u), banded.download(rb.v)};
+      const FlowDiff d = compare(got, reference_pyramid(pr.i1, pr.i2, p));
+      EXPECT_LT(d.rel_l2_in_frame, kPyramidRelL2) << d.str();
+      EXPECT_LT(d.max_abs_in_frame, kPyramidMaxAbs) << d.str();
+      EXPECT_EQ(d.non_finite, 0);
+      const FlowDiff dw = compare(got, backend_pyramid(whole, pr.i1, pr.i2, p));
+      EXPECT_LT(dw.rel_l2_in_frame, kPyramidRelL2) << "against unbanded: " << dw.str();
+      // |w|^2 and the mask from the banded flow itself.
+      const HostImage mag = banded.download(rb.magnitude), mask = banded.download(rb.mask);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const double uu = got.u.at<float>(x, y), vv = got.v.at<float>(x, y), m = mag.at<float>(x, y);
+          ASSERT_NEAR(m, uu * uu + vv * vv, 1e-6 * (uu * uu + vv * vv)) << x << "," << y;
+          ASSERT_EQ(mask.at<std::uint8_t>(x, y), m > p.tau ? 255 : 0) << x << "," << y;
+        }
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Devices, PyramidBands, ::testing::Values("opencl", "vulkan"), test::backend_test_name);
 
 INSTANTIATE_TEST_SUITE_P(Backends, PyramidBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);
 

@@ -1,9 +1,7 @@
 // backends/opencl/pyramid_flow.cpp - K5's device primitives on OpenCL: one launch per
 // step of kernels/pyramid_flow/pyramid_flow.cl, and K4's own sweep kernels
 // (kernels/horn_schunck/horn_schunck.cl, plain path) on the warp's Ix, Iy, It.
-//
-// Images here are single buffers: K5 on images held as row bands (above the device's largest
-// allocation) is refused as unsupported, never run another way.
+// Images here are single buffers: the host bands larger ones (host/src/bands_pyramid.cpp).
 #include "backends/opencl/pyramid_flow.h"
 
 #include <algorithm>
@@ -12,13 +10,6 @@ namespace daa::opencl {
 namespace {
 
 const std::string kFloat = "-DPIXEL=float -DPIXEL_IS_FLOAT=1";
-
-void single(const ClBuffer& b) {
-  if (b.banded())
-    throw Error(ErrorCategory::unsupported, "opencl: K5 on an image held in row bands (" + std::to_string(b.width) +
-                                                "x" + std::to_string(b.height) +
-                                                ", above the device's largest allocation) is not implemented");
-}
 
 }  // namespace
 
@@ -31,8 +22,6 @@ void PyramidLauncher::launch2(cl_kernel k, int w, int h, const char* what) {
 }
 
 std::pair<double, double> PyramidLauncher::range(const ClBuffer& i1, const ClBuffer& i2) {
-  single(i1);
-  single(i2);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, frame_options(i1.type), "pf_range");
   std::size_t ls = 1;
   while (ls * 2 <= std::min<std::size_t>({rt_.kernel_work_group(k), rt_.device().max_item[0], 256})) ls *= 2;
@@ -55,7 +44,6 @@ std::pair<double, double> PyramidLauncher::range(const ClBuffer& i1, const ClBuf
 }
 
 void PyramidLauncher::normalise(const ClBuffer& in, ClBuffer& out, double lo, double hi) {
-  single(in);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, frame_options(in.type), "pf_normalise");
   const cl_int n = static_cast<cl_int>(static_cast<std::size_t>(in.width) * in.height);
   Runtime::set_args(k, in.mem, out.mem, n, static_cast<float>(lo), static_cast<float>(hi - lo));
@@ -82,7 +70,6 @@ const DeviceMemory& PyramidLauncher::weights_for(std::span<const double> weights
 }
 
 void PyramidLauncher::blur(const ClBuffer& in, ClBuffer& tmp, ClBuffer& out, std::span<const double> weights) {
-  single(in);
   const DeviceMemory& g = weights_for(weights);
   const cl_int r = static_cast<cl_int>(weights.size() / 2), w = in.width, h = in.height;
   cl_kernel rows = rt_.kernel(kPyramidFlowSource, kFloat, "pf_blur_rows");
@@ -94,21 +81,18 @@ void PyramidLauncher::blur(const ClBuffer& in, ClBuffer& tmp, ClBuffer& out, std
 }
 
 void PyramidLauncher::reduce(const ClBuffer& in, ClBuffer& out) {
-  single(in);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, kFloat, "pf_reduce");
   Runtime::set_args(k, in.mem, out.mem, in.width, in.height, out.width, out.height);
   launch2(k, out.width, out.height, "pf_reduce");
 }
 
 void PyramidLauncher::prolong(const ClBuffer& coarse, ClBuffer& fine) {
-  single(fine);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, kFloat, "pf_prolong");
   Runtime::set_args(k, coarse.mem, coarse.width, coarse.height, fine.mem, fine.width, fine.height);
   launch2(k, fine.width, fine.height, "pf_prolong");
 }
 
 void PyramidLauncher::gradient(const ClBuffer& b, ClBuffer& bx, ClBuffer& by) {
-  single(b);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, kFloat, "pf_gradient");
   Runtime::set_args(k, b.mem, bx.mem, by.mem, b.width, b.height);
   launch2(k, b.width, b.height, "pf_gradient");
@@ -116,7 +100,6 @@ void PyramidLauncher::gradient(const ClBuffer& b, ClBuffer& bx, ClBuffer& by) {
 
 void PyramidLauncher::warp(const ClBuffer& a, const ClBuffer& b, const ClBuffer& bx, const ClBuffer& by,
                            const ClBuffer& u, const ClBuffer& v, ClBuffer& ix, ClBuffer& iy, ClBuffer& it) {
-  single(a);
   cl_kernel k = rt_.kernel(kPyramidFlowSource, kFloat, "pf_warp");
   Runtime::set_args(k, a.mem, b.mem, bx.mem, by.mem, u.mem, v.mem, ix.mem, iy.mem, it.mem, a.width, a.height);
   launch2(k, a.width, a.height, "pf_warp");
@@ -124,7 +107,6 @@ void PyramidLauncher::warp(const ClBuffer& a, const ClBuffer& b, const ClBuffer&
 
 void PyramidLauncher::sweeps(const ClBuffer& ix, const ClBuffer& iy, const ClBuffer& it, ClBuffer& u, ClBuffer& v,
                              ClBuffer* next_u, ClBuffer* next_v, const FlowParams& p) {
-  single(u);
   const cl_int w = u.width, h = u.height;
   const float alpha2 = static_cast<float>(p.alpha * p.alpha);
   const std::string options = kFloat + (p.variant == FlowVariant::sor ? " -DSOR=1" : "");
@@ -164,7 +146,6 @@ void PyramidLauncher::sweeps(const ClBuffer& ix, const ClBuffer& iy, const ClBuf
 }
 
 void PyramidLauncher::magnitude(const ClBuffer& u, const ClBuffer& v, ClBuffer* magnitude, ClBuffer* mask, double tau) {
-  single(u);
   cl_kernel k = rt_.kernel(kHornSchunckSource, kFloat, "hs_magnitude");
   const cl_mem mag = magnitude ? magnitude->mem.get() : nullptr;
   const cl_mem msk = mask ? mask->mem.get() : nullptr;

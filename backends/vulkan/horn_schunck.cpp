@@ -8,21 +8,20 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "bands.h"
 #include "horn_schunck_push.h"
+#include "vulkan_internal.h"
 
 namespace daa::vulkan {
 
 namespace {
 struct DerivPush {
-  std::int32_t width, height, stride, y_first, rows, in_origin, out_origin;
+  std::int32_t width, height, stride;
 };
 struct FusedPush {
   std::int32_t width, height, stride;
   float alpha2, omega;
-  std::int32_t tile_y0, in_origin, out_origin;
 };
-static_assert(sizeof(DerivPush) == 28 && sizeof(FusedPush) == 32);
+static_assert(sizeof(DerivPush) == 12 && sizeof(FusedPush) == 20);
 
 constexpr int kDispatchesPerSubmit = 64;  // bounds one command buffer's length
 
@@ -62,20 +61,12 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
   const float omega = p.variant == FlowVariant::sor ? static_cast<float>(p.omega) : 1.0f;
   const std::int32_t wg = static_cast<std::int32_t>(dev_.work_group_size());
 
-  // Every dispatch runs over bands of rows that fit one descriptor (bands.h); f32 rows are
-  // the widest of K4's arrays. rows(a, r0, r1) binds rows of an f32 array of u's layout.
-  const std::size_t frow = 4 * static_cast<std::size_t>(stride);
-  auto rows = [&](const Allocation* a, int r0, int r1) { return bind_rows(dev_, a, 4, stride, H, r0, r1); };
-
+  // Every image is bound whole (the host bands larger ones).
   Batch batch(dev_);
-  for (auto [y0, y1] : plan_bands(dev_, H, frow, 0, 1, 1, "horn_schunck")) {
-    const RowsBinding a1 = bind_rows(dev_, i1, y0, y1 + 1), a2 = bind_rows(dev_, i2, y0, y1 + 1);
-    const RowsBinding ox = rows(gx.get(), y0, y1), oy = rows(gy.get(), y0, y1), ot = rows(gt.get(), y0, y1);
-    const DerivPush dp{W, H, stride, y0, y1 - y0, a1.origin, ox.origin};
-    batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)},
-                   {a1.binding, a2.binding, ox.binding, oy.binding, ot.binding}, &dp,
-                   static_cast<std::uint32_t>(stride) / kSweepRun * static_cast<std::uint32_t>(y1 - y0));
-  }
+  const DerivPush dp{W, H, stride};
+  batch.dispatch(hs_derivatives_k_, {wg, pixel_code(i1.type)},
+                 {i1.mem.get(), i2.mem.get(), gx.get(), gy.get(), gt.get()}, &dp,
+                 static_cast<std::uint32_t>(stride) / kSweepRun * static_cast<std::uint32_t>(H));
   batch.barrier();
 
   // (a_u, a_v) hold the current flow, (b_u, b_v) receive the next one where a schedule
@@ -95,54 +86,37 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
     const int tile = std::min(32, std::max(8, (r_max - 2 * per_iter) / 8 * 8));
     const int k_max = std::clamp((r_max - tile) / (2 * per_iter), 1, 8);
     const std::uint32_t tiles_x = static_cast<std::uint32_t>((W + tile - 1) / tile);
+    const std::uint32_t tiles_y = static_cast<std::uint32_t>((H + tile - 1) / tile);
     for (int done = 0; done < p.iterations;) {
-      const int k = std::min(k_max, p.iterations - done), halo = k * per_iter;
-      // Bands of whole tile rows; a tile reads `halo` rows around it.
-      for (auto [y0, y1] : plan_bands(dev_, H, frow, halo, halo, tile, "horn_schunck")) {
-        const int r0 = y0 - halo, r1 = y1 + halo;
-        const RowsBinding g0 = rows(gx.get(), r0, r1), g1 = rows(gy.get(), r0, r1), g2 = rows(gt.get(), r0, r1);
-        const RowsBinding iu = rows(a_u, r0, r1), iv = rows(a_v, r0, r1), ou = rows(b_u, y0, y1),
-                          ov = rows(b_v, y0, y1);
-        const FusedPush fp{W, H, stride, alpha2, omega, y0 / tile, g0.origin, ou.origin};
-        batch.dispatch_groups(hs_fused_k_, {16, 8, tile, k, jacobi ? 0 : 1},
-                              {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &fp,
-                              tiles_x, static_cast<std::uint32_t>((y1 - y0 + tile - 1) / tile));
-      }
+      const int k = std::min(k_max, p.iterations - done);
+      const FusedPush fp{W, H, stride, alpha2, omega};
+      batch.dispatch_groups(hs_fused_k_, {16, 8, tile, k, jacobi ? 0 : 1},
+                            {gx.get(), gy.get(), gt.get(), a_u, a_v, b_u, b_v}, &fp, tiles_x, tiles_y);
       std::swap(a_u, b_u);
       std::swap(a_v, b_v);
       done += k;
       flush();
     }
   } else {
-    // One Jacobi sweep (colour -1) or one colour step per band and dispatch; a band reads
-    // one row of u, v around it. Colour bands start on even rows (y parity is the colour).
+    // One Jacobi sweep (colour -1) or one colour step per dispatch.
     auto step = [&](int colour, const Allocation* in_u, const Allocation* in_v, const Allocation* out_u,
                     const Allocation* out_v) {
-      for (auto [y0, y1] : plan_bands(dev_, H, frow, 1, 1, 2, "horn_schunck")) {
-        const int cx = colour < 0 ? 0 : colour & 1, cy = colour < 0 ? 0 : colour >> 1;
-        const std::uint32_t nx =
-            colour < 0 ? static_cast<std::uint32_t>(W) : static_cast<std::uint32_t>((W - cx + 1) / 2);
-        const std::uint32_t ny = colour < 0 ? static_cast<std::uint32_t>(y1 - y0)
-                                            : static_cast<std::uint32_t>(std::max(0, (y1 - y0 - cy + 1) / 2));
-        const std::uint32_t n = (nx + kSweepRun - 1) / kSweepRun * ny;
-        if (n == 0) continue;
-        const RowsBinding g0 = rows(gx.get(), y0, y1), g1 = rows(gy.get(), y0, y1), g2 = rows(gt.get(), y0, y1);
-        const RowsBinding iu = rows(in_u, y0 - 1, y1 + 1), iv = rows(in_v, y0 - 1, y1 + 1);
-        const RowsBinding ou = rows(out_u, y0, y1), ov = rows(out_v, y0, y1);
-        if (colour < 0) {
-          // Jacobi: horn_schunck_jacobi.comp, blocks of 16 pixels (4 vec4) x kJacobiRows rows
-          // per invocation (its header says why); origins are multiples of 4 floats (bands.h
-          // aligns bindings to 16 bytes).
-          const JacobiPush jp{W, H, stride, alpha2, y0, y1, g0.origin, iu.origin, ou.origin};
-          batch.dispatch(hs_jacobi_k_, {wg},
-                         {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &jp,
-                         static_cast<std::uint32_t>(stride) / kSweepRun * ((ny + kJacobiRows - 1) / kJacobiRows));
-          continue;
-        }
-        const StepPush sp{W, H, stride, colour, alpha2, omega, y0, y1, g0.origin, iu.origin, ou.origin};
-        batch.dispatch(hs_step_k_, {wg},
-                       {g0.binding, g1.binding, g2.binding, iu.binding, iv.binding, ou.binding, ov.binding}, &sp, n);
+      const int cx = colour < 0 ? 0 : colour & 1, cy = colour < 0 ? 0 : colour >> 1;
+      const std::uint32_t nx =
+          colour < 0 ? static_cast<std::uint32_t>(W) : static_cast<std::uint32_t>((W - cx + 1) / 2);
+      const std::uint32_t ny =
+          colour < 0 ? static_cast<std::uint32_t>(H) : static_cast<std::uint32_t>((H - cy + 1) / 2);
+      if (colour < 0) {
+        // Jacobi: horn_schunck_jacobi.comp, blocks of 16 pixels (4 vec4) x kJacobiRows rows
+        // per invocation (its header says why).
+        const JacobiPush jp{W, H, stride, alpha2};
+        batch.dispatch(hs_jacobi_k_, {wg}, {gx.get(), gy.get(), gt.get(), in_u, in_v, out_u, out_v}, &jp,
+                       static_cast<std::uint32_t>(stride) / kSweepRun * ((ny + kJacobiRows - 1) / kJacobiRows));
+        return;
       }
+      const StepPush sp{W, H, stride, colour, alpha2, omega};
+      batch.dispatch(hs_step_k_, {wg}, {gx.get(), gy.get(), gt.get(), in_u, in_v, out_u, out_v}, &sp,
+                     (nx + kSweepRun - 1) / kSweepRun * ny);
     };
     if (jacobi) {
       for (int it = 0; it < p.iterations; ++it) {
@@ -167,15 +141,11 @@ void VulkanBackend::horn_schunck(const detail::Buffer& i1b, const detail::Buffer
   }
   if (args.magnitude || args.mask) {
     const std::uint32_t flags = (args.magnitude ? 1u : 0u) | (args.mask ? 2u : 0u);
-    for (auto [y0, y1] : plan_bands(dev_, H, frow, 0, 0, 1, "horn_schunck")) {
-      const RowsBinding fu = rows(u.mem.get(), y0, y1), fv = rows(v.mem.get(), y0, y1);
-      const RowsBinding mag = args.magnitude ? bind_rows(dev_, image(*args.magnitude), y0, y1) : rows(gx.get(), y0, y1);
-      const RowsBinding mask =
-          args.mask ? bind_rows(dev_, image(*args.mask), y0, y1) : bind_rows(dev_, gy.get(), 1, stride, H, y0, y1);
-      const FinishPush fp{W, H, stride, flags, float_at_or_below(p.tau), y0, y1 - y0, fu.origin, mask.origin};
-      batch.dispatch(hs_finish_k_, {wg}, {fu.binding, fv.binding, mag.binding, mask.binding}, &fp,
-                     static_cast<std::uint32_t>(stride / 4 * (y1 - y0)));
-    }
+    const FinishPush fp{W, H, stride, flags, float_at_or_below(p.tau)};
+    batch.dispatch(hs_finish_k_, {wg},
+                   {u.mem.get(), v.mem.get(), args.magnitude ? image(*args.magnitude).mem.get() : gx.get(),
+                    args.mask ? image(*args.mask).mem.get() : gy.get()},
+                   &fp, static_cast<std::uint32_t>(stride / 4 * H));
   }
   batch.submit();
 }

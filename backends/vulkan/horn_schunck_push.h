@@ -10,20 +10,17 @@ namespace daa::vulkan {
 struct StepPush {  // horn_schunck.comp: one colour step
   std::int32_t width, height, stride, colour;
   float alpha2, omega;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
 };
 struct JacobiPush {  // horn_schunck_jacobi.comp: one Jacobi sweep
   std::int32_t width, height, stride;
   float alpha2;
-  std::int32_t y_first, y_end, g_origin, in_origin, out_origin;
 };
 struct FinishPush {  // horn_schunck_finish.comp: |w|^2 and the mask
   std::int32_t width, height, stride;
   std::uint32_t flags;
   float tau;
-  std::int32_t y_first, rows, f_origin, m_origin;
 };
-static_assert(sizeof(StepPush) == 44 && sizeof(JacobiPush) == 36 && sizeof(FinishPush) == 36);
+static_assert(sizeof(StepPush) == 24 && sizeof(JacobiPush) == 16 && sizeof(FinishPush) == 20);
 
 constexpr std::uint32_t kSweepRun = 16;   // RUN in horn_schunck.comp, horn_schunck_jacobi.comp, _derivatives.comp
 constexpr std::uint32_t kJacobiRows = 4;  // ROWS in horn_schunck_jacobi.comp

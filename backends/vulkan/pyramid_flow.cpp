@@ -1,14 +1,12 @@
 // backends/vulkan/pyramid_flow.cpp - K5's device primitives on Vulkan: one dispatch of
 // kernels/pyramid_flow/pyramid_flow.comp per step (its OP specialisation), and K4's own sweep
 // shaders (horn_schunck.comp colour steps, horn_schunck_jacobi.comp) on the warp's Ix, Iy, It.
-//
-// Images are bound whole (one band): K5 on an image whose rows exceed one descriptor's range
-// (maxStorageBufferRange) is refused as unsupported, never run another way.
+// Images are bound whole: the host bands those above one descriptor's range
+// (host/src/bands_pyramid.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "bands.h"
 #include "horn_schunck_push.h"
 #include "spirv/pyramid_flow.h"
 #include "vulkan_internal.h"
@@ -39,15 +37,6 @@ Kernel& VulkanBackend::pyramid_kernel() {
   return *pf_k_;
 }
 
-void VulkanBackend::pyramid_whole(const detail::Buffer& b) const {
-  const ImageBuffer& img = image(b);
-  if (img.device_bytes() > dev_.max_range())
-    throw Error(ErrorCategory::unsupported,
-                "vulkan: K5 on a " + std::to_string(img.width) + "x" + std::to_string(img.height) + " image of " +
-                    std::to_string(img.device_bytes()) + " bytes (above one descriptor's range of " +
-                    std::to_string(dev_.max_range()) + ") is not implemented");
-}
-
 void VulkanBackend::pyramid_dispatch(std::int32_t op, std::int32_t pixel, std::initializer_list<Binding> buffers,
                                      const void* push, std::uint32_t invocations) {
   // Unused bindings get a valid buffer (the first one); the shader does not touch them.
@@ -61,7 +50,6 @@ void VulkanBackend::pyramid_dispatch(std::int32_t op, std::int32_t pixel, std::i
 }
 
 std::pair<double, double> VulkanBackend::pyramid_range(const detail::Buffer& i1b, const detail::Buffer& i2b) {
-  pyramid_whole(i1b);
   const ImageBuffer &i1 = image(i1b), &i2 = image(i2b);
   if (!pf_range_) pf_range_ = dev_.allocate(16);
   const std::uint32_t init[4] = {0xffffffffu, 0u, 0u, 0u};
@@ -85,7 +73,6 @@ std::pair<double, double> VulkanBackend::pyramid_range(const detail::Buffer& i1b
 }
 
 void VulkanBackend::pyramid_normalise(const detail::Buffer& inb, detail::Buffer& outb, double lo, double hi) {
-  pyramid_whole(outb);
   const ImageBuffer& in = image(inb);
   ImageBuffer& out = image(outb);
   const PyramidPush pp{in.width, in.height, in.stride, 0, 0, 0, 0, static_cast<float>(lo), static_cast<float>(hi - lo)};
@@ -95,7 +82,6 @@ void VulkanBackend::pyramid_normalise(const detail::Buffer& inb, detail::Buffer&
 
 void VulkanBackend::pyramid_blur(const detail::Buffer& inb, detail::Buffer& tmpb, detail::Buffer& outb,
                                  std::span<const double> weights) {
-  pyramid_whole(inb);
   const ImageBuffer& in = image(inb);
   ImageBuffer &tmp = image(tmpb), &out = image(outb);
   // The weights of the last few sigmas stay on the device (a plan uses two).
@@ -123,7 +109,6 @@ void VulkanBackend::pyramid_blur(const detail::Buffer& inb, detail::Buffer& tmpb
 }
 
 void VulkanBackend::pyramid_reduce(const detail::Buffer& inb, detail::Buffer& outb) {
-  pyramid_whole(inb);
   const ImageBuffer& in = image(inb);
   ImageBuffer& out = image(outb);
   const PyramidPush pp{out.width, out.height, out.stride, in.width, in.height, in.stride, 0, 0.0f, 0.0f};
@@ -132,7 +117,6 @@ void VulkanBackend::pyramid_reduce(const detail::Buffer& inb, detail::Buffer& ou
 }
 
 void VulkanBackend::pyramid_prolong(const detail::Buffer& coarseb, detail::Buffer& fineb) {
-  pyramid_whole(fineb);
   const ImageBuffer& c = image(coarseb);
   ImageBuffer& f = image(fineb);
   const PyramidPush pp{f.width, f.height, f.stride, c.width, c.height, c.stride, 0, 0.0f, 0.0f};
@@ -141,7 +125,6 @@ void VulkanBackend::pyramid_prolong(const detail::Buffer& coarseb, detail::Buffe
 }
 
 void VulkanBackend::pyramid_gradient(const detail::Buffer& bb, detail::Buffer& bxb, detail::Buffer& byb) {
-  pyramid_whole(bb);
   const ImageBuffer& b = image(bb);
   const PyramidPush pp{b.width, b.height, b.stride, 0, 0, 0, 0, 0.0f, 0.0f};
   pyramid_dispatch(kGradient, 2, {b.mem.get(), b.mem.get(), b.mem.get(), image(bxb).mem.get(), image(byb).mem.get()},
@@ -151,7 +134,6 @@ void VulkanBackend::pyramid_gradient(const detail::Buffer& bb, detail::Buffer& b
 void VulkanBackend::pyramid_warp(const detail::Buffer& a, const detail::Buffer& b, const detail::Buffer& bx,
                                  const detail::Buffer& by, const detail::Buffer& u, const detail::Buffer& v,
                                  detail::Buffer& ix, detail::Buffer& iy, detail::Buffer& it) {
-  pyramid_whole(a);
   const ImageBuffer& A = image(a);
   const PyramidPush pp{A.width, A.height, A.stride, 0, 0, 0, 0, 0.0f, 0.0f};
   pyramid_dispatch(kWarp, 2,
@@ -163,7 +145,6 @@ void VulkanBackend::pyramid_warp(const detail::Buffer& a, const detail::Buffer& 
 void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buffer& iyb, const detail::Buffer& itb,
                                    detail::Buffer& ub, detail::Buffer& vb, detail::Buffer* next_u,
                                    detail::Buffer* next_v, const FlowParams& p) {
-  pyramid_whole(ub);
   ImageBuffer &u = image(ub), &v = image(vb);
   const Allocation *gx = image(ixb).mem.get(), *gy = image(iyb).mem.get(), *gt = image(itb).mem.get();
   const std::int32_t W = u.width, H = u.height, stride = u.stride;
@@ -179,7 +160,7 @@ void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buff
     // K4's horn_schunck_jacobi.comp, ping-ponging with the plan's second pair.
     const Allocation *a_u = u.mem.get(), *a_v = v.mem.get(), *b_u = image(*next_u).mem.get(),
                      *b_v = image(*next_v).mem.get();
-    const JacobiPush jp{W, H, stride, alpha2, 0, H, 0, 0, 0};
+    const JacobiPush jp{W, H, stride, alpha2};
     const std::uint32_t n = static_cast<std::uint32_t>(stride) / kSweepRun *
                             ((static_cast<std::uint32_t>(H) + kJacobiRows - 1) / kJacobiRows);
     for (int i = 0; i < p.iterations; ++i) {
@@ -202,7 +183,7 @@ void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buff
         if (cx >= W || cy >= H) continue;  // a colour with no pixel
         const std::uint32_t nx = static_cast<std::uint32_t>((W - cx + 1) / 2),
                             ny = static_cast<std::uint32_t>((H - cy + 1) / 2);
-        const StepPush sp{W, H, stride, c, alpha2, omega, 0, H, 0, 0, 0};
+        const StepPush sp{W, H, stride, c, alpha2, omega};
         batch.dispatch(hs_step_k_, {wg}, {gx, gy, gt, u.mem.get(), v.mem.get(), u.mem.get(), v.mem.get()}, &sp,
                        (nx + kSweepRun - 1) / kSweepRun * ny);
         flush();
@@ -213,13 +194,12 @@ void VulkanBackend::pyramid_sweeps(const detail::Buffer& ixb, const detail::Buff
 
 void VulkanBackend::pyramid_magnitude(const detail::Buffer& ub, const detail::Buffer& vb, detail::Buffer* magnitude,
                                       detail::Buffer* mask, double tau) {
-  pyramid_whole(ub);
   const ImageBuffer &u = image(ub), &v = image(vb);
   const std::uint32_t flags = (magnitude ? 1u : 0u) | (mask ? 2u : 0u);
   // K4's horn_schunck_finish.comp; an output not asked for binds u (never written).
   const Allocation* mag = magnitude ? image(*magnitude).mem.get() : u.mem.get();
   const Allocation* msk = mask ? image(*mask).mem.get() : u.mem.get();
-  const FinishPush fp{u.width, u.height, u.stride, flags, float_at_or_below(tau), 0, u.height, 0, 0};
+  const FinishPush fp{u.width, u.height, u.stride, flags, float_at_or_below(tau)};
   Batch batch(dev_);
   batch.dispatch(hs_finish_k_, {static_cast<std::int32_t>(dev_.work_group_size())},
                  {u.mem.get(), v.mem.get(), mag, msk}, &fp, static_cast<std::uint32_t>(u.stride / 4 * u.height));

@@ -559,8 +559,9 @@ void Batch::barrier() {
   vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &mb, 0, nullptr, 0, nullptr);
 }
 
-void Batch::copy(const Allocation& src, const Allocation& dst, VkDeviceSize bytes) {
-  VkBufferCopy region{0, 0, bytes};
+void Batch::copy(const Allocation& src, VkDeviceSize src_offset, const Allocation& dst, VkDeviceSize dst_offset,
+                 VkDeviceSize bytes) {
+  VkBufferCopy region{src_offset, dst_offset, bytes};
   vkCmdCopyBuffer(cmd_, src.buffer.get(), dst.buffer.get(), 1, &region);
   recorded_ = true;
 }

@@ -282,7 +282,9 @@ class Batch {
                        const void* push, std::uint32_t groups_x, std::uint32_t groups_y);
   /// Makes every earlier shader or transfer write visible to every later shader or transfer.
   void barrier();
-  void copy(const Allocation& src, const Allocation& dst, VkDeviceSize bytes);
+  void copy(const Allocation& src, const Allocation& dst, VkDeviceSize bytes) { copy(src, 0, dst, 0, bytes); }
+  void copy(const Allocation& src, VkDeviceSize src_offset, const Allocation& dst, VkDeviceSize dst_offset,
+            VkDeviceSize bytes);
   void fill(const Allocation& dst, VkDeviceSize bytes, std::uint32_t value);
   /// Submits, waits, and starts a fresh command buffer; marks the device lost on DEVICE_LOST.
   void submit() {

@@ -17,23 +17,32 @@ namespace daa::vulkan {
 
 VulkanBackend::VulkanBackend(const std::string& selector, Tuning tuning)
     : dev_(selector, std::move(tuning), memory_),
-      morph_k_(dev_, kSpirv_morph, 3, 28, "morph"),
-      select_k_(dev_, kSpirv_select, 3, 44, "select"),
-      fit_k_(dev_, kSpirv_fit, 4, 28, "fit"),
-      hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 28, "horn_schunck_derivatives"),
-      hs_step_k_(dev_, kSpirv_horn_schunck, 7, 44, "horn_schunck"),
-      hs_jacobi_k_(dev_, kSpirv_horn_schunck_jacobi, 7, 36, "horn_schunck_jacobi"),
-      hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 32, "horn_schunck_fused"),
-      hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 36, "horn_schunck_finish") {
+      morph_k_(dev_, kSpirv_morph, 3, 16, "morph"),
+      select_k_(dev_, kSpirv_select, 3, 28, "select"),
+      fit_k_(dev_, kSpirv_fit, 4, 20, "fit"),
+      hs_derivatives_k_(dev_, kSpirv_horn_schunck_derivatives, 5, 12, "horn_schunck_derivatives"),
+      hs_step_k_(dev_, kSpirv_horn_schunck, 7, 24, "horn_schunck"),
+      hs_jacobi_k_(dev_, kSpirv_horn_schunck_jacobi, 7, 16, "horn_schunck_jacobi"),
+      hs_fused_k_(dev_, kSpirv_horn_schunck_fused, 7, 20, "horn_schunck_fused"),
+      hs_finish_k_(dev_, kSpirv_horn_schunck_finish, 4, 20, "horn_schunck_finish") {
   dev_.check_messages();
 }
 
 VulkanBackend::~VulkanBackend() = default;
 
 detail::Limits VulkanBackend::limits() const {
-  // Each image is one buffer, at most one allocation; kernels bind bands of its rows when it
-  // exceeds the descriptor range (bands.h).
-  return {static_cast<std::size_t>(dev_.max_buffer_bytes())};
+  // Each image is one allocation; one above the descriptor range is banded.
+  return {static_cast<std::size_t>(dev_.max_buffer_bytes()), static_cast<std::size_t>(dev_.max_range()),
+          ErrorCategory::unsupported, "descriptor range (maxStorageBufferRange)"};
+}
+
+void VulkanBackend::copy_rows(const detail::Buffer& src, int y0, int y1, detail::Buffer& dst, int dst_y) {
+  const ImageBuffer &s = image(src), &d = image(dst);
+  const VkDeviceSize row = row_pitch(s.type, s.width);
+  Batch batch(dev_);
+  batch.copy(*s.mem, row * static_cast<VkDeviceSize>(y0), *d.mem, row * static_cast<VkDeviceSize>(dst_y),
+             row * static_cast<VkDeviceSize>(y1 - y0));
+  batch.submit();
 }
 
 std::unique_ptr<detail::Buffer> VulkanBackend::allocate(PixelType type, int width, int height) {
@@ -50,6 +59,7 @@ std::unique_ptr<detail::Buffer> VulkanBackend::allocate(PixelType type, int widt
                                                 " bytes with rows padded to 16 pixels, above the buffer limit " +
                                                 std::to_string(dev_.max_buffer_bytes()) + " (maxMemoryAllocationSize)");
   b->mem = dev_.allocate(bytes);
+  b->over_range = bytes > dev_.max_range();
   return b;
 }
 

@@ -17,10 +17,14 @@ inline constexpr int kRowAlign = 16;
 /// Spec-constant code of a pixel type (the kernels' PIXEL constant).
 inline std::int32_t pixel_code(PixelType t) { return t == PixelType::u8 ? 0 : t == PixelType::u16 ? 1 : 2; }
 
-/// A device image: one storage buffer, rows `stride` elements apart.
+/// A device image: one storage buffer, rows `stride` elements apart. One larger than a
+/// descriptor binds (maxStorageBufferRange) is banded: kernels never bind it, the host runs
+/// them on windows it copies rows into (host/src/bands.cpp).
 struct ImageBuffer final : detail::Buffer {
   std::unique_ptr<Allocation> mem;
   int stride = 0;
+  bool over_range = false;
+  bool banded() const override { return over_range; }
   std::size_t device_bytes() const { return pixel_size(type) * static_cast<std::size_t>(stride) * height; }
 };
 
@@ -46,6 +50,11 @@ class VulkanBackend final : public detail::Backend {
   detail::FaultPlan* faults() override { return &dev_.faults(); }
 
   std::unique_ptr<detail::Buffer> allocate(PixelType type, int width, int height) override;
+  std::size_t row_pitch(PixelType type, int width) const override {
+    return pixel_size(type) * static_cast<std::size_t>((width + kRowAlign - 1) / kRowAlign * kRowAlign);
+  }
+  void copy_rows(const detail::Buffer& src, int y0, int y1, detail::Buffer& dst, int dst_y) override;
+  long long select_max_rows(int width, int radius) const override;
   void upload(ConstImageView src, detail::Buffer& dst) override;
   void download(const detail::Buffer& src, ImageView dst) override;
 
@@ -62,26 +71,10 @@ class VulkanBackend final : public detail::Backend {
 
   Device& dev() { return dev_; }
 
-  // Recording halves of the kernels (the frame pipeline records several into one batch).
-  void record_morph(Batch& batch, const ImageBuffer& in, ImageBuffer& bright, ImageBuffer& dark, int w);
-  /// Records K2 into `out` (8 + 8 * capacity bytes); returns the capacity.
-  void record_select(Batch& batch, const ImageBuffer& response, const ImageBuffer* mask, const detail::SelectArgs& args,
-                     const Allocation& out, std::uint32_t capacity);
-  /// Most candidates K2 can find on a width x height map with radius q (see select.comp).
-  static std::uint32_t select_capacity(int width, int height, int radius);
-  /// Writes `at` into `points` (2 ints each, >= at.size()) and records K3 into `out`; returns
-  /// the order the device holds them in (record i is the fit of at[order[i]]).
-  std::vector<std::uint32_t> record_fit(Batch& batch, const ImageBuffer& frame, std::span<const Point> at,
-                                        const Allocation& points, const FitPlanImpl& plan, const Allocation& out);
-  static std::vector<Fit> decode_fits(const float* records, std::span<const Point> at,
-                                      const std::vector<std::uint32_t>& order);
   /// Writes `bytes` into `a` from offset 0 (through a staging copy where memory is separate).
   void write(const Allocation& a, const void* src, std::size_t bytes);
   /// Reads `bytes` of `a` from offset 0 (through a staging copy where memory is separate).
   void read(const Allocation& a, std::size_t bytes, void* dst);
-  /// Decodes K2's device list into the SPEC order, at most max_count.
-  static std::vector<detail::RawCandidate> finish_select(const std::uint32_t* items, std::uint32_t count, int width,
-                                                         PixelType type, int max_count);
 
   // ---- K5 primitives (backend.h; pyramid_flow.cpp)
   std::pair<double, double> pyramid_range(const detail::Buffer& i1, const detail::Buffer& i2) override;
@@ -110,7 +103,6 @@ class VulkanBackend final : public detail::Backend {
   /// failed where the hook says, as the staging path's submission would fail.
   void mapped_transfer(const char* what);
   Kernel& pyramid_kernel();
-  void pyramid_whole(const detail::Buffer& b) const;
   void pyramid_dispatch(std::int32_t op, std::int32_t pixel, std::initializer_list<Binding> buffers, const void* push,
                         std::uint32_t invocations);
   std::unique_ptr<Kernel> pf_k_;

@@ -14,40 +14,26 @@
 //   K4: k sweeps per round with a halo of k + 1 (Jacobi) or 4k + 1 (four-colour) rows, even so
 //       that the colour of a row is the same in the window; the rounds exchange halos through
 //       the banded u, v (double-buffered windows so no window reads a neighbour's new rows).
-// Windows are the largest that fit one buffer, capped at kWindowCap so the transient memory
-// stays small next to the image itself.
+// K5's primitives are banded the same way in bands_pyramid.cpp. Windows are the largest that
+// fit one buffer (planned on Backend::row_pitch, the device's padded row), capped at
+// kWindowCap over all of a call's windows so the transient memory stays small next to the
+// image itself. OpenCL bands above its largest allocation, Vulkan above one descriptor's range.
 #include "bands.h"
 
 #include <algorithm>
 
 namespace daa::detail {
-namespace {
-
-constexpr std::size_t kWindowCap = std::size_t{64} << 20;
-
-std::size_t row_bytes(PixelType type, int width) { return pixel_size(type) * static_cast<std::size_t>(width); }
-
-std::string describe(const char* kernel, const Buffer& b) {
-  return std::string(kernel) + " on a " + to_string(b.type) + " " + std::to_string(b.width) + "x" +
-         std::to_string(b.height) + " image";
-}
-
-// The core row ranges of a banded call and the window size they need.
-struct Plan {
-  int rows = 0;  // window rows (core + both halos), <= height
-  int core = 0;  // core rows per window
-  int halo = 0;
-};
 
 // Largest window whose every buffer fits one kernel buffer: `per_row` bytes for each window
 // row (the widest buffer), `rows_cap` a further row limit (K2's candidate list). Core rows
 // are rounded down to a multiple of `align`; `min_core` is the least core that makes sense
-// (K4's double buffering needs core >= halo).
-Plan plan_windows(const Backend& be, const std::string& what, std::size_t per_row, int height, int halo, int align = 1,
-                  int min_core = 1, long long rows_cap = -1, const char* cap_what = "") {
+// (K4's double buffering needs core >= halo). The cap on transient memory is shared by the
+// call's `buffers` windows.
+WindowPlan plan_windows(const Backend& be, const std::string& what, std::size_t per_row, int height, int halo,
+                        int align, int min_core, long long rows_cap, const char* cap_what, int buffers) {
   const std::size_t limit = be.limits().max_window_bytes;
   long long rows = static_cast<long long>(limit / per_row);
-  const long long capped = static_cast<long long>(kWindowCap / per_row);
+  const long long capped = static_cast<long long>(kWindowCap / static_cast<std::size_t>(buffers) / per_row);
   // The cap only shrinks windows that still leave most rows for the core.
   if (capped < rows && capped >= 8LL * halo + 8) rows = capped;
   std::string by;
@@ -55,7 +41,7 @@ Plan plan_windows(const Backend& be, const std::string& what, std::size_t per_ro
     rows = rows_cap;
     by = cap_what;
   }
-  Plan p;
+  WindowPlan p;
   p.halo = halo;
   if (rows >= height) {
     p.rows = p.core = height;
@@ -64,29 +50,32 @@ Plan plan_windows(const Backend& be, const std::string& what, std::size_t per_ro
   long long core = rows - 2LL * halo;
   core -= core % align;
   if (core < min_core)
-    throw Error(ErrorCategory::out_of_memory,
+    throw Error(be.limits().window_error,
                 be.name() + ": " + what + " needs windows of at least " + std::to_string(min_core + 2 * halo) +
                     " rows (" + std::to_string(per_row * static_cast<std::size_t>(min_core + 2 * halo)) +
-                    " bytes per buffer, halo " + std::to_string(halo) + ") but the device's largest buffer of " +
-                    std::to_string(limit) + " bytes holds " + std::to_string(rows) + by + " on '" + be.device().name +
-                    "'");
+                    " bytes per buffer, halo " + std::to_string(halo) + ") but the device's " +
+                    be.limits().window_limit + " of " + std::to_string(limit) + " bytes holds " + std::to_string(rows) +
+                    by + " on '" + be.device().name + "'");
   p.core = static_cast<int>(core);
   p.rows = static_cast<int>(core + 2LL * halo);
   return p;
 }
 
-// One window: core rows [y0, y1) inside rows [b0, b1) of the frame.
-struct Span {
-  int y0, y1, b0, b1;
-};
-std::vector<Span> spans(const Plan& p, int height) {
-  std::vector<Span> out;
+std::vector<WindowSpan> window_spans(const WindowPlan& p, int height) {
+  std::vector<WindowSpan> out;
   for (int y0 = 0; y0 < height; y0 += p.core) {
     const int y1 = std::min(height, y0 + p.core);
     out.push_back({y0, y1, std::max(0, y0 - p.halo), std::min(height, y1 + p.halo)});
   }
   return out;
 }
+
+std::string describe(const char* kernel, const Buffer& b) {
+  return std::string(kernel) + " on a " + to_string(b.type) + " " + std::to_string(b.width) + "x" +
+         std::to_string(b.height) + " image";
+}
+
+namespace {
 
 // A window of `rows` rows; its height is set to each span's before use.
 std::unique_ptr<Buffer> window(Backend& be, PixelType type, int width, int rows) {
@@ -104,10 +93,10 @@ void banded_morph(Backend& be, const Buffer& in, Buffer& bright, Buffer& dark, c
     be.morph(in, bright, dark, params);
     return;
   }
-  const Plan p = plan_windows(be, describe("K1", in), row_bytes(in.type, in.width), in.height, 2 * params.w);
+  const WindowPlan p = plan_windows(be, describe("K1", in), be.row_pitch(in.type, in.width), in.height, 2 * params.w);
   auto wi = window(be, in.type, in.width, p.rows), wb = window(be, in.type, in.width, p.rows),
        wd = window(be, in.type, in.width, p.rows);
-  for (const Span& s : spans(p, in.height)) {
+  for (const WindowSpan& s : window_spans(p, in.height)) {
     wi->height = wb->height = wd->height = s.b1 - s.b0;
     be.copy_rows(in, s.b0, s.b1, *wi, 0);
     be.morph(*wi, *wb, *wd, params);
@@ -124,15 +113,15 @@ std::vector<RawCandidate> banded_select(Backend& be, const Buffer& response, con
   const int width = response.width, height = response.height, q = args.radius;
   const long long list_rows = be.select_max_rows(width, q);
   if (!banded(&response) && !banded(mask) && list_rows >= height) return be.select(response, mask, args);
-  const Plan p = plan_windows(be, describe("K2", response), row_bytes(response.type, width), height, q, 1, 1, list_rows,
-                              " (its candidate list is the larger buffer)");
+  const WindowPlan p = plan_windows(be, describe("K2", response), be.row_pitch(response.type, width), height, q, 1, 1,
+                                    list_rows, " (its candidate list is the larger buffer)");
   auto wr = window(be, response.type, width, p.rows);
   std::unique_ptr<Buffer> wm;
   if (mask) wm = window(be, PixelType::u8, width, p.rows);
   SelectArgs all = args;
   all.max_count = 1 << 30;  // every candidate of the window: halo rows are dropped before the cut
   std::vector<RawCandidate> found;
-  for (const Span& s : spans(p, height)) {
+  for (const WindowSpan& s : window_spans(p, height)) {
     wr->height = s.b1 - s.b0;
     be.copy_rows(response, s.b0, s.b1, *wr, 0);
     if (wm) {
@@ -157,15 +146,16 @@ std::vector<RawCandidate> banded_select(Backend& be, const Buffer& response, con
 std::vector<Fit> banded_fit(Backend& be, const Buffer& frame, std::span<const Point> at, const FitTemplates& t,
                             const void* plan) {
   if (!banded(&frame)) return be.fit(frame, at, t, plan);
-  const Plan p = plan_windows(be, describe("K3", frame), row_bytes(frame.type, frame.width), frame.height, t.params.r);
-  const std::vector<Span> sp = spans(p, frame.height);
+  const WindowPlan p =
+      plan_windows(be, describe("K3", frame), be.row_pitch(frame.type, frame.width), frame.height, t.params.r);
+  const std::vector<WindowSpan> sp = window_spans(p, frame.height);
   std::vector<std::vector<std::size_t>> of_span(sp.size());  // point indices per window
   for (std::size_t i = 0; i < at.size(); ++i) of_span[static_cast<std::size_t>(at[i].y / p.core)].push_back(i);
   auto wf = window(be, frame.type, frame.width, p.rows);
   std::vector<Fit> out(at.size());
   for (std::size_t k = 0; k < sp.size(); ++k) {
     if (of_span[k].empty()) continue;
-    const Span& s = sp[k];
+    const WindowSpan& s = sp[k];
     wf->height = s.b1 - s.b0;
     be.copy_rows(frame, s.b0, s.b1, *wf, 0);
     std::vector<Point> local;
@@ -179,39 +169,38 @@ std::vector<Fit> banded_fit(Backend& be, const Buffer& frame, std::span<const Po
   return out;
 }
 
-// ---------------------------------------------------------------- K4
+// ---------------------------------------------------------------- K4 and K5's sweeps
 
-void banded_horn_schunck(Backend& be, const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v, const FlowArgs& args) {
-  if (!banded(&i1) && !banded(&i2) && !banded(&u) && !banded(&v) && !banded(args.magnitude) && !banded(args.mask)) {
-    be.horn_schunck(i1, i2, u, v, args);
-    return;
-  }
-  const int width = u.width, height = u.height, iterations = args.params.iterations;
-  const bool colour = args.params.variant != FlowVariant::jacobi;
+void flow_rounds(Backend& be, const std::string& what, const std::vector<const Buffer*>& fixed, Buffer& u, Buffer& v,
+                 int iterations, bool colour, int extra, const std::function<void(RoundWindow&)>& run) {
+  const int width = u.width, height = u.height;
   // Sweeps per round k: as many as keep both halos within half the window, at least 1.
   auto halo_of = [colour](int k) {
     const int h = (colour ? 4 * k : k) + 1;
     return h + (h & 1);  // even: a window's row parity (the colour) equals the frame's
   };
-  const std::string what = describe("K4", i1);
-  const std::size_t per_row = row_bytes(PixelType::f32, width);  // the widest buffer: f32 flow and derivatives
-  const long long fit_rows = static_cast<long long>(std::min(be.limits().max_window_bytes, kWindowCap) / per_row);
+  const std::size_t per_row = be.row_pitch(PixelType::f32, width);  // the widest buffer: f32 flow and derivatives
+  const int buffers = static_cast<int>(fixed.size()) + 4 + extra;
+  const long long fit_rows =
+      static_cast<long long>(std::min(be.limits().max_window_bytes, kWindowCap / buffers) / per_row);
   int k = std::max(1, iterations);
   while (k > 1 && 4LL * halo_of(k) > fit_rows) --k;
   const int halo = halo_of(k);
-  const Plan p = plan_windows(be, what, per_row, height, halo, 2, halo);
-  const std::vector<Span> sp = spans(p, height);
+  const WindowPlan p = plan_windows(be, what, per_row, height, halo, 2, halo, -1, "", buffers);
+  const std::vector<WindowSpan> sp = window_spans(p, height);
 
-  auto w1 = window(be, i1.type, width, p.rows), w2 = window(be, i2.type, width, p.rows);
-  std::unique_ptr<Buffer> wu[2] = {window(be, PixelType::f32, width, p.rows),
-                                   window(be, PixelType::f32, width, p.rows)};
-  std::unique_ptr<Buffer> wv[2] = {window(be, PixelType::f32, width, p.rows),
-                                   window(be, PixelType::f32, width, p.rows)};
-  std::unique_ptr<Buffer> wmag, wmask;
-  if (args.magnitude) wmag = window(be, PixelType::f32, width, p.rows);
-  if (args.mask) wmask = window(be, PixelType::u8, width, p.rows);
+  std::vector<std::unique_ptr<Buffer>> wf, wx;
+  for (const Buffer* b : fixed) wf.push_back(be.allocate(b->type, width, p.rows));
+  for (int i = 0; i < extra; ++i) wx.push_back(be.allocate(PixelType::f32, width, p.rows));
+  std::unique_ptr<Buffer> wu[2] = {be.allocate(PixelType::f32, width, p.rows),
+                                   be.allocate(PixelType::f32, width, p.rows)};
+  std::unique_ptr<Buffer> wv[2] = {be.allocate(PixelType::f32, width, p.rows),
+                                   be.allocate(PixelType::f32, width, p.rows)};
+  std::vector<Buffer*> fixed_w, extra_w;
+  for (auto& b : wf) fixed_w.push_back(b.get());
+  for (auto& b : wx) extra_w.push_back(b.get());
 
-  auto gather = [&](int slot, const Span& s) {
+  auto gather = [&](int slot, const WindowSpan& s) {
     wu[slot]->height = wv[slot]->height = s.b1 - s.b0;
     be.copy_rows(u, s.b0, s.b1, *wu[slot], 0);
     be.copy_rows(v, s.b0, s.b1, *wv[slot], 0);
@@ -219,34 +208,54 @@ void banded_horn_schunck(Backend& be, const Buffer& i1, const Buffer& i2, Buffer
   // Rounds of k sweeps (the last one shorter); with no sweeps, one round for the outputs.
   for (int done = 0, round = 0; round == 0 || done < iterations; ++round) {
     const int sweeps = std::min(k, iterations - done);
-    const bool last = done + sweeps >= iterations;
-    FlowArgs a = args;
-    a.params.iterations = sweeps;
-    a.magnitude = last ? wmag.get() : nullptr;
-    a.mask = last ? wmask.get() : nullptr;
     // Window j computes from slot j % 2; window j + 1 is gathered before window j's core is
     // written back, and reads no core row of window j - 1 (core >= halo), so every window
     // starts from this round's input.
     gather(0, sp[0]);
     for (std::size_t j = 0; j < sp.size(); ++j) {
-      const Span& s = sp[j];
+      const WindowSpan& s = sp[j];
       const int slot = static_cast<int>(j % 2);
-      w1->height = w2->height = s.b1 - s.b0;
-      be.copy_rows(i1, s.b0, s.b1, *w1, 0);
-      be.copy_rows(i2, s.b0, s.b1, *w2, 0);
-      if (a.magnitude) a.magnitude->height = s.b1 - s.b0;
-      if (a.mask) a.mask->height = s.b1 - s.b0;
-      be.horn_schunck(*w1, *w2, *wu[slot], *wv[slot], a);
+      for (std::size_t i = 0; i < fixed.size(); ++i) {
+        wf[i]->height = s.b1 - s.b0;
+        be.copy_rows(*fixed[i], s.b0, s.b1, *wf[i], 0);
+      }
+      for (auto& b : wx) b->height = s.b1 - s.b0;
+      RoundWindow w{s, p.rows, fixed_w, *wu[slot], *wv[slot], extra_w, sweeps, done + sweeps >= iterations};
+      run(w);
       if (j + 1 < sp.size()) gather(1 - slot, sp[j + 1]);
-      const int c0 = s.y0 - s.b0, c1 = s.y1 - s.b0;
-      be.copy_rows(*wu[slot], c0, c1, u, s.y0);
-      be.copy_rows(*wv[slot], c0, c1, v, s.y0);
-      if (a.magnitude) be.copy_rows(*wmag, c0, c1, *args.magnitude, s.y0);
-      if (a.mask) be.copy_rows(*wmask, c0, c1, *args.mask, s.y0);
+      be.copy_rows(*wu[slot], s.y0 - s.b0, s.y1 - s.b0, u, s.y0);
+      be.copy_rows(*wv[slot], s.y0 - s.b0, s.y1 - s.b0, v, s.y0);
     }
     done += sweeps;
   }
   be.finish();  // the windows are released on return
+}
+
+void banded_horn_schunck(Backend& be, const Buffer& i1, const Buffer& i2, Buffer& u, Buffer& v, const FlowArgs& args) {
+  if (!banded(&i1) && !banded(&i2) && !banded(&u) && !banded(&v) && !banded(args.magnitude) && !banded(args.mask)) {
+    be.horn_schunck(i1, i2, u, v, args);
+    return;
+  }
+  // The outputs come from the last round's windows.
+  std::unique_ptr<Buffer> wmag, wmask;
+  flow_rounds(be, describe("K4", i1), {&i1, &i2}, u, v, args.params.iterations,
+              args.params.variant != FlowVariant::jacobi, 0, [&](RoundWindow& w) {
+                FlowArgs a = args;
+                a.params.iterations = w.sweeps;
+                a.magnitude = a.mask = nullptr;
+                if (w.last && args.magnitude) {
+                  if (!wmag) wmag = be.allocate(PixelType::f32, u.width, w.capacity);
+                  (a.magnitude = wmag.get())->height = w.u.height;
+                }
+                if (w.last && args.mask) {
+                  if (!wmask) wmask = be.allocate(PixelType::u8, u.width, w.capacity);
+                  (a.mask = wmask.get())->height = w.u.height;
+                }
+                be.horn_schunck(*w.fixed[0], *w.fixed[1], w.u, w.v, a);
+                const int c0 = w.span.y0 - w.span.b0, c1 = w.span.y1 - w.span.b0;
+                if (a.magnitude) be.copy_rows(*wmag, c0, c1, *args.magnitude, w.span.y0);
+                if (a.mask) be.copy_rows(*wmask, c0, c1, *args.mask, w.span.y0);
+              });
 }
 
 }  // namespace daa::detail

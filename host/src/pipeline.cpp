@@ -54,7 +54,7 @@ class HostPipeline final : public detail::PipelineImpl {
     templates_ = detail::make_fit_templates(cfg.fit);
     plan_ = be_.make_fit_plan(templates_);  // a few KB, not per pixel: outside the budget
     const std::size_t before = be_.memory().current;
-    const std::size_t row = pixel_size(cfg.type) * static_cast<std::size_t>(cfg.width);
+    const std::size_t row = be_.row_pitch(cfg.type, cfg.width);
     const int q = cfg.select.radius;
     const long long list_rows = be_.select_max_rows(cfg.width, q);
     band_rows_ = cfg.height;
@@ -63,11 +63,11 @@ class HostPipeline final : public detail::PipelineImpl {
       const long long fit_rows = std::min(static_cast<long long>(be_.limits().max_window_bytes / row), list_rows);
       band_rows_ = static_cast<int>(std::min<long long>(fit_rows - 2LL * halo_, cfg.height));
       if (band_rows_ < 1)
-        throw Error(ErrorCategory::out_of_memory, be_.name() + ": a pipeline band of one " + std::to_string(cfg.width) +
-                                                      "-pixel row plus the " + std::to_string(2 * halo_) +
-                                                      "-row halo (" + std::to_string(row * (1 + 2 * halo_)) +
-                                                      " bytes) exceeds the device's largest buffer of " +
-                                                      std::to_string(be_.limits().max_window_bytes) + " bytes");
+        throw Error(be_.limits().window_error, be_.name() + ": a pipeline band of one " + std::to_string(cfg.width) +
+                                                   "-pixel row plus the " + std::to_string(2 * halo_) + "-row halo (" +
+                                                   std::to_string(row * (1 + 2 * halo_)) +
+                                                   " bytes) exceeds the device's " + be_.limits().window_limit +
+                                                   " of " + std::to_string(be_.limits().max_window_bytes) + " bytes");
     }
     alloc_rows_ = std::min(cfg.height, band_rows_ + 2 * halo_);
     slots_[0] = be_.allocate(cfg.type, cfg.width, alloc_rows_);

@@ -3,6 +3,8 @@
 // computed on the device.
 #include "pyramid_flow.h"
 
+#include "bands.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -81,27 +83,27 @@ void run_pyramid_flow(Backend& backend, PyramidFlowState& s, const Buffer& i1, c
   auto v_of = [&](int l) -> Buffer& { return l == 0 ? v_out : *s.levels[l].v; };
 
   // Step 1: normalise by the common range; a flat pair has zero flow.
-  const auto [lo, hi] = backend.pyramid_range(i1, i2);
+  const auto [lo, hi] = banded_pyramid_range(backend, i1, i2);
   if (!(hi > lo)) {
     const HostImage zero(PixelType::f32, s.width, s.height);
     backend.upload(zero.view(), u_out);
     backend.upload(zero.view(), v_out);
   } else {
     PyramidLevel& top = s.levels[0];
-    backend.pyramid_normalise(i1, *top.a, lo, hi);
-    backend.pyramid_normalise(i2, *top.b, lo, hi);
+    banded_pyramid_normalise(backend, i1, *top.a, lo, hi);
+    banded_pyramid_normalise(backend, i2, *top.b, lo, hi);
     if (!s.presmooth_weights.empty()) {
-      backend.pyramid_blur(*top.a, *top.ix, *top.a, s.presmooth_weights);
-      backend.pyramid_blur(*top.b, *top.ix, *top.b, s.presmooth_weights);
+      banded_pyramid_blur(backend, *top.a, *top.ix, *top.a, s.presmooth_weights);
+      banded_pyramid_blur(backend, *top.b, *top.ix, *top.b, s.presmooth_weights);
     }
     // Step 3: blur with sigma = 1 (into the finer level's Iy, free until its warps), reduce.
     for (int l = 1; l < count; ++l) {
       PyramidLevel& fine = s.levels[l - 1];
       PyramidLevel& coarse = s.levels[l];
-      backend.pyramid_blur(*fine.a, *fine.ix, *fine.iy, s.level_weights);
-      backend.pyramid_reduce(*fine.iy, *coarse.a);
-      backend.pyramid_blur(*fine.b, *fine.ix, *fine.iy, s.level_weights);
-      backend.pyramid_reduce(*fine.iy, *coarse.b);
+      banded_pyramid_blur(backend, *fine.a, *fine.ix, *fine.iy, s.level_weights);
+      banded_pyramid_reduce(backend, *fine.iy, *coarse.a);
+      banded_pyramid_blur(backend, *fine.b, *fine.ix, *fine.iy, s.level_weights);
+      banded_pyramid_reduce(backend, *fine.iy, *coarse.b);
     }
     // Steps 4-5: zero flow at the coarsest level, then coarse to fine.
     backend.upload(s.zero_coarse.view(), u_of(count - 1));
@@ -114,19 +116,19 @@ void run_pyramid_flow(Backend& backend, PyramidFlowState& s, const Buffer& i1, c
     for (int l = count - 1; l >= 0; --l) {
       PyramidLevel& level = s.levels[l];
       if (l < count - 1) {
-        backend.pyramid_prolong(u_of(l + 1), u_of(l));
-        backend.pyramid_prolong(v_of(l + 1), v_of(l));
+        banded_pyramid_prolong(backend, u_of(l + 1), u_of(l));
+        banded_pyramid_prolong(backend, v_of(l + 1), v_of(l));
       }
-      backend.pyramid_gradient(*level.b, *level.bx, *level.by);
+      banded_pyramid_gradient(backend, *level.b, *level.bx, *level.by);
       for (int k = 0; k < s.params.warps; ++k) {
-        backend.pyramid_warp(*level.a, *level.b, *level.bx, *level.by, u_of(l), v_of(l), *level.ix, *level.iy,
-                             *level.it);
-        backend.pyramid_sweeps(*level.ix, *level.iy, *level.it, u_of(l), v_of(l), level.next_u.get(),
-                               level.next_v.get(), k4);
+        banded_pyramid_warp(backend, *level.a, *level.b, *level.bx, *level.by, u_of(l), v_of(l), *level.ix, *level.iy,
+                            *level.it);
+        banded_pyramid_sweeps(backend, *level.ix, *level.iy, *level.it, u_of(l), v_of(l), level.next_u.get(),
+                              level.next_v.get(), k4);
       }
     }
   }
-  if (magnitude || mask) backend.pyramid_magnitude(u_out, v_out, magnitude, mask, s.params.tau);
+  if (magnitude || mask) banded_pyramid_magnitude(backend, u_out, v_out, magnitude, mask, s.params.tau);
 }
 
 // ---- the defaults of backend.h: a backend without K5 says so, it never falls back.

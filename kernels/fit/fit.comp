@@ -36,9 +36,7 @@ layout(push_constant) uniform Push {
   int height;
   int stride;
   int count;   // candidates up to this index (this dispatch: first .. count - 1)
-  int first;
-  int origin;  // element of (0, 0) in the bound part of Frame (<= 0; backends/vulkan/bands.h)
-  int item_origin;  // candidate index of the first bound Points / Result entry
+  int first;  // also the candidate index of the first bound Points / Result entry
 } pc;
 
 shared float win[N];          // V - μ
@@ -58,7 +56,7 @@ shared int isum_s;
 
 // The raw pixel: the integer value for u8/u16 (exact in float), the value for f32.
 float raw(int x, int y) {
-  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1) + pc.origin);
+  const uint i = uint(clamp(y, 0, pc.height - 1) * pc.stride + clamp(x, 0, pc.width - 1));
   if (PIXEL == 0) return float((frame[i >> 2] >> ((i & 3u) * 8u)) & 0xffu);
   if (PIXEL == 1) return float((frame[i >> 1] >> ((i & 1u) * 16u)) & 0xffffu);
   return uintBitsToFloat(frame[i]);
@@ -126,7 +124,7 @@ void main() {
   const int cand = pc.first + int(gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x);
   if (cand >= pc.count) return;  // uniform per group: safe before barriers
   const int lid = int(gl_LocalInvocationID.x);
-  const ivec2 c = points[cand - pc.item_origin];
+  const ivec2 c = points[cand - pc.first];
 
   const int T = int(gl_WorkGroupSize.x);
   for (int i = lid; i < N; i += T) win[i] = raw(c.x + i % SIDE - RAD, c.y + i / SIDE - RAD);
@@ -312,7 +310,7 @@ void main() {
     mmin = min(mmin, sm[k]);
     mmax = max(mmax, sm[k]);
   }
-  const int o = (cand - pc.item_origin) * OUT;
+  const int o = (cand - pc.first) * OUT;
   result[o + 0] = b;
   result[o + 1] = s;
   result[o + 2] = sgx;

@@ -25,17 +25,11 @@ layout(push_constant) uniform Push {
   int colour;    // 0..3
   float alpha2;  // α²
   float omega;   // 1 for Gauss-Seidel
-  int y_first;   // the band of rows this dispatch updates, [y_first, y_end), y_first even
-  int y_end;     // (backends/vulkan/bands.h)
-  int g_origin;  // element of (0, 0) in the bound parts of Ix, Iy, It (<= 0)
-  int in_origin;   // same for Uin, Vin (the band's rows and one more each side)
-  int out_origin;  // same for Uout, Vout
 } pc;
 
 float mean(bool of_u, int x, int y) {
   const int xm = max(x - 1, 0), xp = min(x + 1, pc.width - 1);
-  const int ym = max(y - 1, 0) * pc.stride + pc.in_origin, yp = min(y + 1, pc.height - 1) * pc.stride + pc.in_origin;
-  const int yc = y * pc.stride + pc.in_origin;
+  const int ym = max(y - 1, 0) * pc.stride, yp = min(y + 1, pc.height - 1) * pc.stride, yc = y * pc.stride;
   if (of_u)
     return (u_in[yc + xm] + u_in[yc + xp] + u_in[ym + x] + u_in[yp + x]) / 6.0 +
            (u_in[ym + xm] + u_in[ym + xp] + u_in[yp + xm] + u_in[yp + xp]) / 12.0;
@@ -44,13 +38,13 @@ float mean(bool of_u, int x, int y) {
 }
 
 void update(int x, int y) {
-  const int p = y * pc.stride + x, g = p + pc.g_origin, o = p + pc.out_origin, i = p + pc.in_origin;
+  const int p = y * pc.stride + x;
   const float ub = mean(true, x, y), vb = mean(false, x, y);
-  const float gx = ix[g], gy = iy[g];
-  const float t = (gx * ub + gy * vb + it[g]) / (pc.alpha2 + gx * gx + gy * gy);
+  const float gx = ix[p], gy = iy[p];
+  const float t = (gx * ub + gy * vb + it[p]) / (pc.alpha2 + gx * gx + gy * gy);
   const float u_gs = ub - gx * t, v_gs = vb - gy * t;
-  u_out[o] = (1.0 - pc.omega) * u_in[i] + pc.omega * u_gs;
-  v_out[o] = (1.0 - pc.omega) * v_in[i] + pc.omega * v_gs;
+  u_out[p] = (1.0 - pc.omega) * u_in[p] + pc.omega * u_gs;
+  v_out[p] = (1.0 - pc.omega) * v_in[p] + pc.omega * v_gs;
 }
 
 // RUN pixels of the colour in one row per invocation (every other pixel): one pixel per
@@ -60,10 +54,10 @@ const int RUN = 16;
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int cx = pc.colour & 1, cy = pc.colour >> 1;
-  const int nx = (pc.width - cx + 1) / 2, ny = (pc.y_end - pc.y_first - cy + 1) / 2;
+  const int nx = (pc.width - cx + 1) / 2, ny = (pc.height - cy + 1) / 2;
   const int runs = (nx + RUN - 1) / RUN;
   if (id >= uint(runs) * uint(ny)) return;
   const int j = int(id) / runs;
   const int i0 = (int(id) - j * runs) * RUN;
-  for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), pc.y_first + cy + 2 * j);
+  for (int k = 0; k < RUN && i0 + k < nx; ++k) update(cx + 2 * (i0 + k), cy + 2 * j);
 }

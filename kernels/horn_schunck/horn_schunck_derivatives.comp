@@ -21,10 +21,6 @@ layout(push_constant) uniform Push {
   int width;
   int height;
   int stride;
-  int y_first;     // the band of rows this dispatch writes (backends/vulkan/bands.h)
-  int rows;
-  int in_origin;   // element of (0, 0) in the bound parts of I1, I2 (<= 0, 16-byte aligned)
-  int out_origin;  // same for Ix, Iy, It
 } pc;
 
 const int RUN = 16;
@@ -54,13 +50,12 @@ float a[2][RUN + 1], b[2][RUN + 1];
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int runs = pc.stride / RUN;
-  if (id >= uint(runs) * uint(pc.rows)) return;
-  const int row = int(id) / runs;
-  const int y = pc.y_first + row;
-  const int x0 = (int(id) - row * runs) * RUN;
+  if (id >= uint(runs) * uint(pc.height)) return;
+  const int y = int(id) / runs;
+  const int x0 = (int(id) - y * runs) * RUN;
   const bool has_next = x0 + RUN < pc.width;
   [[unroll]] for (int r = 0; r < 2; ++r) {
-    const uint base = uint(min(y + r, pc.height - 1) * pc.stride + x0 + pc.in_origin);
+    const uint base = uint(min(y + r, pc.height - 1) * pc.stride + x0);
     [[unroll]] for (int v = 0; v < VR; ++v) {
       const uvec4 q1 = i1[base / uint(PPV) + uint(v)], q2 = i2[base / uint(PPV) + uint(v)];
       [[unroll]] for (int k = 0; k < PPV; ++k) {
@@ -76,7 +71,7 @@ void main() {
       b[r][RUN] = single(i2[i / uint(PPV)], i);
     }
   }
-  const uint o = uint(y * pc.stride + x0 + pc.out_origin) / 4u;
+  const uint o = uint(y * pc.stride + x0) / 4u;
   [[unroll]] for (int v = 0; v < RUN / 4; ++v) {
     vec4 gx, gy, gt;
     [[unroll]] for (int c = 0; c < 4; ++c) {

@@ -16,26 +16,21 @@ layout(push_constant) uniform Push {
   int stride;
   uint flags;   // 1: write magnitude, 2: write mask
   float tau;    // the largest float <= τ, so m > tau in float equals m > τ in double
-  int y_first;  // the band of rows this dispatch writes (backends/vulkan/bands.h)
-  int rows;
-  int f_origin;  // element of (0, 0) in the bound parts of U, V, Mag (<= 0)
-  int m_origin;  // same for Mask (a multiple of 16)
 } pc;
 
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int words = pc.stride / 4;
-  if (id >= uint(words) * uint(pc.rows)) return;
-  const int row = int(id) / words;
-  const int y = pc.y_first + row;
-  const int x0 = (int(id) - row * words) * 4;
+  if (id >= uint(words) * uint(pc.height)) return;
+  const int y = int(id) / words;
+  const int x0 = (int(id) - y * words) * 4;
   uint bits = 0u;
   for (int k = 0; k < 4; ++k) {
     const int x = min(x0 + k, pc.width - 1);  // padding columns repeat the last pixel
-    const int o = y * pc.stride + x + pc.f_origin;
+    const int o = y * pc.stride + x;
     precise float m2 = u[o] * u[o] + v[o] * v[o];
     if ((pc.flags & 1u) != 0u && x0 + k < pc.width) mag[o] = m2;
     if (m2 > pc.tau) bits |= 255u << (8 * k);
   }
-  if ((pc.flags & 2u) != 0u) mask[uint(y * pc.stride + x0 + pc.m_origin) / 4u] = bits;
+  if ((pc.flags & 2u) != 0u) mask[uint(y * pc.stride + x0) / 4u] = bits;
 }

@@ -34,9 +34,6 @@ layout(push_constant) uniform Push {
   int stride;
   float alpha2;
   float omega;
-  int tile_y0;     // this dispatch's first row of tiles (a band, backends/vulkan/bands.h)
-  int in_origin;   // element of (0, 0) in the bound parts of Ix, Iy, It, Uin, Vin (<= 0)
-  int out_origin;  // same for Uout, Vout
 } pc;
 
 int ox, oy;  // image coordinate of region cell (0, 0)
@@ -55,7 +52,7 @@ void update(int rx, int ry, int src, int dst, float omega) {
                    (s[su + nw] + s[su + ne] + s[su + sw] + s[su + se]) / 12.0;
   const float vb = (s[sv + w] + s[sv + e] + s[sv + n] + s[sv + so]) / 6.0 +
                    (s[sv + nw] + s[sv + ne] + s[sv + sw] + s[sv + se]) / 12.0;
-  const int o = y * pc.stride + x + pc.in_origin;
+  const int o = y * pc.stride + x;
   const float gx = ix[o], gy = iy[o];
   const float t = (gx * ub + gy * vb + it[o]) / (pc.alpha2 + gx * gx + gy * gy);
   const float u_gs = ub - gx * t, v_gs = vb - gy * t;
@@ -79,12 +76,12 @@ void main() {
   const int threads = int(gl_WorkGroupSize.x * gl_WorkGroupSize.y);
   const int lid = int(gl_LocalInvocationIndex);
   ox = int(gl_WorkGroupID.x) * TILE - HALO;
-  oy = (pc.tile_y0 + int(gl_WorkGroupID.y)) * TILE - HALO;
+  oy = int(gl_WorkGroupID.y) * TILE - HALO;
 
   for (int i = lid; i < CELLS; i += threads) {
     const int rx = i % R, ry = i / R;
     if (in_image(rx, ry)) {
-      const int o = (oy + ry) * pc.stride + ox + rx + pc.in_origin;
+      const int o = (oy + ry) * pc.stride + ox + rx;
       s[i] = u_in[o];
       s[CELLS + i] = v_in[o];
     }
@@ -121,7 +118,7 @@ void main() {
   for (int i = lid; i < TILE * TILE; i += threads) {
     const int rx = HALO + i % TILE, ry = HALO + i / TILE;
     if (in_image(rx, ry)) {
-      const int o = (oy + ry) * pc.stride + ox + rx + pc.out_origin;
+      const int o = (oy + ry) * pc.stride + ox + rx;
       u_out[o] = s[cur + ry * R + rx];
       v_out[o] = s[cur + CELLS + ry * R + rx];
     }

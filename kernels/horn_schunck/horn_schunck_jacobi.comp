@@ -11,8 +11,8 @@
 // costs 21 scalar accesses per pixel; here a block reads 6 rows x (4 vec4 + 2 side floats)
 // of u and of v, 4 vec4 per row of each gradient and writes 4 vec4 per row of u and v:
 // 152 accesses, 8.4 words per pixel. Neighbours come from registers (constant indices).
-// Layout: rows padded to a multiple of 16 floats and origins multiples of 4 (the host binds
-// rows at 16-byte aligned offsets, bands.h), so a run is 4 whole, aligned vec4. Padding
+// Layout: rows padded to a multiple of 16 floats and buffers bound whole, so a run is 4
+// whole, aligned vec4. Padding
 // columns of the outputs are written as 0 and never read by the stencil.
 #version 450
 #extension GL_EXT_control_flow_attributes : require
@@ -35,18 +35,13 @@ layout(push_constant) uniform Push {
   int height;
   int stride;    // floats per row, a multiple of RUN
   float alpha2;  // α²
-  int y_first;   // the band of rows this dispatch updates, [y_first, y_end)
-  int y_end;     // (backends/vulkan/bands.h)
-  int g_origin;  // element of (0, 0) in the bound parts of Ix, Iy, It (<= 0, a multiple of 4)
-  int in_origin;   // same for Uin, Vin (the band's rows and one more each side)
-  int out_origin;  // same for Uout, Vout
 } pc;
 
 const int RUN = 16;
 const int B = RUN / 4;  // vec4 per run
 const int ROWS = 4;     // output rows per invocation (ROWS in backends/vulkan/horn_schunck.cpp)
 
-// Rows y0 - 1 .. y0 + ROWS (clamped to the bound rows) of u and v: the run as B vec4 and the
+// Rows y0 - 1 .. y0 + ROWS (clamped to the image) of u and v: the run as B vec4 and the
 // pixels x0 - 1 and x0 + 16 (where they are in the image; else unused).
 vec4 u_run[ROWS + 2][B], v_run[ROWS + 2][B];
 float u_left[ROWS + 2], u_right[ROWS + 2], v_left[ROWS + 2], v_right[ROWS + 2];
@@ -58,17 +53,15 @@ vec4 right(vec4 c, float next, bvec4 last) { return mix(vec4(c.yzw, next), c, la
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int runs = pc.stride / RUN;
-  const int blocks_y = (pc.y_end - pc.y_first + ROWS - 1) / ROWS;
+  const int blocks_y = (pc.height + ROWS - 1) / ROWS;
   if (id >= uint(runs) * uint(blocks_y)) return;
   const int by = int(id) / runs;
-  const int y0 = pc.y_first + by * ROWS;
+  const int y0 = by * ROWS;
   const int x0 = (int(id) - by * runs) * RUN;
-  // Rows past the band are read clamped to its last bound row (y_end, or the image's last)
-  // and their outputs skipped.
-  const int y_hi = min(pc.height - 1, pc.y_end);
+  // Rows past the image are read clamped to its last row and their outputs skipped.
   const bool has_left = x0 > 0, has_right = x0 + RUN < pc.width;
   [[unroll]] for (int j = 0; j < ROWS + 2; ++j) {
-    const int base = clamp(y0 - 1 + j, 0, y_hi) * pc.stride + pc.in_origin + x0;
+    const int base = clamp(y0 - 1 + j, 0, pc.height - 1) * pc.stride + x0;
     [[unroll]] for (int b = 0; b < B; ++b) {
       u_run[j][b] = u_in[base / 4 + b];
       v_run[j][b] = v_in[base / 4 + b];
@@ -80,8 +73,8 @@ void main() {
   }
   [[unroll]] for (int r = 0; r < ROWS; ++r) {
     const int y = y0 + r;
-    if (y >= pc.y_end) continue;
-    const int g = (y * pc.stride + pc.g_origin + x0) / 4, o = (y * pc.stride + pc.out_origin + x0) / 4;
+    if (y >= pc.height) continue;
+    const int g = (y * pc.stride + x0) / 4;
     [[unroll]] for (int b = 0; b < B; ++b) {
       const ivec4 x = ivec4(x0 + 4 * b) + ivec4(0, 1, 2, 3);
       const bvec4 first = equal(x, ivec4(0)), last = equal(x, ivec4(pc.width - 1));
@@ -101,8 +94,8 @@ void main() {
       const vec4 gx = ix[g + b], gy = iy[g + b];
       const vec4 t = (gx * ub + gy * vb + it[g + b]) / (pc.alpha2 + gx * gx + gy * gy);
       const bvec4 inside = lessThan(x, ivec4(pc.width));
-      u_out[o + b] = mix(vec4(0.0), ub - gx * t, inside);
-      v_out[o + b] = mix(vec4(0.0), vb - gy * t, inside);
+      u_out[g + b] = mix(vec4(0.0), ub - gx * t, inside);
+      v_out[g + b] = mix(vec4(0.0), vb - gy * t, inside);
     }
   }
 }

@@ -14,7 +14,7 @@
 // Storage: images are uint words, rows padded to a multiple of 16 pixels (the host owns
 // that layout), so a run of 16 pixels covers whole words for u8 (4/word) and u16 (2/word)
 // and no 8-bit storage is needed. They are read and written as uvec4: a run is 1 (u8),
-// 2 (u16) or 4 (f32) whole, aligned uvec4 (bindings start 16-byte aligned, bands.h). The
+// 2 (u16) or 4 (f32) whole, aligned uvec4 (buffers are bound whole). The
 // direct form loads each row of its block once as uvec4 and takes the columns from those
 // registers: llvmpipe runs every storage-buffer access as a loop over the SIMD lanes with
 // a scalar load per lane (one loop for the components of a vector access), so per-pixel
@@ -40,10 +40,7 @@ layout(push_constant) uniform Push {
   int width;
   int height;
   int stride;   // elements per row, a multiple of RUN
-  int runs;     // stride / RUN * ceil(band rows / ROWS): number of invocations
-  int y_first;  // the band's first row (a multiple of ROWS; see backends/vulkan/bands.h)
-  int in_origin;   // element of (0, 0) in the bound part of In (<= 0)
-  int out_origin;  // same for Bright and Dark
+  int runs;     // stride / RUN * ceil(height / ROWS): number of invocations
 } pc;
 
 const int PPW = PIXEL == 0 ? 4 : (PIXEL == 1 ? 2 : 1);  // pixels per word
@@ -56,7 +53,7 @@ uint word(uint w) { return src[w >> 2u][w & 3u]; }
 float pixel(int x, int y) {
   x = clamp(x, 0, pc.width - 1);
   y = clamp(y, 0, pc.height - 1);
-  const uint i = uint(y * pc.stride + x + pc.in_origin);
+  const uint i = uint(y * pc.stride + x);
   if (PIXEL == 0) return float((word(i >> 2) >> ((i & 3u) * 8u)) & 0xffu);
   if (PIXEL == 1) return float((word(i >> 1) >> ((i & 1u) * 16u)) & 0xffffu);
   return uintBitsToFloat(word(i));
@@ -104,7 +101,7 @@ float left_v[SB * PPV], right_v[SB * PPV];
 void load_rows(int x0, int y0) {
   [[unroll]] for (int j = 0; j < ROWS + 4 * WR; ++j) {
     const int y = clamp(y0 - 2 * W + j, 0, pc.height - 1);
-    const uint v0 = uint(y * pc.stride + x0 + pc.in_origin) / uint(PPV);
+    const uint v0 = uint(y * pc.stride + x0) / uint(PPV);
     [[unroll]] for (int b = 0; b < VR; ++b) {
       const uvec4 q = src[v0 + uint(b)];
       [[unroll]] for (int k = 0; k < PPV; ++k) rows_v[j][b * PPV + k] = unpack(q, k);
@@ -146,7 +143,7 @@ void row_direct(int x0, int r, int y) {
   // (SW words, or SB uvec4 where the halo is 4 words or more), x clamped to the image (left:
   // only at x0 = 0, where pixel 0 is the run's first; right: Ĩ(width - 1, y), read where the
   // segment passes the image).
-  const uint v0 = uint(y * pc.stride + x0 + pc.in_origin) / uint(PPV);
+  const uint v0 = uint(y * pc.stride + x0) / uint(PPV);
   float run_v[RUN];
   if (W <= REG_MAX) {
     [[unroll]] for (int k = 0; k < RUN; ++k) run_v[k] = rows_v[2 * WR + r][k];
@@ -292,7 +289,7 @@ void output_row(int x0, int r, int y) {
     plus[k] = inside ? I - max(open_h[k], open_v[r][k]) : 0.0;
     minus[k] = inside ? min(close_h[k], close_v[r][k]) - I : 0.0;
   }
-  const uint v0 = uint(y * pc.stride + x0 + pc.out_origin) / uint(PPV);
+  const uint v0 = uint(y * pc.stride + x0) / uint(PPV);
   [[unroll]] for (int b = 0; b < VR; ++b) {
     uvec4 pb = uvec4(0u), db = uvec4(0u);
     [[unroll]] for (int c = 0; c < 4; ++c)
@@ -315,7 +312,7 @@ void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   if (id >= uint(pc.runs)) return;
   const int runs_per_row = pc.stride / RUN;
-  const int y0 = pc.y_first + (int(id) / runs_per_row) * ROWS;
+  const int y0 = (int(id) / runs_per_row) * ROWS;
   const int x0 = (int(id) % runs_per_row) * RUN;
 
   if (W <= DIRECT_MAX) {

@@ -20,7 +20,7 @@ layout(constant_id = 2) const bool HAS_MASK = false;
 layout(constant_id = 3) const int RUN = 16;
 
 // Maps as uvec4: a run of 16 pixels is 1 (u8), 2 (u16) or 4 (f32) whole, aligned uvec4 (rows
-// padded to 16 pixels, bindings 16-byte aligned: backends/vulkan/bands.h). llvmpipe turns
+// padded to 16 pixels, buffers bound whole). llvmpipe turns
 // every storage-buffer access into a loop over the SIMD lanes with one scalar load per lane,
 // and the 4 words of a uvec4 access share that loop, so the run's thresholds and 3x3 rings
 // are read with few wide accesses and tested in registers (backends/vulkan/README.md, "Why
@@ -41,10 +41,6 @@ layout(push_constant) uniform Push {
   float threshold_f32;   // f32 maps: R > threshold_f32
   int threshold_int;     // u8/u16 maps: R > threshold_int (clamped by the host to [-1, 65536])
   uint capacity;
-  int y_first;      // the band of rows this dispatch tests (backends/vulkan/bands.h)
-  int rows;
-  int resp_origin;  // element of (0, 0) in the bound part of Response (<= 0, a multiple of 16 bytes)
-  int mask_origin;  // same for Mask
 } pc;
 
 const int PPW = PIXEL == 0 ? 4 : (PIXEL == 1 ? 2 : 1);  // pixels per word
@@ -54,7 +50,7 @@ const int VR = 16 / PPV;                                 // uvec4 per run of 16 
 uint word(uint w) { return resp[w >> 2u][w & 3u]; }
 
 float value(int x, int y) {
-  const uint i = uint(y * pc.stride + x + pc.resp_origin);
+  const uint i = uint(y * pc.stride + x);
   if (PIXEL == 0) return float((word(i >> 2) >> ((i & 3u) * 8u)) & 0xffu);
   if (PIXEL == 1) return float((word(i >> 1) >> ((i & 1u) * 16u)) & 0xffffu);
   return uintBitsToFloat(word(i));
@@ -67,7 +63,7 @@ bool above(float r) {
 
 bool masked_out(int x, int y) {
   if (!HAS_MASK) return false;
-  const uint i = uint(y * pc.stride + x + pc.mask_origin);
+  const uint i = uint(y * pc.stride + x);
   return ((mask[i >> 4u][(i >> 2u) & 3u] >> ((i & 3u) * 8u)) & 0xffu) == 0u;
 }
 
@@ -130,7 +126,7 @@ bool window_clear_wide(int x, int y, float r) {
   const int x_lo = max(0, x - q), x_hi = min(pc.width - 1, x + q);
   const int b_lo = x_lo / PPV, b_hi = x_hi / PPV;
   for (int yy = max(0, y - q); yy <= min(pc.height - 1, y + q); ++yy) {
-    const int row0 = (yy * pc.stride + pc.resp_origin) / PPV;  // both multiples of PPV, the sum >= 0
+    const int row0 = yy * pc.stride / PPV;  // stride is a multiple of PPV
     for (int bi = b_lo; bi <= b_hi; ++bi) {
       const uvec4 qv = resp[row0 + bi];
       const int xb = bi * PPV;  // x of the block's first pixel
@@ -172,12 +168,12 @@ void load_sides(int row, int x0, int yy) {
 }
 
 void run16(int x0, int y) {
-  const uint w_of = uint(y * pc.stride + x0 + pc.resp_origin) / uint(PPW);
+  const uint w_of = uint(y * pc.stride + x0) / uint(PPW);
   load_run(1, w_of);
   bool alive[16];
   bool any = false;
   uvec4 m = uvec4(0xffffffffu);
-  if (HAS_MASK) m = mask[uint(y * pc.stride + x0 + pc.mask_origin) >> 4u];
+  if (HAS_MASK) m = mask[uint(y * pc.stride + x0) >> 4u];
   [[unroll]] for (int k = 0; k < 16; ++k) {
     const bool kept = !HAS_MASK || ((m[k >> 2] >> (8 * (k & 3))) & 0xffu) != 0u;
     alive[k] = x0 + k < pc.width && kept && above(ext[1][k + 1]);
@@ -219,10 +215,9 @@ void run16(int x0, int y) {
 void main() {
   const uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
   const int runs_per_row = pc.stride / RUN;
-  if (id >= uint(runs_per_row) * uint(pc.rows)) return;
-  const int row = int(id) / runs_per_row;
-  const int y = pc.y_first + row;
-  const int x0 = (int(id) - row * runs_per_row) * RUN;
+  if (id >= uint(runs_per_row) * uint(pc.height)) return;
+  const int y = int(id) / runs_per_row;
+  const int x0 = (int(id) - y * runs_per_row) * RUN;
   if (RUN == 16) {
     run16(x0, y);
     return;
