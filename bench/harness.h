@@ -30,7 +30,7 @@ FrameSize parse_size(const std::string& text);
 
 /// What `daa bench` was asked to do.
 struct Options {
-  std::vector<std::string> kernels{"morph", "select", "fit", "flow", "pipeline"};
+  std::vector<std::string> kernels{"morph", "select", "fit", "flow", "pipeline"};  ///< also: pyramid (K5)
   std::vector<std::string> backends;  ///< empty: every available backend
   std::vector<FrameSize> sizes;       ///< default 4, 8, 12, 16 MP and aircraft
   std::vector<PixelType> types{PixelType::u8, PixelType::u16, PixelType::f32};
@@ -98,7 +98,7 @@ json device_json(const DeviceInfo& d);
 /// One record: every record has every field (null where it does not apply), so consumers
 /// and the CI smoke test can rely on the shape. See bench/README.md for the meaning.
 struct Record {
-  std::string kernel;   ///< morph, select, fit, flow, pipeline, stream, backend
+  std::string kernel;   ///< morph, select, fit, flow, pyramid, pipeline, stream, backend
   std::string backend;  ///< a registry name, or the peer's name ("opencv-cpu", ...)
   bool peer = false;
   json device = nullptr;  ///< the backend's device; a peer's own description
@@ -194,6 +194,10 @@ void bench_select(Run& run, std::map<std::string, OpenContext>& ctxs, const Fram
 void bench_fit(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type);
 void bench_flow(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type,
                 const Frames& frames);
+/// K5 beside K4 with the same sweeps on the finest level (bench_pyramid.cpp); not in the
+/// default kernels (a 16 MP K5 call takes seconds to tens of seconds on a CPU).
+void bench_pyramid(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type,
+                   const Frames& frames);
 void bench_pipeline(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type,
                     const Frames& frames);
 void bench_stream(Run& run, std::map<std::string, OpenContext>& ctxs, const FrameSize& size, PixelType type,

@@ -49,6 +49,11 @@ std::string short_params(const json& r) {
   const auto& p = r["params"];
   const std::string k = r["kernel"];
   if (k == "flow") return std::string(p.value("variant", "")) + " N=" + std::to_string(p.value("iterations", 0));
+  if (k == "pyramid" && p.contains("warps"))
+    return "K5 " + std::string(p.value("variant", "")) + " " + std::to_string(p.value("warps", 0)) + "x" +
+           std::to_string(p.value("iterations", 0));
+  if (k == "pyramid")
+    return "K4 " + std::string(p.value("variant", "")) + " N=" + std::to_string(p.value("iterations", 0));
   if (k == "fit" && p.contains("refine")) return "refine=" + std::to_string(p.value("refine", 0));
   if (k == "fit") return "Eigen LM";
   if (k == "stream") return std::to_string(p.value("frames", 0)) + " frames";
@@ -82,7 +87,7 @@ std::string summary_md(const json& doc) {
         "measured bandwidth. Ratio = throughput / the best backend's on the same measurement (peers "
         "included). First call = the first call of the measurement (program builds land here; the "
         "context open and plan times are in results.json).\n\n";
-  for (const std::string kernel : {"morph", "select", "fit", "flow", "pipeline", "stream"}) {
+  for (const std::string kernel : {"morph", "select", "fit", "flow", "pyramid", "pipeline", "stream"}) {
     std::vector<json> rows;
     for (const auto& r : doc["records"])
       if (r["kernel"] == kernel) rows.push_back(r);
@@ -117,6 +122,9 @@ std::string summary_md(const json& doc) {
           notes += std::string("device bytes ") + (a["device_constant"].get<bool>() ? "constant" : "GROW") +
                    ", RSS growth " + num_or_dash(a["rss_growth_bytes"], 3, 1e-6) + " MB";
       }
+      if (r["extra"].is_object() && r["extra"].contains("k5_over_k4"))
+        notes +=
+            "K5/K4 " + num_or_dash(r["extra"]["k5_over_k4"]) + ", " + num_or_dash(r["extra"]["levels"], 2) + " levels";
       const auto& dm = r["device_ms"];
       std::string dev = "-";
       if (dm.is_object())

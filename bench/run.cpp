@@ -65,7 +65,7 @@ int run_all(const Options& options) {
   };
   // A fresh context per kernel and backend: its open and its first call are first-run costs.
   std::map<std::string, std::map<std::string, OpenContext>> ctxs;
-  for (const std::string k : {"morph", "select", "fit", "flow", "pipeline"})
+  for (const std::string k : {"morph", "select", "fit", "flow", "pyramid", "pipeline"})
     if (wants(k))
       for (const auto& n : names) {
         run.progress("open " + n + " for " + k);
@@ -85,6 +85,7 @@ int run_all(const Options& options) {
       if (wants("select")) bench_select(run, ctxs["select"], size, type, frames);
       if (wants("fit")) bench_fit(run, ctxs["fit"], size, type);
       if (wants("flow")) bench_flow(run, ctxs["flow"], size, type, frames);
+      if (wants("pyramid")) bench_pyramid(run, ctxs["pyramid"], size, type, frames);
       if (wants("pipeline")) {
         bench_pipeline(run, ctxs["pipeline"], size, type, frames);
         if (&size == smallest && type == opt.types.front()) bench_stream(run, ctxs["pipeline"], size, type, frames);

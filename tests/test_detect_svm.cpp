@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "daa/detect.h"
 #include "tests/harness.h"
@@ -117,6 +118,24 @@ TEST(DetectSvm, TrainsSeparatesAndRoundTrips) {
     // The SVM file stores float support vectors with 17 significant digits: bit-identical.
     ASSERT_EQ(back.decision(f), m.decision(f));
     ASSERT_EQ(back.llr(f), m.llr(f));
+  }
+  EXPECT_EQ(back.trained_scales(), 0);  // save() records no stage 1; daa train adds it
+  // The stage 1 a model was trained on (stage1.scales, which daa train writes), and a value
+  // that is no int refused naming the field.
+  {
+    nlohmann::json j;
+    std::ifstream(path) >> j;
+    j["stage1"] = {{"scales", 5}};
+    std::ofstream(dir / "scaled.json") << j.dump();
+    EXPECT_EQ(CascadeModel::load((dir / "scaled.json").string()).trained_scales(), 5);
+    j["stage1"]["scales"] = 5.5e21;
+    std::ofstream(dir / "scaled.json") << j.dump();
+    try {
+      (void)CascadeModel::load((dir / "scaled.json").string());
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("scales = 5.5e+21 is not an int"), std::string::npos) << e.what();
+    }
   }
   // Unreadable files: a clear io error naming the file.
   try {

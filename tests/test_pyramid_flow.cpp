@@ -458,6 +458,16 @@ double field_error(const HostImage& got, const Field& want) {
   return err / scale;
 }
 
+/// K4's parameters for the sweeps of a K5 level (SPEC K5's alpha, SOR's omega 1.6).
+FlowParams sweep_params(FlowVariant variant, int iterations) {
+  FlowParams k4;
+  k4.alpha = 0.0275;
+  k4.iterations = iterations;
+  k4.variant = variant;
+  k4.omega = 1.6;
+  return k4;
+}
+
 // Each primitive on float32 does O(taps) roundings of values <= the field's scale: the blur's
 // 7 taps, the warp's 16 taps and It's subtractions, 40 sweeps of the update. 2e-5 relative to
 // the field's scale bounds them with a margin; the reference backend stores float64 results
@@ -522,11 +532,7 @@ TEST_P(PyramidBackend, PrimitivesMatchReferenceSteps) {
     EXPECT_LE(field_error(ctx.download(o3), it), tol) << "warp It";
     // K4 sweeps on the given derivatives, every variant, from a random flow.
     for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor}) {
-      FlowParams k4;
-      k4.alpha = 0.0275;
-      k4.iterations = 40;
-      k4.variant = var;
-      k4.omega = 1.6;
+      const FlowParams k4 = sweep_params(var, 40);
       const HostImage gx = random_field(w, h, rng, -0.2, 0.2), gy = random_field(w, h, rng, -0.2, 0.2),
                       gt = random_field(w, h, rng, -0.2, 0.2), u0 = random_field(w, h, rng, -2, 2),
                       v0 = random_field(w, h, rng, -2, 2);
@@ -835,11 +841,7 @@ TEST_P(PyramidBands, BandedPrimitivesEqualUnbanded) {
   }
   // Sweeps, every variant, from a random flow (Jacobi with its double buffers).
   for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor}) {
-    FlowParams k4;
-    k4.alpha = 0.0275;
-    k4.iterations = 13;
-    k4.variant = var;
-    k4.omega = 1.6;
+    const FlowParams k4 = sweep_params(var, 13);
     const Both gx = up(random_field(w, h, rng, -0.2, 0.2)), gy = up(random_field(w, h, rng, -0.2, 0.2)),
                gt = up(random_field(w, h, rng, -0.2, 0.2));
     const HostImage u0 = random_field(w, h, rng, -2, 2), v0 = random_field(w, h, rng, -2, 2);

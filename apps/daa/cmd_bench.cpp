@@ -33,7 +33,8 @@ const char* kBenchUsage =
     "Eigen LM, pyoptflow) on synthetic sky frames, with the memory-bandwidth floor, and writes\n"
     "results.json, summary.md and throughput.png.\n"
     "\n"
-    "  --kernels LIST      morph,select,fit,flow,pipeline (default: all)\n"
+    "  --kernels LIST      morph,select,fit,flow,pipeline (default: these), and pyramid (K5 beside K4\n"
+    "                      with the same sweeps on the finest level; seconds per 16 MP call)\n"
     "  --backends LIST     registry names (default: every available backend)\n"
     "  --sizes LIST        megapixels, 'aircraft' (4872x3248) or WxH (default 4,8,12,16,aircraft)\n"
     "  --types LIST        u8,u16,f32 (default: all)\n"
@@ -96,8 +97,8 @@ int cmd_bench(const std::vector<std::string>& argv) {
   if (args.has("kernels")) {
     opt.kernels = split(args.str("kernels", ""));
     for (const auto& k : opt.kernels)
-      if (k != "morph" && k != "select" && k != "fit" && k != "flow" && k != "pipeline")
-        throw UsageError("--kernels entry '" + k + "' is not a kernel (morph, select, fit, flow, pipeline)");
+      if (k != "morph" && k != "select" && k != "fit" && k != "flow" && k != "pyramid" && k != "pipeline")
+        throw UsageError("--kernels entry '" + k + "' is not a kernel (morph, select, fit, flow, pyramid, pipeline)");
   }
   if (args.has("backends")) opt.backends = split(args.str("backends", ""));
   for (const auto& s : split(args.str("sizes", "4,8,12,16,aircraft"))) opt.sizes.push_back(bench::parse_size(s));

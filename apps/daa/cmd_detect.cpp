@@ -77,23 +77,7 @@ CascadeParams cascade_params(const Args& a) {
   p.horizon.margin = a.integer("margin", 8);
   p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.scales = a.integer("scales", p.scales);
-  if (a.has("dead-pixels")) {
-    const std::string f = a.str("dead-pixels", "");
-    std::ifstream in(f);
-    if (!in) throw Error(ErrorCategory::io, "cannot open --dead-pixels '" + f + "'");
-    try {
-      // Integers only: nlohmann's get<int>() of a float such as 1e30 is undefined behaviour.
-      for (const auto& xy : nlohmann::json::parse(in)) {
-        if (!xy.is_array() || xy.size() != 2 || !xy[0].is_number_integer() || !xy[1].is_number_integer() ||
-            xy[0].get<long long>() < INT_MIN || xy[0].get<long long>() > INT_MAX || xy[1].get<long long>() < INT_MIN ||
-            xy[1].get<long long>() > INT_MAX)
-          throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' entry " + xy.dump() + " is not [x, y] (integers)");
-        p.dead_pixels.push_back({xy[0].get<int>(), xy[1].get<int>()});
-      }
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(ErrorCategory::io, "--dead-pixels '" + f + "' is not a JSON list of [x, y]: " + e.what());
-    }
-  }
+  if (a.has("dead-pixels")) p.dead_pixels = read_dead_pixels(a.str("dead-pixels", ""));
   return p;
 }
 
@@ -150,14 +134,7 @@ ChosenModel choose_model(const Args& args, const FrameSource& source) {
   if (m.path == "none") return m;
   m.model = CascadeModel::load(m.path);
   // A model made by `daa train` names the stage 1 it was trained on; it runs on the same one.
-  if (!args.has("scales")) {
-    std::ifstream in(m.path);
-    const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-    if (j.is_object() && j.contains("stage1") && j["stage1"].contains("scales") &&
-        j["stage1"]["scales"].is_number_integer() && j["stage1"]["scales"].get<long long>() >= INT_MIN &&
-        j["stage1"]["scales"].get<long long>() <= INT_MAX)
-      m.params.scales = j["stage1"]["scales"].get<int>();
-  }
+  if (!args.has("scales") && m.model.trained_scales() > 0) m.params.scales = m.model.trained_scales();
   return m;
 }
 

@@ -263,6 +263,9 @@ class DAA_API CascadeModel {
   /// LUT(decision(d)).
   double llr(const std::array<double, kDescriptorSize>& descriptor) const;
   const ScoreLut& lut() const;
+  /// CascadeParams::scales of the stage 1 it was trained on (the file's stage1.scales, which
+  /// `daa train` writes); 0 where the file does not say.
+  int trained_scales() const;
 
  private:
   struct Impl;
@@ -419,6 +422,9 @@ struct GroundTruth {
 DAA_API GroundTruth read_ground_truth(const std::string& path);
 /// Reads a detections JSONL file (what `daa detect` writes).
 DAA_API std::vector<FrameDetections> read_detections(const std::string& path);
+/// Reads a JSON list of [x, y] pixel positions (`daa detect --dead-pixels`); daa::Error (io)
+/// naming the file and the entry that is no pair of ints.
+DAA_API std::vector<Point> read_dead_pixels(const std::string& path);
 /// One detections line (no newline).
 DAA_API std::string detections_json_line(const FrameDetections& frame);
 

@@ -86,6 +86,24 @@ std::vector<FrameDetections> read_detections(const std::string& path) {
   return r;
 }
 
+std::vector<Point> read_dead_pixels(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(ErrorCategory::io, "cannot open dead pixels '" + path + "'");
+  std::vector<Point> out;
+  try {
+    const json j = json::parse(in);
+    if (!j.is_array()) throw Error(ErrorCategory::io, "dead pixels '" + path + "' is not a JSON list of [x, y]");
+    for (const auto& xy : j) {
+      if (!xy.is_array() || xy.size() != 2 || !xy[0].is_number() || !xy[1].is_number())
+        throw Error(ErrorCategory::io, "dead pixels '" + path + "' entry " + xy.dump() + " is not [x, y]");
+      out.push_back({detail::json_int(xy[0], "x"), detail::json_int(xy[1], "y")});
+    }
+  } catch (const json::exception& e) {
+    throw Error(ErrorCategory::io, "dead pixels '" + path + "' is not a JSON list of [x, y]: " + e.what());
+  }
+  return out;
+}
+
 GroundTruth read_ground_truth(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(ErrorCategory::io, "cannot open ground truth '" + path + "'");

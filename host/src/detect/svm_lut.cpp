@@ -125,6 +125,7 @@ struct DAA_LOCAL CascadeModel::Impl {
   ScoreLut lut;
   int positives = 0, negatives = 0;
   double c = 0, gamma = 0;
+  int trained_scales = 0;  ///< the file's stage1.scales (daa train), 0 if absent
 };
 
 CascadeModel::CascadeModel() : impl_(std::make_unique<Impl>()) {}
@@ -134,6 +135,7 @@ CascadeModel& CascadeModel::operator=(CascadeModel&&) noexcept = default;
 
 bool CascadeModel::trained() const { return impl_ && impl_->svm && impl_->svm->isTrained(); }
 const ScoreLut& CascadeModel::lut() const { return impl_->lut; }
+int CascadeModel::trained_scales() const { return impl_->trained_scales; }
 
 std::vector<double> CascadeModel::features(const std::array<double, kDescriptorSize>& d) const {
   std::vector<double> f(kDescriptorSize);
@@ -334,6 +336,8 @@ CascadeModel CascadeModel::load(const std::string& path) {
     im.gamma = j.value("svm_gamma", 0.0);
     im.positives = detail::json_int_or(j, "positives", 0);
     im.negatives = detail::json_int_or(j, "negatives", 0);
+    if (const auto s = j.find("stage1"); s != j.end() && s->is_object())
+      im.trained_scales = detail::json_int_or(*s, "scales", 0);
     const auto& l = j.at("lut");
     im.lut = ScoreLut::from_table(l.at("lo").get<double>(), l.at("hi").get<double>(), l.at("bandwidth").get<double>(),
                                   l.at("llr").get<std::vector<double>>());
