@@ -116,6 +116,21 @@ void measure_peer(Run& run, Record r, const std::string& what, Body&& body) {
   }
 }
 
+/// One timed flow call (K4 or K5) on the frame pair: the device time of `call(i1, i2)`, a
+/// FlowResult, inside the round trip of uploading both frames and downloading u and v.
+template <class Call>
+Sample timed_flow(Context& ctx, const Frames& frames, Image& i1, Image& i2, HostImage& hu, HostImage& hv, Call&& call) {
+  const auto t0 = clock::now();
+  ctx.upload(frames.frame.view(), i1);
+  ctx.upload(frames.next.view(), i2);
+  const auto t1 = clock::now();
+  const FlowResult fr = call(i1, i2);
+  const double dev = ms_since(t1);
+  ctx.download(fr.u, hu.view());
+  ctx.download(fr.v, hv.view());
+  return Sample{dev, ms_since(t0)};
+}
+
 inline bool wants_peer(const Options& opt, const std::string& name) {
   for (const auto& p : opt.peers)
     if (p == name) return true;

@@ -47,15 +47,7 @@ void bench_pyramid(Run& run, std::map<std::string, OpenContext>& ctxs, const Fra
       Image i1 = ctx.create_image(type, W, H), i2 = ctx.create_image(type, W, H);
       HostImage hu(PixelType::f32, W, H), hv(PixelType::f32, W, H);
       const Timing t = measure(opt, [&] {
-        const auto t0 = clock::now();
-        ctx.upload(frames.frame.view(), i1);
-        ctx.upload(frames.next.view(), i2);
-        const auto t1 = clock::now();
-        FlowResult fr = ctx.horn_schunck(i1, i2, fp);
-        const double dev = ms_since(t1);
-        ctx.download(fr.u, hu.view());
-        ctx.download(fr.v, hv.view());
-        return Sample{dev, ms_since(t0)};
+        return timed_flow(ctx, frames, i1, i2, hu, hv, [&](Image& a, Image& b) { return ctx.horn_schunck(a, b, fp); });
       });
       r.timing = t;
       r.first_run = first_run_json(oc, std::nullopt, t.first_call_ms);
@@ -74,15 +66,8 @@ void bench_pyramid(Run& run, std::map<std::string, OpenContext>& ctxs, const Fra
       Image i1 = ctx.create_image(type, W, H), i2 = ctx.create_image(type, W, H);
       HostImage hu(PixelType::f32, W, H), hv(PixelType::f32, W, H);
       const Timing t = measure(opt, [&] {
-        const auto t0 = clock::now();
-        ctx.upload(frames.frame.view(), i1);
-        ctx.upload(frames.next.view(), i2);
-        const auto t1 = clock::now();
-        FlowResult fr = ctx.horn_schunck_pyramid(i1, i2, plan);
-        const double dev = ms_since(t1);
-        ctx.download(fr.u, hu.view());
-        ctx.download(fr.v, hv.view());
-        return Sample{dev, ms_since(t0)};
+        return timed_flow(ctx, frames, i1, i2, hu, hv,
+                          [&](Image& a, Image& b) { return ctx.horn_schunck_pyramid(a, b, plan); });
       });
       r.timing = t;
       r.first_run = first_run_json(oc, plan_ms, t.first_call_ms);
