@@ -31,8 +31,8 @@ FrameSize parse_size(const std::string& text);
 /// What `daa bench` was asked to do.
 struct Options {
   std::vector<std::string> kernels{"morph", "select", "fit", "flow", "pipeline"};  ///< also: pyramid (K5)
-  std::vector<std::string> backends;  ///< empty: every available backend
-  std::vector<FrameSize> sizes;       ///< default 4, 8, 12, 16 MP and aircraft
+  std::vector<std::string> backends;                                               ///< empty: every available backend
+  std::vector<FrameSize> sizes;  ///< default 4, 8, 12, 16 MP and aircraft
   std::vector<PixelType> types{PixelType::u8, PixelType::u16, PixelType::f32};
   std::vector<int> iterations{10, 50, 200};                                           ///< K4
   std::vector<FlowVariant> variants{FlowVariant::jacobi, FlowVariant::gauss_seidel};  ///< K4
