@@ -58,16 +58,15 @@ expect_code 1 "detections 'big.jsonl' line 1: [json.exception.out_of_range.406] 
   "$daa" eval big.jsonl ok.json
 expect_code 1 "[json.exception.out_of_range.406] index = 5.5e+25 is not an int" -- "$daa" eval ok.jsonl big.json
 expect_code 0 "" -- "$daa" eval ok.jsonl ok.json
-echo '[[1, 2], [3.5, 4]]' > dead.json
-expect_code 1 "dead pixels 'dead.json' is not a JSON list of [x, y]: [json.exception.out_of_range.406] x = 3.5 is not an int" -- \
-  "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
-echo '[[1, 2], [3, 1e30]]' > dead.json
-expect_code 1 "y = 1e+30 is not an int" -- \
-  "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
-echo '[[1, 2], [3]]' > dead.json
-expect_code 1 "dead pixels 'dead.json' entry [3] is not [x, y]" -- \
-  "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
-echo '[[1, 2], [3, 4]]' > dead.json
-expect_code 0 "" -- \
-  "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
+# dead_pixels JSON CODE MESSAGE: daa detect --dead-pixels on that list exits CODE saying MESSAGE.
+dead_pixels() {
+  echo "$1" > dead.json
+  expect_code "$2" "$3" -- \
+    "$daa" detect --method cascade --model none --dead-pixels dead.json -o d.jsonl synth:frames=2,width=32,height=24
+}
+dead_pixels '[[1, 2], [3.5, 4]]' 1 \
+  "dead pixels 'dead.json' is not a JSON list of [x, y]: [json.exception.out_of_range.406] x = 3.5 is not an int"
+dead_pixels '[[1, 2], [3, 1e30]]' 1 "y = 1e+30 is not an int"
+dead_pixels '[[1, 2], [3]]' 1 "dead pixels 'dead.json' entry [3] is not [x, y]"
+dead_pixels '[[1, 2], [3, 4]]' 0 ""
 echo "PASS"
