@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 
 #include "backends/reference/reference.h"
 #include "harness.h"
@@ -136,6 +137,35 @@ TEST_P(SelectBackend, IdenticalListsToReference) {
         p.threshold = 0.3;
         p.radius = q;
         p.max_count = (w * h) % 3 == 0 ? 5 : 100000;
+        const Image dev = ctx.upload(R), dev_mask = ctx.upload(mask);
+        EXPECT_EQ(ctx.select(dev, Polarity::bright, p), reference_select(R, nullptr, p, Polarity::bright));
+        EXPECT_EQ(ctx.select(dev, Polarity::dark, p, &dev_mask), reference_select(R, &mask, p, Polarity::dark));
+      }
+}
+
+// T < 0: every pixel passes the threshold, zeros included, so R = 0 pixels are candidates
+// where no other pixel of the window beats them (backends that compute an integer map in its
+// own type read 0 outside the image and must still find the zero at (0, 0)).
+TEST_P(SelectBackend, NegativeThresholdKeepsZeros) {
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  for (PixelType t : test::kAllTypes)
+    for (auto [w, h] : test::odd_sizes())
+      for (int q : {1, 3}) {
+        SCOPED_TRACE(test::trace(
+            GetParam(), seed,
+            std::string(to_string(t)) + " " + std::to_string(w) + "x" + std::to_string(h) + " q=" + std::to_string(q)));
+        HostImage R = test::random_image(t, w, h, rng, 2);  // two levels: zeros everywhere
+        // (0, 0) = 0 with a zero after it: a candidate only by the raster rule.
+        auto* bytes = static_cast<std::uint8_t*>(R.data());
+        std::memset(bytes, 0, std::min(w, 2) * pixel_size(t));
+        if (w == 1 && h > 1) std::memset(bytes + pixel_size(t), 0, pixel_size(t));
+        const HostImage mask = random_mask(w, h, rng);
+        SelectParams p;
+        p.threshold = -0.1;
+        p.radius = q;
+        p.max_count = 100000;
         const Image dev = ctx.upload(R), dev_mask = ctx.upload(mask);
         EXPECT_EQ(ctx.select(dev, Polarity::bright, p), reference_select(R, nullptr, p, Polarity::bright));
         EXPECT_EQ(ctx.select(dev, Polarity::dark, p, &dev_mask), reference_select(R, &mask, p, Polarity::dark));

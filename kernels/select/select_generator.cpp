@@ -7,8 +7,11 @@
 // inside the image has R(p') < R(p), or R(p') == R(p) with p' after p in raster order.
 // Split the window at p: the pixels before p (rows above, and the left part of p's row) must
 // be strictly lower, the pixels after p (rows below, the right part) lower or equal. Outside
-// the image reads a value below every pixel (-1 for integer maps widened to int16/int32, -inf for
-// f32: the host rejects non-finite input), so it never suppresses anything.
+// the image never suppresses anything: f32 maps read -inf there (the host rejects non-finite
+// input). Integer maps stay in their own type (u8: 32 lanes per AVX2 vector, where a value
+// below 0 would need int16 and half the lanes) and read 0 there, which is below every p with
+// R(p) > 0; a p with R(p) == 0 (only when T < 0) passes the strict half only where that half
+// has no pixel inside the image, i.e. at (0, 0), which the test says explicitly.
 #include <limits>
 
 #include "../halide_gpu_schedule.h"
@@ -35,19 +38,23 @@ class Select : public Generator<Select> {
   void generate() {
     // ---------------------------------------------------------------- algorithm
     const bool fp = response.type().is_float();
-    // 8-bit maps widen to int16 (every value and the -1 below them fit): twice the lanes.
-    const Type wide = fp ? Float(32) : response.type().bits() == 8 ? Int(16) : Int(32);
-    Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : cast(wide, -1);
+    // GPU targets widen integer maps (8-bit arithmetic gave wrong maps on halide-vulkan).
+    const Type map_type = fp || !get_target().has_gpu_feature() ? response.type()
+                          : response.type().bits() == 8         ? Int(16)
+                                                                : Int(32);
+    // Below every pixel: -inf, -1 where the type is widened, else 0 (see the header).
+    const bool zero_below = map_type.is_uint();
+    Expr below_all = fp ? Expr(-std::numeric_limits<float>::infinity()) : cast(map_type, zero_below ? 0 : -1);
     Func R("R");
-    R(x, y) = cast(wide, response(x, y));
+    R(x, y) = cast(map_type, response(x, y));
     // The exterior as a per-row test on y around a per-pixel test on x that loop partitioning
     // lifts out of the interior (BoundaryConditions::constant_exterior's one combined test
     // left a clamped, gathered load in every vector).
     Expr W = response.width(), H = response.height();
-    Rx(x, y) =
-        select(y >= 0 && y < H,
-               select(likely(x >= 0 && x < W), cast(wide, response(clamp(x, 0, W - 1), clamp(y, 0, H - 1))), below_all),
-               below_all);
+    Rx(x, y) = select(
+        y >= 0 && y < H,
+        select(likely(x >= 0 && x < W), cast(map_type, response(clamp(x, 0, W - 1), clamp(y, 0, H - 1))), below_all),
+        below_all);
 
     // q-wide running maxima along x and y; every window of the test is two of them:
     //   Hq(x, y) = max Rx(x .. x+q-1, y)        Vq(x, y) = max row_max(x, y .. y+q-1)
@@ -66,9 +73,20 @@ class Select : public Generator<Select> {
     after(x, y) = max(Hq(x + 1, y), Vq(x, y + 1));
 
     Expr c = R(x, y);
-    Expr thr = fp ? Expr(threshold_f32) : Expr(threshold_int);
-    Expr m = mask(clamp(x, 0, mask.width() - 1), clamp(y, 0, mask.height() - 1));
-    Expr pass = (!has_mask || m != 0) && c > thr && before(x, y) < c && after(x, y) <= c;
+    // The mask's edge clamps tagged likely (repeat_edge), so that the steady state of a mask
+    // of the map's size loads it densely; without a mask the schedule specialises it away.
+    Expr m = BoundaryConditions::repeat_edge(mask)(x, y);
+    Expr above, strictly_highest = before(x, y) < c;
+    if (fp) {
+      above = c > threshold_f32;
+    } else if (!zero_below) {
+      above = c > threshold_int;  // widened: in int32
+    } else {
+      // R > T in the map's type (R >= 0): T < 0 passes every pixel, T >= the maximum none.
+      above = threshold_int < 0 || c > cast(map_type, clamp(threshold_int, 0, map_type.max()));
+      strictly_highest = strictly_highest || (c == 0 && x == 0 && y == 0);
+    }
+    Expr pass = (!has_mask || m != 0) && above && strictly_highest && after(x, y) <= c;
     candidates(x, y) = select(pass, cast<uint8_t>(1), cast<uint8_t>(0));
 
     // ---------------------------------------------------------------- schedule
@@ -92,17 +110,17 @@ class Select : public Generator<Select> {
       candidates.gpu_tile(x, y, xo, yo, xi, yi, tx, ty, TailStrategy::GuardWithIf);
       before.compute_at(candidates, xi);
       after.compute_at(candidates, xi);
+      candidates.specialize(has_mask);
       return;
     }
     // CPU: 256 x 64 output tiles, rows of tiles in parallel; the exterior-padded map, the
     // two running maxima and the row maxima of a tile (plus its q-pixel halo) are computed
-    // per tile in L1/L2, vectorised along x (32 int16 lanes per AVX-512 vector for 8-bit
+    // per tile in L1/L2, vectorised along x (64 lanes per AVX-512 vector for 8-bit
     // maps). A full-width row-by-row sliding window (K1's shape) measured 3-5x slower here:
     // Rx did not slide behind Hq and was recomputed for every row.
-    // Measured (bench/halide_autoschedule, 2-core Xeon, 16 MP u8, q = 7, map only): 21.8-22.8
-    // ms vs Adams2019 24.7 at load 1.6 (46.5-51.8 vs 50.6-57.7 at load 4.5); the old
-    // schedule (4q taps, int32 lanes) 89 vs Adams2019 65 at load 3.
-    const int vec = t.natural_vector_size(wide);
+    // Measured (daa bench, 2-core AMD EPYC AVX2, 16 MP u8 textured, q = 7): the map 6.6-15 ms;
+    // 17.5 with int16 lanes, 22-27 with the mask's clamped (gathered) load in every vector.
+    const int vec = t.natural_vector_size(map_type);
     Var xo{"xo"}, yo{"yo"}, xi{"xi"}, yi{"yi"};
     candidates.tile(x, y, xo, yo, xi, yi, 256, 64, TailStrategy::GuardWithIf)
         .parallel(yo)
@@ -112,6 +130,7 @@ class Select : public Generator<Select> {
       f.compute_at(candidates, xo).vectorize(x, vec);
       f.update().vectorize(x, vec);
     }
+    candidates.specialize(has_mask);
   }
 
  private:
