@@ -7,8 +7,9 @@
 namespace daa::opencl {
 
 namespace {
-// Pixels of a row per work-item (select.cl's LANES).
+// A work-item's columns and rows (select.cl's LANES, BLOCK_ROWS).
 constexpr std::size_t kSelectLanes = 16;
+constexpr std::size_t kSelectBlockRows = 64;
 // Candidates are pairwise more than q apart (Chebyshev), so this many slots always suffice.
 std::size_t list_capacity(int width, int height, int q) {
   return static_cast<std::size_t>((width + q) / (q + 1)) * ((height + q) / (q + 1));
@@ -58,7 +59,7 @@ std::vector<detail::RawCandidate> launch_select(Runtime& rt, const ClBuffer& res
   const std::size_t wg = std::min<std::size_t>({rt.kernel_work_group(k), rt.device().max_item[0], 64});
   const std::size_t runs = (static_cast<std::size_t>(width) + kSelectLanes - 1) / kSelectLanes;
   while (lx * 2 <= wg && lx < runs) lx *= 2;
-  const std::size_t global[2] = {runs, static_cast<std::size_t>(height)};
+  const std::size_t global[2] = {runs, (static_cast<std::size_t>(height) + kSelectBlockRows - 1) / kSelectBlockRows};
   const std::size_t local[2] = {lx, 1};
   rt.launch(k, 2, global, local, "select_candidates");
 
