@@ -11,7 +11,12 @@ namespace daa::opencl {
 std::shared_ptr<const void> make_fit_plan(Runtime& rt, std::shared_ptr<const detail::FitTemplates> t,
                                           detail::MemoryCounter& memory) {
   auto plan = std::make_shared<ClFitPlan>();
-  const std::vector<float> g(t->g.begin(), t->g.end()), sig(t->sigmas.begin(), t->sigmas.end());
+  const std::vector<float> sig(t->sigmas.begin(), t->sigmas.end());
+  // Tails below 1e-15 read as 0, as on halide (fit_generator.cpp): the narrow rows end in
+  // float32 denormals, and a multiply that reads one can take a microcode assist.
+  std::vector<float> g(t->g.size());
+  std::transform(t->g.begin(), t->g.end(), g.begin(),
+                 [](double v) { return v < 1e-15 ? 0.0f : static_cast<float>(v); });
   plan->g = DeviceMemory(rt.context(), g.size() * sizeof(float), memory, CL_MEM_READ_WRITE, &rt.faults());
   plan->sigmas = DeviceMemory(rt.context(), sig.size() * sizeof(float), memory, CL_MEM_READ_WRITE, &rt.faults());
   check(rt.transfer([&] {

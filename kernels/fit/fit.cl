@@ -39,28 +39,89 @@ typedef PIXEL T;
 #define F(v) ((float)(v) / PIXEL_MAX)
 #endif
 
-inline float tmpl(float x, float y, float sx, float sy) {
-  return exp(-x * x / (2.0f * sx * sx) - y * y / (2.0f * sy * sy)) / (TWO_PI * sx * sy);
+// The model's template rows for grid cell (kx, ky) at centre (u0, v0), from the 1-D templates
+// the grid search used (T is separable: 2N exponentials' worth of table reads, not N^2
+// exponentials), and its amplitude s / (2 pi sx sy).
+inline void model_rows(__global const float* g, __global const float* sigmas, int kx, int ky, int u0, int v0,
+                       float s, float* tx, float* ty, float* amp) {
+  for (int t = -R; t <= R; ++t) {
+    tx[t + R] = g[kx * SPAN + 2 * R + t - u0];
+    ty[t + R] = g[ky * SPAN + 2 * R + t - v0];
+  }
+  *amp = s / (TWO_PI * sigmas[kx] * sigmas[ky]);
 }
 
-// Residual SSE of the model (bc, s, sx, sy) on the centred window.
-inline float residual_sse(const float* vc, int u0, int v0, float sx, float sy, float bc, float s) {
+// Residual SSE of the model (bc, amp, rows tx, ty) on the centred window.
+inline float residual_sse(const float* vc, const float* tx, const float* ty, float bc, float amp) {
   float sse = 0.0f;
-  for (int v = -R; v <= R; ++v)
-    for (int u = -R; u <= R; ++u) {
-      const float d = bc + s * tmpl((float)(u - u0), (float)(v - v0), sx, sy) - vc[(v + R) * N + (u + R)];
+  for (int v = 0; v < N; ++v)
+    for (int u = 0; u < N; ++u) {
+      const float d = bc + amp * tx[u] * ty[v] - vc[v * N + u];
       sse += d * d;
     }
   return sse;
 }
 
-// Grid search for centre (u0, v0): per-sigma slice sums and row projections (separability),
+// stv[kx * K + ky] = sum_v g_ky(v - v0) sum_u g_kx(u - u0) Vc(u, v): the two contractions of
+// the grid search (separability: K N^2 + K^2 N products, not K^2 N^2).
+#if N <= 16 && K <= 16
+// 16-lane vectors: the first contraction across the window's rows v (lanes), the second
+// across ky (lanes), each a broadcast multiply-add per term (one work-item per candidate
+// leaves nothing else for a CPU device to vectorise; scalar: 6.5 ms per 1000 fits on PoCL).
+inline void contractions(const float* vc, int u0, int v0, __global const float* g, float* stv) {
+  float cols[N * 16];  // cols[u * 16 + v] = Vc(u, v); lanes v >= N are 0
+  for (int u = 0; u < N; ++u) {
+    for (int v = 0; v < N; ++v) cols[u * 16 + v] = vc[v * N + u];
+    for (int v = N; v < 16; ++v) cols[u * 16 + v] = 0.0f;
+  }
+  float proj[K * 16];  // proj[k * 16 + v] = sum_u g_k(u - u0) Vc(u, v)
+  for (int k = 0; k < K; ++k) {
+    __global const float* gk = g + k * SPAN + 2 * R - R - u0;  // gk[u] = g_k(u - R - u0)
+    float16 acc = (float16)(0.0f);
+    for (int u = 0; u < N; ++u) acc = mad((float16)(gk[u]), vload16(u, cols), acc);
+    vstore16(acc, k, proj);
+  }
+  float rows[N * 16];  // rows[v * 16 + ky] = g_ky(v - v0); lanes ky >= K are 0
+  for (int v = 0; v < N; ++v) {
+    for (int ky = 0; ky < K; ++ky) rows[v * 16 + ky] = g[ky * SPAN + 2 * R + v - R - v0];
+    for (int ky = K; ky < 16; ++ky) rows[v * 16 + ky] = 0.0f;
+  }
+  for (int kx = 0; kx < K; ++kx) {
+    float16 acc = (float16)(0.0f);
+    for (int v = 0; v < N; ++v) acc = mad((float16)(proj[kx * 16 + v]), vload16(v, rows), acc);
+    float out[16];
+    vstore16(acc, 0, out);
+    for (int ky = 0; ky < K; ++ky) stv[kx * K + ky] = out[ky];
+  }
+}
+#else
+inline void contractions(const float* vc, int u0, int v0, __global const float* g, float* stv) {
+  float proj[K * N];
+  for (int k = 0; k < K; ++k) {
+    __global const float* gk = g + k * SPAN + 2 * R;  // gk[d] = g_k(d), d in [-2R, 2R]
+    for (int v = -R; v <= R; ++v) {
+      float acc = 0.0f;
+      for (int u = -R; u <= R; ++u) acc += gk[u - u0] * vc[(v + R) * N + (u + R)];
+      proj[k * N + (v + R)] = acc;
+    }
+  }
+  for (int kx = 0; kx < K; ++kx)
+    for (int ky = 0; ky < K; ++ky) {
+      __global const float* gy = g + ky * SPAN + 2 * R;
+      float acc = 0.0f;
+      for (int v = -R; v <= R; ++v) acc += gy[v - v0] * proj[kx * N + (v + R)];
+      stv[kx * K + ky] = acc;
+    }
+}
+#endif
+
+// Grid search for centre (u0, v0): per-sigma slice sums and the contractions (separability),
 // then the normal equations of the centred window (sum Vc = 0) per cell; the normal-equation
 // SSE picks the cell (strictly smaller wins, kx outer, ky inner), as the reference.
 inline void grid_search(const float* vc, float vc2, int u0, int v0, __global const float* g,
                         __global const float* sigmas, int* kx_out, int* ky_out, float* sx_out, float* sy_out,
                         float* bc_out, float* s_out) {
-  float sx1[K], sx2[K], sy1[K], sy2[K], proj[K * N];
+  float sx1[K], sx2[K], sy1[K], sy2[K], stv_cells[K * K];
   for (int k = 0; k < K; ++k) {
     __global const float* gk = g + k * SPAN + 2 * R;  // gk[d] = g_k(d), d in [-2R, 2R]
     float a1 = 0.0f, a2 = 0.0f, b1 = 0.0f, b2 = 0.0f;
@@ -75,40 +136,41 @@ inline void grid_search(const float* vc, float vc2, int u0, int v0, __global con
     sx2[k] = a2;
     sy1[k] = b1;
     sy2[k] = b2;
-    for (int v = -R; v <= R; ++v) {
-      float acc = 0.0f;
-      for (int u = -R; u <= R; ++u) acc += gk[u - u0] * vc[(v + R) * N + (u + R)];
-      proj[k * N + (v + R)] = acc;
-    }
   }
+  contractions(vc, u0, v0, g, stv_cells);
+  // Per cell, with T's scale c = 1 / (2 pi sx sy) taken out (st = c a, stt = c^2 b, stv = c e):
+  // det = c^2 (N b - a^2) and SSE = Vc2 - N e^2 / (N b - a^2), one division a cell; s and b for
+  // the winner only.
   const float cnt = (float)(N * N);
   float best_sse = 0.0f;
+  int bx = 0, by = 0;
   for (int kx = 0; kx < K; ++kx)
     for (int ky = 0; ky < K; ++ky) {
-      const float sxv = sigmas[kx], syv = sigmas[ky];
-      const float c = 1.0f / (TWO_PI * sxv * syv);
-      const float st = c * sx1[kx] * sy1[ky], stt = c * c * sx2[kx] * sy2[ky];
-      __global const float* gy = g + ky * SPAN + 2 * R;
-      float stv = 0.0f;
-      for (int v = -R; v <= R; ++v) stv += gy[v - v0] * proj[kx * N + (v + R)];
-      stv *= c;
-      const float det = cnt * stt - st * st;
-      float s = 0.0f, bc = 0.0f;
-      if (det > 0.0f) {
-        s = cnt * stv / det;
-        bc = -s * st / cnt;
-      }
-      const float sse = vc2 - s * stv;
+      const float a = sx1[kx] * sy1[ky], e = stv_cells[kx * K + ky];
+      const float det = cnt * (sx2[kx] * sy2[ky]) - a * a;
+      const float sse = det > 0.0f ? vc2 - cnt * e * e / det : vc2;
       if ((kx == 0 && ky == 0) || sse < best_sse) {
         best_sse = sse;
-        *kx_out = kx;
-        *ky_out = ky;
-        *sx_out = sxv;
-        *sy_out = syv;
-        *bc_out = bc;
-        *s_out = s;
+        bx = kx;
+        by = ky;
       }
     }
+  const float sxv = sigmas[bx], syv = sigmas[by];
+  const float c = 1.0f / (TWO_PI * sxv * syv);
+  const float st = c * sx1[bx] * sy1[by], stt = c * c * sx2[bx] * sy2[by];
+  const float stv = stv_cells[bx * K + by] * c;
+  const float det = cnt * stt - st * st;
+  float s = 0.0f, bc = 0.0f;
+  if (det > 0.0f) {
+    s = cnt * stv / det;
+    bc = -s * st / cnt;
+  }
+  *kx_out = bx;
+  *ky_out = by;
+  *sx_out = sxv;
+  *sy_out = syv;
+  *bc_out = bc;
+  *s_out = s;
 }
 
 __kernel void fit(__global const T* frame, int w, int h, __global const int* points, int count,
@@ -149,7 +211,9 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
         sum += val;
       }
     mu = (float)sum / ((float)(N * N) * PIXEL_MAX);
-    for (int k = 0; k < N * N; ++k) vc[k] = (float)(N * N * raw[k] - sum) / ((float)(N * N) * PIXEL_MAX);
+    // A reciprocal keeps both properties (0 stays 0, equal numerators equal) at one multiply.
+    const float inv = 1.0f / ((float)(N * N) * PIXEL_MAX);
+    for (int k = 0; k < N * N; ++k) vc[k] = (float)(N * N * raw[k] - sum) * inv;
   }
 #endif
   // Windows for the host's float64 refinement (refine < 0 asks for them, see backends/opencl/fit.cpp).
@@ -170,7 +234,9 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
   // rank them either way, so each such centre (the first pixel of each distinct value) is
   // searched and the smallest residual SSE wins (ties: first in raster order) - never worse
   // than the reference's pick, and the same pick where it is clear.
-  int u0 = -R, v0 = -R, best_kx = 0, best_ky = 0;
+  // The first centre's residual is computed only when a second one competes (one centre is
+  // the rule); the descriptor pass below sums the winner's SSE in the same order either way.
+  int u0 = -R, v0 = -R, best_kx = 0, best_ky = 0, centres = 0;
   float bsx = sigmas[0], bsy = sigmas[0], bbc = 0.0f, bs = 0.0f, best_res = INFINITY;
   for (int cv = -R; cv <= R; ++cv)
     for (int cu = -R; cu <= R; ++cu) {
@@ -183,7 +249,16 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
       int kx_c, ky_c;
       float sx_c, sy_c, bc_c, s_c;
       grid_search(vc, vc2, cu, cv, g, sigmas, &kx_c, &ky_c, &sx_c, &sy_c, &bc_c, &s_c);
-      const float res = residual_sse(vc, cu, cv, sx_c, sy_c, bc_c, s_c);
+      float tx[N], ty[N], amp;
+      if (++centres == 2) {
+        model_rows(g, sigmas, best_kx, best_ky, u0, v0, bs, tx, ty, &amp);
+        best_res = residual_sse(vc, tx, ty, bbc, amp);
+      }
+      float res = -INFINITY;  // the first centre wins until a second one is measured
+      if (centres > 1) {
+        model_rows(g, sigmas, kx_c, ky_c, cu, cv, s_c, tx, ty, &amp);
+        res = residual_sse(vc, tx, ty, bc_c, amp);
+      }
       if (res < best_res) {
         best_res = res;
         u0 = cu;
@@ -197,21 +272,30 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
       }
     }
 
-  float sse = best_res;
-  // Residual D = G* - V, half-sign sums per region (UL, UR, LL, LR, C).
-  float pos[5] = {0}, neg[5] = {0};
+  // Residual D = G* - V: its SSE (as residual_sse sums it), and half-sign sums per region
+  // (UL, UR, LL, LR, C) from each row's sums over u < 0, u > 0 and |u| <= R / 2.
+  float sse = 0.0f, pos[5] = {0}, neg[5] = {0};
   const int hr = R / 2;  // ("half" is a type in OpenCL C)
-  for (int v = -R; v <= R; ++v)
-    for (int u = -R; u <= R; ++u) {
-      const float d = bbc + bs * tmpl((float)(u - u0), (float)(v - v0), bsx, bsy) - vc[(v + R) * N + (u + R)];
-      const float dp = fmax(0.0f, d), dn = fmax(0.0f, -d);
-      const int inside[5] = {u < 0 && v < 0, u > 0 && v < 0, u < 0 && v > 0, u > 0 && v > 0, abs(u) <= hr && abs(v) <= hr};
-      for (int k = 0; k < 5; ++k)
-        if (inside[k]) {
-          pos[k] += dp;
-          neg[k] += dn;
-        }
+  float tx[N], ty[N], amp;
+  model_rows(g, sigmas, best_kx, best_ky, u0, v0, bs, tx, ty, &amp);
+  for (int v = -R; v <= R; ++v) {
+    float dp[N], dn[N];
+    for (int u = 0; u < N; ++u) {
+      const float d = bbc + amp * tx[u] * ty[v + R] - vc[(v + R) * N + u];
+      sse += d * d;
+      dp[u] = fmax(0.0f, d);
+      dn[u] = fmax(0.0f, -d);
     }
+    float lp = 0.0f, ln = 0.0f, rp = 0.0f, rn = 0.0f, cp = 0.0f, cn = 0.0f;
+    for (int u = 0; u < R; ++u) lp += dp[u], ln += dn[u];
+    for (int u = R + 1; u < N; ++u) rp += dp[u], rn += dn[u];
+    for (int u = R - hr; u <= R + hr; ++u) cp += dp[u], cn += dn[u];
+    if (v != 0) {
+      const int k = v < 0 ? 0 : 2;
+      pos[k] += lp, neg[k] += ln, pos[k + 1] += rp, neg[k + 1] += rn;
+    }
+    if (abs(v) <= hr) pos[4] += cp, neg[4] += cn;
+  }
   const float b = bbc + mu;
   const float bden = fmax(fabs(b), EPS);
   float pmin = pos[0], pmax = pos[0], nmin = neg[0], nmax = neg[0];
