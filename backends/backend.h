@@ -293,6 +293,13 @@ void spec_order(std::vector<RawCandidate>& candidates, int max_count);
 std::vector<RawCandidate> select_in_runs(ConstImageView map, const std::uint8_t* mask, const SelectArgs& args,
                                          const std::uint8_t* runs, int run_width);
 
+/// Runs job(0) .. job(count - 1), on a backend's thread pool or (empty) one after another.
+using ParallelFor = std::function<void(int count, const std::function<void(int)>& job)>;
+/// K2's collection from a per-pixel test: the pixels whose byte in `marks` (W x H, row-major,
+/// 0 or 1) is 1, with R read from `map`, in raster order (not yet in SPEC order), row stripes
+/// run through `parallel`.
+std::vector<RawCandidate> collect_marked(const std::uint8_t* marks, ConstImageView map, const ParallelFor& parallel);
+
 /// Floats per K3 device record: 19 descriptor values, SSE, u0, v0, sigma_x index, sigma_y
 /// index (fit.cl, fit.comp and the Halide generator write this layout).
 inline constexpr int kFitRecordFloats = 24;

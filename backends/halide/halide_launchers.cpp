@@ -4,7 +4,6 @@
 // at run time) on Halide's thread pool; a GPU library runs its stages as kernels on the
 // device of its runtime, the buffers' device allocations in and out.
 #include <algorithm>
-#include <bit>
 #include <cstring>
 #include <utility>
 
@@ -152,72 +151,14 @@ constexpr int kSelectLanes = 16;
 // host's window tests cost more than the full per-pixel test of the select pipeline.
 constexpr int kSparseShareInverse = 16;
 
-// The marked pixels of a 0/1 map with their R, in raster order: rows in stripes on Halide's
-// thread pool, each row 8 map bytes at a time (candidates are a few per window at most) and
-// a word's marked bytes by their lowest set bit. Sorting stably by R descending afterwards
-// gives SPEC order.
-template <class T>
-void collect_rows(const HlBuffer& map, const HlBuffer& response, int y0, int y1,
-                  std::vector<detail::RawCandidate>& found) {
-  const auto* bytes = static_cast<const std::uint8_t*>(map.data);
-  const T* values = static_cast<const T*>(response.data);
-  const std::size_t w = static_cast<std::size_t>(map.width);
-  for (int y = y0; y < y1; ++y) {
-    const std::uint8_t* row = bytes + y * w;
-    const T* r = values + y * w;
-    std::size_t x = 0;
-    for (; x + 8 <= w; x += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, row + x, 8);
-      while (word) {  // each marked byte is 0x01: its lowest set bit names its byte
-        const std::size_t k = x + static_cast<std::size_t>(std::countr_zero(word)) / 8;
-        found.push_back({static_cast<int>(k), y, static_cast<double>(r[k])});
-        word &= word - 1;
-      }
-    }
-    for (; x < w; ++x)
-      if (row[x]) found.push_back({static_cast<int>(x), y, static_cast<double>(r[x])});
-  }
-}
-
-struct CollectJob {
-  const HlBuffer* map;
-  const HlBuffer* response;
-  int rows_per_stripe;
-  std::vector<std::vector<detail::RawCandidate>>* stripes;
-};
-
-int collect_stripe(void* /*user_context*/, int stripe, std::uint8_t* closure) {
-  const auto& job = *reinterpret_cast<const CollectJob*>(closure);
-  const int y0 = stripe * job.rows_per_stripe;
-  const int y1 = std::min(job.map->height, y0 + job.rows_per_stripe);
-  auto& out = (*job.stripes)[static_cast<std::size_t>(stripe)];
-  switch (job.response->type) {
-    case PixelType::u8:
-      collect_rows<std::uint8_t>(*job.map, *job.response, y0, y1, out);
-      break;
-    case PixelType::u16:
-      collect_rows<std::uint16_t>(*job.map, *job.response, y0, y1, out);
-      break;
-    case PixelType::f32:
-      collect_rows<float>(*job.map, *job.response, y0, y1, out);
-      break;
-  }
+// ParallelFor on Halide's thread pool.
+int run_job(void* /*user_context*/, int index, std::uint8_t* closure) {
+  (*reinterpret_cast<const std::function<void(int)>*>(closure))(index);
   return 0;
 }
-
-std::vector<detail::RawCandidate> collect_marked(const HlBuffer& map, const HlBuffer& response) {
-  constexpr int kStripeRows = 128;
-  const int stripes = (map.height + kStripeRows - 1) / kStripeRows;
-  std::vector<std::vector<detail::RawCandidate>> parts(static_cast<std::size_t>(stripes));
-  CollectJob job{&map, &response, kStripeRows, &parts};
-  halide_do_par_for(nullptr, collect_stripe, 0, stripes, reinterpret_cast<std::uint8_t*>(&job));
-  std::size_t total = 0;
-  for (const auto& p : parts) total += p.size();
-  std::vector<detail::RawCandidate> found;
-  found.reserve(total);
-  for (const auto& p : parts) found.insert(found.end(), p.begin(), p.end());
-  return found;
+void on_thread_pool(int count, const std::function<void(int)>& job) {
+  halide_do_par_for(nullptr, run_job, 0, count,
+                    reinterpret_cast<std::uint8_t*>(const_cast<std::function<void(int)>*>(&job)));
 }
 }  // namespace
 
@@ -265,7 +206,8 @@ std::vector<detail::RawCandidate> launch_select(const Pipelines& pl, FaultHook* 
   map.to_host();
   response.to_host();
 
-  std::vector<detail::RawCandidate> found = collect_marked(map, response);
+  std::vector<detail::RawCandidate> found =
+      detail::collect_marked(static_cast<const std::uint8_t*>(map.data), response.view(), on_thread_pool);
   detail::spec_order(found, args.max_count);
   return found;
 }

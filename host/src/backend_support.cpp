@@ -1,9 +1,11 @@
 // host/src/backend_support.cpp - what every backend would otherwise write for itself: option
 // values, device selectors, the SPEC order of K2 lists, the K3 device record.
 #include <algorithm>
+#include <bit>
 #include <cctype>
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <type_traits>
 
 #include "../../backends/backend.h"
@@ -180,6 +182,58 @@ std::vector<RawCandidate> select_in_runs(ConstImageView map, const std::uint8_t*
       return select_in_runs_typed<float>(map, mask, args, runs, run_width);
   }
   return {};
+}
+
+namespace {
+// One stripe of rows, 8 map bytes at a time (candidates are a few per window at most), a
+// word's marked bytes by their lowest set bit.
+template <class T>
+void collect_rows(const std::uint8_t* marks, ConstImageView map, int y0, int y1, std::vector<RawCandidate>& found) {
+  const auto w = static_cast<std::size_t>(map.width);
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* row = marks + static_cast<std::size_t>(y) * w;
+    const T* r = map.row<T>(y);
+    std::size_t x = 0;
+    for (; x + 8 <= w; x += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, row + x, 8);
+      for (; word; word &= word - 1) {  // each marked byte is 0x01
+        const std::size_t k = x + static_cast<std::size_t>(std::countr_zero(word)) / 8;
+        found.push_back({static_cast<int>(k), y, static_cast<double>(r[k])});
+      }
+    }
+    for (; x < w; ++x)
+      if (row[x]) found.push_back({static_cast<int>(x), y, static_cast<double>(r[x])});
+  }
+}
+}  // namespace
+
+std::vector<RawCandidate> collect_marked(const std::uint8_t* marks, ConstImageView map, const ParallelFor& parallel) {
+  constexpr int kStripeRows = 128;
+  const int stripes = (map.height + kStripeRows - 1) / kStripeRows;
+  std::vector<std::vector<RawCandidate>> parts(static_cast<std::size_t>(stripes));
+  auto job = [&](int s) {
+    const int y0 = s * kStripeRows, y1 = std::min(map.height, y0 + kStripeRows);
+    auto& out = parts[static_cast<std::size_t>(s)];
+    switch (map.type) {
+      case PixelType::u8:
+        return collect_rows<std::uint8_t>(marks, map, y0, y1, out);
+      case PixelType::u16:
+        return collect_rows<std::uint16_t>(marks, map, y0, y1, out);
+      case PixelType::f32:
+        return collect_rows<float>(marks, map, y0, y1, out);
+    }
+  };
+  if (parallel)
+    parallel(stripes, job);
+  else
+    for (int s = 0; s < stripes; ++s) job(s);
+  std::size_t total = 0;
+  for (const auto& p : parts) total += p.size();
+  std::vector<RawCandidate> found;
+  found.reserve(total);
+  for (const auto& p : parts) found.insert(found.end(), p.begin(), p.end());
+  return found;
 }
 
 Fit decode_fit_record(const float* record, Point at) {
