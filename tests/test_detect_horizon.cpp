@@ -51,24 +51,89 @@ HostImage sky_ground(int w, int h, double h0, double tilt, bool ground, std::mt1
       w, h, [&](int x) { return h0 + tilt * x; }, ground, rng);
 }
 
+// The line within about two rows of the estimator's copy of the truth everywhere (it works
+// on ~256 rows and picks the sharpest step of a 2 x H/32-row band test), and the mask is it.
+void check_level_and_tilted(int w, int h, PixelType type, std::mt19937_64& rng) {
+  // Rows of the frame per row of the estimator's copy: area-resized to 256 up to 512 rows,
+  // floor(h / 256)-pixel blocks above.
+  const double per_row = h <= 512 ? std::max(1.0, h / 256.0) : static_cast<double>(h / 256);
+  const double tolerance = std::max(4.0, 2.2 * per_row);
+  for (const auto& [top, tilt] : std::vector<std::pair<double, double>>{{0.75, 0.0}, {0.625, 0.1}, {0.875, -0.12}}) {
+    const double h0 = top * h;
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h) + " " + to_string(type) + " h0 " + std::to_string(h0) +
+                 " tilt " + std::to_string(tilt));
+    HostImage img = sky_ground(w, h, h0, tilt, true, rng);
+    if (type != PixelType::u8) {  // the same scene in another pixel type
+      HostImage other(type, w, h);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const double v = img.at<std::uint8_t>(x, y) / 255.0;
+          if (type == PixelType::u16)
+            other.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535));
+          else
+            other.at<float>(x, y) = static_cast<float>(v);
+        }
+      img = std::move(other);
+    }
+    const Horizon hz = estimate_horizon(img);
+    ASSERT_TRUE(hz.found);
+    for (int x : {0, w / 4, w / 2, 3 * w / 4, w - 1})
+      EXPECT_NEAR(hz.row(x), h0 + tilt * x, tolerance) << "column " << x;
+    const HostImage mask = horizon_mask(hz, w, h, 3);
+    for (int x : {5, w / 2 + 1, w - 6}) {
+      const int r = static_cast<int>(std::ceil(hz.row(x) - 3));
+      EXPECT_EQ(mask.at<std::uint8_t>(x, std::max(0, r - 2)), 255);
+      EXPECT_EQ(mask.at<std::uint8_t>(x, std::min(h - 1, r + 1)), 0);
+    }
+  }
+}
+
 TEST(DetectHorizon, FindsLevelAndTiltedHorizons) {
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(test::trace("host", seed));
   std::mt19937_64 rng(seed);
-  for (const auto& [h0, tilt] : std::vector<std::pair<double, double>>{{360.0, 0.0}, {300.0, 0.1}, {420.0, -0.12}}) {
-    SCOPED_TRACE("h0 " + std::to_string(h0) + " tilt " + std::to_string(tilt));
-    const HostImage img = sky_ground(640, 480, h0, tilt, true, rng);
-    const Horizon hz = estimate_horizon(img);
-    ASSERT_TRUE(hz.found);
-    // The estimator works on a 256-row copy (1.9 px per row here) and picks the sharpest
-    // step of a 2 x 7-row band test: the line lies within 4 px of the truth everywhere.
-    for (int x : {0, 160, 320, 480, 639}) EXPECT_NEAR(hz.row(x), h0 + tilt * x, 4.0) << "column " << x;
-    const HostImage mask = horizon_mask(hz, 640, 480, 3);
-    for (int x : {5, 321, 634}) {
-      const int r = static_cast<int>(std::ceil(hz.row(x) - 3));
-      EXPECT_EQ(mask.at<std::uint8_t>(x, std::max(0, r - 2)), 255);
-      EXPECT_EQ(mask.at<std::uint8_t>(x, std::min(479, r + 1)), 0);
+  check_level_and_tilted(640, 480, PixelType::u8, rng);
+}
+
+// Frames taller than 512 rows are reduced in blocks read straight from their pixels (every
+// pixel type; odd sizes cut the last blocks), up to 16 MP.
+TEST(DetectHorizon, FindsHorizonsInTallFrames) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  check_level_and_tilted(1001, 777, PixelType::u8, rng);
+  check_level_and_tilted(1283, 1029, PixelType::u16, rng);
+  check_level_and_tilted(999, 1537, PixelType::f32, rng);
+  check_level_and_tilted(4608, 3456, PixelType::u8, rng);
+}
+
+// The mask is its definition: 255 where y < row(x) - margin, for lines, skylines (NaN strips
+// included) and rolling skylines, at odd sizes, every pixel.
+TEST(DetectHorizon, MaskIsTheDefinition) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 24; ++trial) {
+    const int w = 1 + static_cast<int>(300 * u(rng)), h = 1 + static_cast<int>(200 * u(rng));
+    const int margin = static_cast<int>(8 * u(rng));
+    Horizon hz;
+    hz.found = trial % 6 != 0;
+    hz.intercept = h * (1.4 * u(rng) - 0.2);
+    hz.slope = 2 * u(rng) - 1;
+    hz.line_fits = trial % 3 != 0;
+    if (trial % 2 == 0) {
+      hz.skyline.resize(1 + static_cast<int>(20 * u(rng)));
+      for (double& r : hz.skyline) r = u(rng) < 0.3 ? std::nan("") : h * (1.2 * u(rng) - 0.1);
+      hz.skyline_width = w;
     }
+    SCOPED_TRACE("trial " + std::to_string(trial) + ": " + std::to_string(w) + "x" + std::to_string(h) + " margin " +
+                 std::to_string(margin));
+    const HostImage mask = horizon_mask(hz, w, h, margin);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        ASSERT_EQ(mask.at<std::uint8_t>(x, y), (!hz.found || y < hz.row(x) - margin) ? 255 : 0)
+            << "at (" << x << ", " << y << "), row(x) " << hz.row(x);
   }
 }
 

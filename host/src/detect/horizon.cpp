@@ -6,6 +6,9 @@
 // skyline), the steps within skyline_rise of the last horizon's line are the horizon alone.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <string>
@@ -70,6 +73,66 @@ Line fit_line(const std::vector<StripPoint>& points, double tol) {
   return best;
 }
 
+// Output rows [y0, y1) of the f x f block means of `in` (T pixels, f(I) = value * unit):
+// each output row's f input rows summed per column in Acc (exact for integer pixels), then
+// each block of f columns; a block cut by the frame's edge is the mean of what it holds.
+template <typename T, typename Acc>
+void block_means(const cv::Mat& in, int f, double unit, cv::Mat& out, int y0, int y1) {
+  const int W = in.cols, H = in.rows;
+  std::vector<Acc> column(static_cast<std::size_t>(W));
+  for (int y = y0; y < y1; ++y) {
+    const int r0 = y * f, r1 = std::min(H, r0 + f);
+    std::fill(column.begin(), column.end(), Acc(0));
+    for (int r = r0; r < r1; ++r) {
+      const T* __restrict p = in.ptr<T>(r);
+      Acc* __restrict c = column.data();
+      for (int x = 0; x < W; ++x) c[x] += static_cast<Acc>(p[x]);
+    }
+    float* o = out.ptr<float>(y);
+    for (int bx = 0; bx < out.cols; ++bx) {
+      const int c0 = bx * f, c1 = std::min(W, c0 + f);
+      double sum = 0;
+      for (int x = c0; x < c1; ++x) sum += static_cast<double>(column[x]);
+      o[bx] = static_cast<float>(sum * unit / (static_cast<double>(r1 - r0) * (c1 - c0)));
+    }
+  }
+}
+
+// The copy the profiles are taken from, about 256 rows, and its scale (reduced px per frame
+// px). Up to 512 rows: the frame in f(I), area-resized to 256 rows (OpenCV's INTER_AREA).
+// Taller: the means of f x f blocks, f = floor(H / 256) (256-511 rows), read straight from
+// the frame's pixels on the cores: converting a 16 MP frame to float first and resizing it
+// cost ~100 ms of every estimate.
+cv::Mat reduced_copy(ConstImageView frame, double& scale) {
+  if (frame.height <= 512) {
+    const cv::Mat full = detail::to_float_mat(frame);
+    scale = std::min(1.0, 256.0 / frame.height);
+    if (scale == 1.0) return full;
+    cv::Mat small;
+    cv::resize(full, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    return small;
+  }
+  const int f = frame.height / 256;
+  scale = 1.0 / f;
+  const cv::Mat in = detail::mat_view(frame);
+  cv::Mat small((frame.height + f - 1) / f, (frame.width + f - 1) / f, CV_32F);
+  const double unit = 1.0 / pixel_scale(frame.type);
+  cv::parallel_for_(cv::Range(0, small.rows), [&](const cv::Range& r) {
+    switch (frame.type) {
+      case PixelType::u8:
+        block_means<std::uint8_t, std::int32_t>(in, f, unit, small, r.start, r.end);
+        break;
+      case PixelType::u16:
+        block_means<std::uint16_t, std::int64_t>(in, f, unit, small, r.start, r.end);
+        break;
+      default:
+        block_means<float, double>(in, f, unit, small, r.start, r.end);
+        break;
+    }
+  });
+  return small;
+}
+
 }  // namespace
 
 Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params, const Horizon& last) {
@@ -86,13 +149,10 @@ Horizon estimate_horizon(ConstImageView frame, const HorizonParams& params, cons
   if (frame.width < params.strips || frame.height < 16) return none;
   // Work on a reduced copy (about 256 rows): the boundary needs no more resolution than the
   // inlier distance, and the profile sums stay cheap at 16 MP.
-  const cv::Mat full = detail::to_float_mat(frame);
-  const double scale = std::min(1.0, 256.0 / frame.height);
-  cv::Mat small;
-  if (scale < 1.0)
-    cv::resize(full, small, cv::Size(), scale, scale, cv::INTER_AREA);
-  else
-    small = full;
+  if (frame.data == nullptr)
+    throw Error(ErrorCategory::invalid_argument, "estimate_horizon: the frame has no pixels (data is null)");
+  double scale = 1;
+  const cv::Mat small = reduced_copy(frame, scale);
   const int W = small.cols, H = small.rows;
   const int strips = std::min(params.strips, W);
   const int band = std::max(2, H / 32);  // rows each side of the step test
@@ -182,10 +242,21 @@ HostImage horizon_mask(const Horizon& horizon, int width, int height, int margin
   if (margin < 0)
     throw Error(ErrorCategory::invalid_argument, "horizon_mask: margin = " + std::to_string(margin) + ", must be >= 0");
   HostImage mask(PixelType::u8, width, height);
-  for (int y = 0; y < height; ++y) {
-    auto* r = mask.row<std::uint8_t>(y);
-    for (int x = 0; x < width; ++x) r[x] = (!horizon.found || y < horizon.row(x) - margin) ? 255 : 0;
-  }
+  // Column x is 255 in rows y < row(x) - margin: the first `sky[x]` rows (none where the
+  // limit is NaN), so the rows below are plain integer compares, in bands on the cores.
+  std::vector<std::int32_t> sky(static_cast<std::size_t>(std::max(width, 0)), height);
+  if (horizon.found)
+    for (int x = 0; x < width; ++x) {
+      const double limit = horizon.row(x) - margin;
+      sky[x] = limit > 0 ? static_cast<std::int32_t>(std::min<double>(height, std::ceil(limit))) : 0;
+    }
+  cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      auto* __restrict r = mask.row<std::uint8_t>(y);
+      const std::int32_t* __restrict k = sky.data();
+      for (int x = 0; x < width; ++x) r[x] = y < k[x] ? 255 : 0;
+    }
+  });
   return mask;
 }
 
