@@ -177,6 +177,20 @@ TEST(DetectFlow, FrameSizeChangeIsAnError) {
   }
   p.max_elongation = 0;  // off
   EXPECT_NO_THROW(FlowDetector(ctx, p));
+  for (const auto& [ratio, px] :
+       std::vector<std::pair<double, double>>{{0.5, 32}, {-1, 32}, {std::nan(""), 32}, {4, -1}, {4, std::nan("")}}) {
+    p.halo_ratio = ratio;
+    p.halo_px = px;
+    try {
+      FlowDetector fd2(ctx, p);
+      ADD_FAILURE() << "halo_ratio " << ratio << ", halo_px " << px << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(px >= 0 ? "halo_ratio" : "halo_px"), std::string::npos) << e.what();
+    }
+  }
+  p.halo_ratio = 0;  // off
+  p.halo_px = 32;
+  EXPECT_NO_THROW(FlowDetector(ctx, p));
 }
 
 // Both detectors report where each frame's time went: named stages, consecutive laps of one

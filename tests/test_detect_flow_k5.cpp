@@ -115,7 +115,10 @@ TEST_P(FlowDetectorK5, MovingCameraNoFalseDeclaration) {
 //   9491411672893910828 at 10 px/frame: strips 4-7 times longer than wide on barely textured
 //   cloud, K5's flow 1.0-2.1 px off the background's for 3-4 frames (now max_elongation);
 // - 13129870345083764938 at 10 px/frame: a target's blob merged with such a strip, its
-//   weighted centre 5.2 px off the target (the merged blob is now too elongated to keep).
+//   weighted centre 5.2 px off the target (the merged blob is now too elongated to keep);
+// - 16844030754894555221 at 10 px/frame (failed a CI run): a cloud edge 17-29 px from a
+//   target moving 9.4 px/frame against the background, which K5's smoothness gave 4 px of
+//   that motion (1.0-1.4 px across the edge) for 4 frames (now a halo: halo_ratio).
 TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
   if (GetParam() != "opencl") GTEST_SKIP() << "the fixed sequences run on opencl (time); fresh ones run here";
   DAA_OPEN_OR_SKIP(ctx, GetParam());
@@ -133,7 +136,8 @@ TEST_P(FlowDetectorK5, MovingCameraRegressionSequences) {
                        {10.0, 10150591ull},
                        {10.0, 15694937418479488007ull},
                        {10.0, 9491411672893910828ull},
-                       {10.0, 13129870345083764938ull}});
+                       {10.0, 13129870345083764938ull},
+                       {10.0, 16844030754894555221ull}});
 }
 
 // Not met on every sequence yet (issue 14), so disabled rather than weakened (run it with

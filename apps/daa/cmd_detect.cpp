@@ -39,6 +39,7 @@ const char* kDetectorOptionsHelp =
     "  --residual R     residual motion threshold, px/frame (0.6)\n"
     "  --residual-core C  a blob's peak residual must reach C, px/frame (K5 1.0, K4 = R)\n"
     "  --max-elongation E  blobs longer than E times their width are dropped (3; 0: any shape)\n"
+    "  --halo-ratio H   a blob near one H times stronger, moving its way, is its halo (4; 0: off)\n"
     "  --downscale S    flow on frames reduced by 1, 2 or 4 (1)\n"
     "  --iterations N   sweeps: K5 per warp (40), K4 (60)     --alpha A  smoothness: K5 0.0275, K4 0.02\n"
     "  --warps W        K5 warps per level (5)                --levels L  K5 pyramid levels (0: all)\n"
@@ -54,11 +55,12 @@ const char* kDetectorOptionsHelp =
     "                   (hills, tree lines), strip by strip (0: the line only, default; 0.15)\n";
 
 void add_detector_options(std::map<std::string, bool>& spec) {
-  for (const char* o : {"model",           "threshold",     "max",           "w",         "radius",     "p-min",
-                        "min-track",       "dead-pixels",   "residual",      "downscale", "iterations", "alpha",
-                        "persist",         "margin",        "flow",          "warps",     "levels",     "motion",
-                        "sample-gradient", "grid",          "residual-core", "scales",    "sensor",     "moving-frames",
-                        "skyline-rise",    "max-elongation"})
+  for (const char* o :
+       {"model",           "threshold",      "max",           "w",         "radius",     "p-min",
+        "min-track",       "dead-pixels",    "residual",      "downscale", "iterations", "alpha",
+        "persist",         "margin",         "flow",          "warps",     "levels",     "motion",
+        "sample-gradient", "grid",           "residual-core", "scales",    "sensor",     "moving-frames",
+        "skyline-rise",    "max-elongation", "halo-ratio"})
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
@@ -86,6 +88,7 @@ FlowDetectorParams flow_params(const Args& a) {
   p.residual_px = a.number("residual", p.residual_px);
   p.residual_core_px = a.number("residual-core", p.residual_core_px);
   p.max_elongation = a.number("max-elongation", p.max_elongation);
+  p.halo_ratio = a.number("halo-ratio", p.halo_ratio);
   p.downscale = a.integer("downscale", p.downscale);
   const std::string flow = a.str("flow", "pyramid");
   if (flow != "pyramid" && flow != "single") throw UsageError("--flow = '" + flow + "' is not one of pyramid, single");

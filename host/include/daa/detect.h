@@ -366,6 +366,14 @@ struct DAA_API FlowDetectorParams {
   /// moments). A target's residual is compact; a strip along a cloud's rim or the frame's
   /// edge is not. 0: any shape.
   double max_elongation = 3.0;
+  /// A blob within halo_px (frame pixels) of one whose peak is halo_ratio times its own, its
+  /// mean residual pointing the same way (cosine >= 0.8), is that blob's halo: K5's
+  /// smoothness carries a fast target's motion into the texture around it (a cloud edge
+  /// 17-29 px from a target moving 9.4 px/frame against the background read 4 px of raw
+  /// residual, 1.0-1.4 px across the edge, for 4 frames; seed 16844030754894555221).
+  /// halo_ratio 0: off.
+  double halo_ratio = 4.0;
+  double halo_px = 32.0;
   bool use_horizon = true;
   /// The horizon's estimate; its `margin` (here 6 px by default) counts blobs whose centre is
   /// that close above the line as ground: the sky/ground edge is the frame's strongest, and

@@ -173,6 +173,10 @@ struct DAA_LOCAL FlowDetector::Impl {
     if (p.min_area < 1 || p.max_area < p.min_area) bad("min_area/max_area: need 1 <= min_area <= max_area");
     if (!(p.max_elongation == 0 || p.max_elongation >= 1))
       bad("max_elongation = " + std::to_string(p.max_elongation) + ", must be 0 (off) or >= 1");
+    if (!(p.halo_ratio == 0 || p.halo_ratio >= 1))
+      bad("halo_ratio = " + std::to_string(p.halo_ratio) + ", must be 0 (off) or >= 1");
+    if (!(p.halo_px >= 0 && p.halo_px <= 4096))
+      bad("halo_px = " + std::to_string(p.halo_px) + ", allowed range [0, 4096]");
     if (p.persist_frames < 1 || p.persist_window < p.persist_frames)
       bad("persist_frames/persist_window: need 1 <= frames <= window");
     if (p.horizon_every < 1) bad("horizon_every must be >= 1");
@@ -339,17 +343,21 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     cv::GaussianBlur(grad_x.mul(grad_y), jxy, cv::Size(0, 0), 1.5);
     cv::GaussianBlur(grad_y.mul(grad_y), jyy, cv::Size(0, 0), 1.5);
   }
+  // The background motion C holds at pixel (x, y), what the residual is measured against.
+  const auto background = [&](double x, double y, double& bx, double& by) {
+    const double w = (p.motion == FlowDetectorParams::Motion::homography)
+                         ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
+                         : 1.0;
+    bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
+    by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
+  };
   cv::Mat residual(H, W, CV_32F, cv::Scalar(0)), mask(H, W, CV_8U, cv::Scalar(0));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       if (!valid.at<std::uint8_t>(y, x)) continue;
       if (s.motion_gradient > 0 && texture.at<float>(y, x) < s.motion_gradient) continue;
       double bx, by;
-      const double w = (p.motion == FlowDetectorParams::Motion::homography)
-                           ? C.at<double>(2, 0) * x + C.at<double>(2, 1) * y + C.at<double>(2, 2)
-                           : 1.0;
-      bx = (C.at<double>(0, 0) * x + C.at<double>(0, 1) * y + C.at<double>(0, 2)) / w - x;
-      by = (C.at<double>(1, 0) * x + C.at<double>(1, 1) * y + C.at<double>(1, 2)) / w - y;
+      background(x, y, bx, by);
       const double dx = u.at<float>(y, x) - bx, dy = v.at<float>(y, x) - by;
       double d = std::hypot(dx, dy);
       if (s.motion_gradient > 0) {
@@ -377,32 +385,66 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   // until it is inside.
   cv::Mat inner;
   cv::erode(valid, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
-  std::vector<TrackInput> inputs;
-  std::vector<std::size_t> input_of;
+  struct Blob {
+    int label = 0, area = 0, bx = 0, by = 0, bw = 0, bh = 0;
+    float peak = 0;
+    bool at_edge = false;
+    double cx = 0, cy = 0;             ///< residual-weighted centre
+    double rx = 0, ry = 0;             ///< mean raw residual (flow minus background), px per frame
+    double cxx = 0, cyy = 0, cxy = 0;  ///< second central moments of its pixels
+  };
+  std::vector<Blob> blobs;
   for (int i = 1; i < n; ++i) {
-    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
-    if (area < p.min_area || area > p.max_area) continue;
-    const int bx = stats.at<int>(i, cv::CC_STAT_LEFT), by = stats.at<int>(i, cv::CC_STAT_TOP);
-    const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    Blob b;
+    b.label = i;
+    b.area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (b.area < p.min_area || b.area > p.max_area) continue;
+    b.bx = stats.at<int>(i, cv::CC_STAT_LEFT), b.by = stats.at<int>(i, cv::CC_STAT_TOP);
+    b.bw = stats.at<int>(i, cv::CC_STAT_WIDTH), b.bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
     // The blob's peak and its residual-weighted centre: the blob drawn at residual_px
     // reaches into the flow K5's smoothness spreads behind a fast target, and its plain
     // centroid then lay 4-6 px off the target (seed 10087239, 10 px/frame). Its second
     // moments give its elongation (below).
-    float peak = 0;
-    bool at_edge = false;
     double sum = 0, sum_x = 0, sum_y = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
-    for (int y = by; y < by + bh; ++y)
-      for (int x = bx; x < bx + bw; ++x)
+    for (int y = b.by; y < b.by + b.bh; ++y)
+      for (int x = b.bx; x < b.bx + b.bw; ++x)
         if (labels.at<int>(y, x) == i) {
           const float r = residual.at<float>(y, x);
-          peak = std::max(peak, r);
+          b.peak = std::max(b.peak, r);
           sum += r;
           sum_x += r * x;
           sum_y += r * y;
           mx += x, my += y, mxx += double(x) * x, mxy += double(x) * y, myy += double(y) * y;
-          at_edge = at_edge || !inner.at<std::uint8_t>(y, x);
+          b.at_edge = b.at_edge || !inner.at<std::uint8_t>(y, x);
+          double gx, gy;
+          background(x, y, gx, gy);
+          b.rx += u.at<float>(y, x) - gx;
+          b.ry += v.at<float>(y, x) - gy;
         }
-    if (peak < s.residual_core || at_edge) continue;
+    b.cx = sum_x / sum, b.cy = sum_y / sum;
+    b.rx /= b.area, b.ry /= b.area;
+    mx /= b.area, my /= b.area;
+    // Each pixel a unit square (+1/12): a one-row blob is not infinitely thin.
+    b.cxx = mxx / b.area - mx * mx + 1.0 / 12, b.cyy = myy / b.area - my * my + 1.0 / 12;
+    b.cxy = mxy / b.area - mx * my;
+    blobs.push_back(b);
+  }
+  const double halo_radius = p.halo_px / scale;  // in K4 pixels
+  const auto is_halo = [&](const Blob& b) {
+    if (!(p.halo_ratio > 0)) return false;
+    const double r = std::hypot(b.rx, b.ry);
+    for (const Blob& o : blobs) {
+      if (&o == &b || o.peak < p.halo_ratio * b.peak) continue;
+      if (std::hypot(o.cx - b.cx, o.cy - b.cy) > halo_radius) continue;
+      const double ro = std::hypot(o.rx, o.ry);
+      if (r > 0 && ro > 0 && (o.rx * b.rx + o.ry * b.ry) >= 0.8 * r * ro) return true;
+    }
+    return false;
+  };
+  std::vector<TrackInput> inputs;
+  std::vector<std::size_t> input_of;
+  for (const Blob& b : blobs) {
+    if (b.peak < s.residual_core || b.at_edge) continue;
     // A moving target's residual is compact: its footprint at two positions, blurred by the
     // texture's smoothing (the clips' truth boxes are <= 1.65:1). Strips 4-7 times longer
     // than wide along weakly textured cloud (residual 1.0-1.3 px, K5's flow off by as much
@@ -410,19 +452,16 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
     // 15694937418479488007, 9491411672893910828). At 3, 1 of 960 target sightings at
     // 10 px/frame was lost, and no K5 TP in scripts/eval_flow_detector's scenes and clips.
     if (p.max_elongation > 0) {
-      mx /= area, my /= area;
-      // Each pixel a unit square (+1/12): a one-row blob is not infinitely thin.
-      const double cxx = mxx / area - mx * mx + 1.0 / 12, cyy = myy / area - my * my + 1.0 / 12;
-      const double cxy = mxy / area - mx * my, half = std::hypot((cxx - cyy) / 2, cxy);
-      if ((cxx + cyy) / 2 + half > p.max_elongation * p.max_elongation * ((cxx + cyy) / 2 - half)) continue;
+      const double half = std::hypot((b.cxx - b.cyy) / 2, b.cxy);
+      if ((b.cxx + b.cyy) / 2 + half > p.max_elongation * p.max_elongation * ((b.cxx + b.cyy) / 2 - half)) continue;
     }
-    const double cx = sum_x / sum, cy = sum_y / sum;
+    if (is_halo(b)) continue;
     Detection d;
-    d.x = cx * scale + off;
-    d.y = cy * scale + off;
-    d.box = {bx * scale, by * scale, bw * scale, bh * scale};
+    d.x = b.cx * scale + off;
+    d.y = b.cy * scale + off;
+    d.box = {b.bx * scale, b.by * scale, b.bw * scale, b.bh * scale};
     d.kind = DetectionKind::motion;
-    d.response = d.score = peak;
+    d.response = d.score = b.peak;
     d.stage = 1;
     // The margin (FlowDetectorParams::horizon.margin): the sky/ground edge is the strongest
     // in the frame, and K5's flow across it misses by ~1 px in the few rows above it.
