@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
+#include <tuple>
 
+#include "backends/reference/reference.h"
 #include "harness.h"
 
 namespace daa {
@@ -248,6 +251,84 @@ TEST_P(PipelineBackend, StageTimesAddUpToTheTotal) {
   stream.finish();
   check(a.get().times, "stream frame 0");
   check(b.get().times, "stream frame 1");
+}
+
+// The reference's K1 + K2 of `frame` as the pipeline lists them: bright first, then dark.
+std::vector<Candidate> kernels_of(const HostImage& frame, const PipelineConfig& cfg) {
+  HostImage b(cfg.type, cfg.width, cfg.height), d(cfg.type, cfg.width, cfg.height);
+  reference::morph(frame.view(), b.view(), d.view(), cfg.morph.w);
+  const auto args = detail::make_select_args(cfg.type, cfg.select);
+  std::vector<Candidate> want;
+  for (Polarity pol : {Polarity::bright, Polarity::dark})
+    for (const auto& c : reference::select((pol == Polarity::bright ? b : d).view(), nullptr, args))
+      want.push_back(Candidate{c.x, c.y, c.response / pixel_scale(cfg.type), pol});
+  return want;
+}
+
+// Each frame's candidates are exactly K1 + K2's over a stream whose frames change from
+// dense to sparse and back: the pipeline tries a threshold raised towards the last frame's
+// n-th response and must fall back to T when the new frame has fewer than n candidates above
+// it (the same spots at a quarter or 0.6 of the amplitude: n candidates above T, few or none
+// above the raised threshold), a flat frame, a single spot. Every pixel type, odd sizes;
+// run() and a FrameStream.
+TEST_P(PipelineBackend, CandidatesAreTheKernelsOverAChangingStream) {
+  DAA_OPEN_OR_SKIP(ctx, GetParam());
+  const std::uint64_t seed = test::fresh_seed();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> amplitude(0.1, 0.4);
+  for (const auto& [type, w, h] : std::vector<std::tuple<PixelType, int, int>>{
+           {PixelType::u8, 157, 91}, {PixelType::u16, 131, 67}, {PixelType::f32, 101, 53}, {PixelType::u8, 41, 1}}) {
+    SCOPED_TRACE(test::trace(GetParam(), seed,
+                             std::string(to_string(type)) + " " + std::to_string(w) + "x" + std::to_string(h)));
+    PipelineConfig cfg;
+    cfg.width = w;
+    cfg.height = h;
+    cfg.type = type;
+    cfg.select.threshold = 0.01;
+    cfg.select.max_count = 3 + static_cast<int>(rng() % 8);
+    // Single-pixel spots 12 px apart (outside each other's 15 x 15 window), bright and dark
+    // in turn, on a flat 0.5: each spot is one candidate of response its amplitude.
+    std::vector<std::tuple<int, int, double>> spots;
+    for (int y = 6; y < h; y += 12)
+      for (int x = 6; x < w; x += 12) spots.emplace_back(x, y, ((x + y) / 12 % 2 ? -1 : 1) * amplitude(rng));
+    auto frame_of = [&](double gain, std::size_t count) {
+      HostImage im(type, w, h);
+      auto set = [&](int x, int y, double v) {
+        if (type == PixelType::u8)
+          im.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(std::lround(v * 255));
+        else if (type == PixelType::u16)
+          im.at<std::uint16_t>(x, y) = static_cast<std::uint16_t>(std::lround(v * 65535));
+        else
+          im.at<float>(x, y) = static_cast<float>(v);
+      };
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) set(x, y, 0.5);
+      for (std::size_t k = 0; k < std::min(count, spots.size()); ++k) {
+        const auto& [x, y, a] = spots[k];
+        set(x, y, 0.5 + gain * a);
+      }
+      return im;
+    };
+    const HostImage dense = frame_of(1, spots.size()), faint = frame_of(0.25, spots.size()),
+                    fainter = frame_of(0.6, spots.size()), flat = frame_of(1, 0), one = frame_of(1, 1);
+    const std::vector<const HostImage*> frames = {&dense, &dense, &faint, &dense, &fainter, &flat,
+                                                  &dense, &one,   &dense, &faint, &faint};
+    FramePipeline pipe = ctx.make_pipeline(cfg);
+    std::vector<std::vector<Candidate>> want;
+    for (const HostImage* f : frames) want.push_back(kernels_of(*f, cfg));
+    if (h > 1) {
+      ASSERT_EQ(want[0].size(), 2u * cfg.select.max_count) << "the dense frame must fill both lists";
+      ASSERT_EQ(want[2].size(), want[0].size()) << "so must the faint one, below the raised threshold";
+    }
+    for (std::size_t k = 0; k < frames.size(); ++k)
+      EXPECT_EQ(pipe.run(frames[k]->view()).candidates, want[k]) << "run, frame " << k;
+    FrameStream stream(pipe);
+    std::vector<std::future<FrameResult>> futures;
+    for (const HostImage* f : frames) futures.push_back(stream.submit(*f));
+    stream.finish();
+    for (std::size_t k = 0; k < frames.size(); ++k)
+      EXPECT_EQ(futures[k].get().candidates, want[k]) << "stream, frame " << k;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, PipelineBackend, ::testing::ValuesIn(test::all_backends()), test::backend_test_name);

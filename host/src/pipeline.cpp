@@ -4,6 +4,7 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "../../backends/reference/reference.h"
@@ -201,7 +202,8 @@ class HostPipeline final : public detail::PipelineImpl {
     for (int pol = 0; pol < 2; ++pol) {
       if ((pol == 0 && !config.bright) || (pol == 1 && !config.dark)) continue;
       int kept = 0;
-      for (auto c : be_.select(pol == 0 ? *bright_ : *dark_, m, args)) {
+      const detail::Buffer& map = pol == 0 ? *bright_ : *dark_;
+      for (auto c : banded() ? be_.select(map, m, args) : select_top(map, m, pol)) {
         if (c.y + b0 < y0 || c.y + b0 >= y1 || kept == args_.max_count) continue;
         ++kept;
         points.push_back(Point{c.x, c.y});
@@ -218,6 +220,36 @@ class HostPipeline final : public detail::PipelineImpl {
       }
     }
     times.fit_ms += laps.next();
+  }
+
+  // K2's first n candidates of a whole frame (SPEC order), tried first with T raised 7/8 of
+  // the way to the n-th response this polarity had in the last frame: most pixels then fail
+  // the threshold, and the window test and the collection run only where one passes (16 MP
+  // textured, n = 1000: 22 ms at T, 16 ms halfway, 5.4 ms at 7/8; a frame that falls back
+  // pays the raised try, ~1/4 of a full one, on top). The window test does not depend on T, so the candidates above T'
+  // >= T are exactly T's candidates above T'; when there are n of them they are T's first n (the list is exact), and
+  // when there are fewer the frame runs again with T.
+  std::vector<detail::RawCandidate> select_top(const detail::Buffer& map, const detail::Buffer* mask, int pol) {
+    const auto n = static_cast<std::size_t>(args_.max_count);
+    detail::SelectArgs raised = args_;
+    bool tried = false;
+    if (last_nth_[pol]) {
+      const double nth = *last_nth_[pol];
+      if (config.type == PixelType::f32) {
+        const float t = static_cast<float>(args_.threshold_f32 + (nth - args_.threshold_f32) * 7 / 8);
+        tried = t > args_.threshold_f32;
+        raised.threshold_f32 = t;
+      } else {
+        const std::int64_t t = args_.threshold_int + (static_cast<std::int64_t>(nth) - args_.threshold_int) * 7 / 8;
+        tried = t > args_.threshold_int;
+        raised.threshold_int = t;
+      }
+    }
+    std::vector<detail::RawCandidate> list;
+    if (tried) list = be_.select(map, mask, raised);
+    if (!tried || list.size() < n) list = be_.select(map, mask, args_);
+    last_nth_[pol] = list.size() == n && n > 0 ? std::optional<double>(list.back().response) : std::nullopt;
+    return list;
   }
 
   // The bands merged in SPEC order, n per polarity.
@@ -334,6 +366,7 @@ class HostPipeline final : public detail::PipelineImpl {
   std::shared_ptr<const detail::FitTemplates> templates_;
   std::shared_ptr<const void> plan_;
   detail::SelectArgs args_;
+  std::optional<double> last_nth_[2];  ///< the n-th response of the last whole frame, map units
   std::mutex exec_mutex_, queue_mutex_;
   std::condition_variable queue_cv_, done_cv_, slot_cv_;
   std::deque<Task> queue_, ready_;  // submitted; uploaded and waiting for the compute stage
