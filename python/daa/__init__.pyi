@@ -225,6 +225,7 @@ class FlowDetector:
         warps: int = 5,
         levels: int = 0,
         max_elongation: float = 3.0,
+        halo_ratio: float = 4.0,
     ) -> None: ...
     def process(self, frame: ImageArray) -> FrameDetections: ...
     @property

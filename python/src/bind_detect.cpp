@@ -167,7 +167,8 @@ void bind_detect(nb::module_& m) {
           "__init__",
           [](PyFlow* self, nb::handle ctx, double alpha, int iterations, int downscale, double residual_px,
              const std::string& motion, bool use_horizon, int min_area, int max_area, const std::string& flow,
-             nb::object pyramid_alpha, nb::object pyramid_iterations, int warps, int levels, double max_elongation) {
+             nb::object pyramid_alpha, nb::object pyramid_iterations, int warps, int levels, double max_elongation,
+             double halo_ratio) {
             PyContext& c = nb::cast<PyContext&>(ctx);
             FlowDetectorParams p;
             if (flow != "pyramid" && flow != "single") invalid("flow = '" + flow + "' is not 'pyramid' or 'single'");
@@ -178,6 +179,7 @@ void bind_detect(nb::module_& m) {
             p.flow.alpha = alpha, p.flow.iterations = iterations, p.downscale = downscale;
             p.residual_px = residual_px, p.motion = parse_motion(motion), p.use_horizon = use_horizon;
             p.min_area = min_area, p.max_area = max_area, p.max_elongation = max_elongation;
+            p.halo_ratio = halo_ratio;
             std::unique_ptr<FlowDetector> det;
             {
               nb::gil_scoped_release unlocked;
@@ -190,12 +192,13 @@ void bind_detect(nb::module_& m) {
           "residual_px"_a = fd.residual_px, "motion"_a = "similarity", "use_horizon"_a = fd.use_horizon,
           "min_area"_a = fd.min_area, "max_area"_a = fd.max_area, "flow"_a = "pyramid", "pyramid_alpha"_a = nb::none(),
           "pyramid_iterations"_a = nb::none(), "warps"_a = fd.pyramid.warps, "levels"_a = fd.pyramid.levels,
-          "max_elongation"_a = fd.max_elongation,
+          "max_elongation"_a = fd.max_elongation, "halo_ratio"_a = fd.halo_ratio,
           "motion: background model, 'similarity', 'affine' or 'homography'. flow: 'pyramid' (K5, the "
           "default) or 'single' (K4 on the host pre-warp); alpha and "
           "iterations are K4's, pyramid_alpha, pyramid_iterations (per warp), warps and levels K5's; max_elongation: "
           "the longest "
-          "blob kept, as the ratio of its principal axes (0: any shape).")
+          "blob kept, as the ratio of its principal axes (0: any shape); halo_ratio: a blob near one this many "
+          "times stronger whose residual points its way is dropped as its halo (0: off).")
       .def_prop_ro(
           "flow_used",
           [](PyFlow& d) { return d.detector->flow_used() == FlowDetectorParams::Flow::pyramid ? "pyramid" : "single"; },

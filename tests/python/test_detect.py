@@ -104,6 +104,8 @@ def test_flow_detector_on_a_moving_camera(backend, flow):
     assert abs(m[0] - 1) < 0.05 and abs(m[1]) < 0.05 and m[2] > 0 and m[5] > 0, m
     with pytest.raises(daa.InvalidArgument):
         daa.FlowDetector(daa.Context(backend), flow="k6")
+    with pytest.raises(daa.InvalidArgument, match="halo_ratio"):
+        daa.FlowDetector(daa.Context(backend), halo_ratio=0.5)
 
 
 def test_flo_round_trip(tmp_path, rng):
