@@ -356,7 +356,9 @@ TEST(Synth, BackgroundFlowExplainsSubPixelShiftAndRotation) {
   // ground octaves have 12 and 2 px cells, so on the sky it is well under 1e-3, on the ground
   // texture larger). Checked against two controls that a wrong flow would not beat: the
   // error with the true flow must be below a quarter of the error with no flow and below a
-  // quarter of the error with the flow off by half a pixel.
+  // quarter of the error with the flow off by half a pixel along both axes (off along x
+  // alone, a sky whose clouds came out faint is the vertical gradient, blind to x: seed
+  // 4040559415378552842 read 1.25e-6 against 1.48e-6 and failed the aarch64 run).
   const std::uint64_t seed = test::fresh_seed();
   SCOPED_TRACE(where(seed, "f32 320x240, dx 1.37, dy 0.61, rotation 0.004"));
   SynthConfig c;
@@ -387,12 +389,12 @@ TEST(Synth, BackgroundFlowExplainsSubPixelShiftAndRotation) {
         const double ref = px(s.frames[k], x, y);
         err += std::abs(bilinear(s.frames[k + 1], x + u, y + v) - ref);
         err_zero += std::abs(px(s.frames[k + 1], x, y) - ref);
-        err_off += std::abs(bilinear(s.frames[k + 1], x + u + 0.5, y + v) - ref);
+        err_off += std::abs(bilinear(s.frames[k + 1], x + u + 0.5, y + v + 0.5) - ref);
         ++n;
       }
     err /= n, err_zero /= n, err_off /= n;
-    std::printf("frame %d -> %d, mean |error| on the sky: true flow %.2e, no flow %.2e, flow + 0.5 px %.2e\n", k, k + 1,
-                err, err_zero, err_off);
+    std::printf("frame %d -> %d, mean |error| on the sky: true flow %.2e, no flow %.2e, flow + (0.5, 0.5) px %.2e\n", k,
+                k + 1, err, err_zero, err_off);
     EXPECT_LT(err, 0.25 * err_zero);
     EXPECT_LT(err, 0.25 * err_off);
     EXPECT_LT(err, 2e-4);  // measured about 3e-5
