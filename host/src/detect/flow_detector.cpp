@@ -386,7 +386,7 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   cv::Mat inner;
   cv::erode(valid, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
   struct Blob {
-    int label = 0, area = 0, bx = 0, by = 0, bw = 0, bh = 0;
+    int area = 0, bx = 0, by = 0, bw = 0, bh = 0;
     float peak = 0;
     bool at_edge = false;
     double cx = 0, cy = 0;             ///< residual-weighted centre
@@ -396,7 +396,6 @@ FrameDetections FlowDetector::process(ConstImageView frame) {
   std::vector<Blob> blobs;
   for (int i = 1; i < n; ++i) {
     Blob b;
-    b.label = i;
     b.area = stats.at<int>(i, cv::CC_STAT_AREA);
     if (b.area < p.min_area || b.area > p.max_area) continue;
     b.bx = stats.at<int>(i, cv::CC_STAT_LEFT), b.by = stats.at<int>(i, cv::CC_STAT_TOP);
