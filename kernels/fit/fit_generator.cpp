@@ -44,7 +44,6 @@ class Fit : public Generator<Fit> {
     Expr K = sigmas.width();
     Expr n = 2 * r + 1;
     Expr N = cast<float>(n * n);
-    Func in = BoundaryConditions::repeat_edge(frame);
     const Type t = frame.type();
     auto f = [&](Expr e) {
       if (t.is_float()) return e;
@@ -53,7 +52,12 @@ class Fit : public Generator<Fit> {
     // ic = i for every real candidate; the clamp lets the schedule compute whole vectors of
     // candidates past the last one (their columns are never stored).
     Expr ic = clamp(i, 0, points.height() - 1);
-    V(u, v, i) = f(in(points(0, ic) + u, points(1, ic) + v));
+    // The window's clamped columns and rows once per candidate (repeat_edge), not per pixel.
+    col(u, i) = clamp(points(0, ic) + u, frame.dim(0).min(), frame.dim(0).max());
+    row(v, i) = clamp(points(1, ic) + v, frame.dim(1).min(), frame.dim(1).max());
+    Expr pixel = frame(unsafe_promise_clamped(col(u, i), frame.dim(0).min(), frame.dim(0).max()),
+                       unsafe_promise_clamped(row(v, i), frame.dim(1).min(), frame.dim(1).max()));
+    V(u, v, i) = f(pixel);
     RDom w(-r, n, -r, n, "w");
     // The mean and the centring are exact where they can be, so a flat window centres to
     // exactly zero (float32 V - mu would leave rounding noise that the grid then "fits"), and
@@ -66,12 +70,15 @@ class Fit : public Generator<Fit> {
       centre(i) = argmax(w, abs(cast<double>(V(w.x, w.y, i)) - mud(i)));  // first max in raster order
       Vc(u, v, i) = cast<float>(cast<double>(V(u, v, i)) - mud(i));
     } else {
-      Vi(u, v, i) = cast<int>(in(points(0, ic) + u, points(1, ic) + v));
+      Vi(u, v, i) = cast<int>(pixel);
       isum(i) = sum(Vi(w.x, w.y, i));
       const Expr scale = Expr(t.bits() == 8 ? 255.0 : 65535.0);
       mud(i) = cast<double>(isum(i)) / (cast<double>(nn) * scale);
       centre(i) = argmax(w, abs(nn * Vi(w.x, w.y, i) - isum(i)));  // first max in raster order
-      Vc(u, v, i) = cast<float>(cast<double>(nn * Vi(u, v, i) - isum(i)) / (cast<double>(nn) * scale));
+      if (t.bits() == 8)  // |N I - sum I| < 2^24: exact in float32, one float division
+        Vc(u, v, i) = cast<float>(nn * Vi(u, v, i) - isum(i)) / cast<float>(nn * 255);
+      else
+        Vc(u, v, i) = cast<float>(cast<double>(nn * Vi(u, v, i) - isum(i)) / (cast<double>(nn) * scale));
     }
     mu(i) = cast<float>(mud(i));
     Expr u0 = centre(i)[0], v0 = centre(i)[1];
@@ -90,10 +97,12 @@ class Fit : public Generator<Fit> {
     gx(k, u, i) = tpl(u - u0);
     gy(k, v, i) = tpl(v - v0);
     RDom a(-r, n, "a");
-    P(k, v, i) = 0.0f;
-    P(k, v, i) += gx(k, a, i) * Vc(a, v, i);
-    Q(k, k2, i) = 0.0f;  // k: sigma_x index, k2: sigma_y index
-    Q(k, k2, i) += gy(k2, a, i) * P(k, a, i);
+    Pacc(k, v, i) = 0.0f;
+    Pacc(k, v, i) += gx(k, a, i) * Vc(a, v, i);
+    P(k, v, i) = Pacc(k, v, i);
+    Qacc(k, k2, i) = 0.0f;  // k: sigma_x index, k2: sigma_y index
+    Qacc(k, k2, i) += gy(k2, a, i) * P(k, a, i);
+    Q(k, k2, i) = Qacc(k, k2, i);
     s1x(k, i) = sum(gx(k, a, i));
     s2x(k, i) = sum(gx(k, a, i) * gx(k, a, i));
     s1y(k, i) = sum(gy(k, a, i));
@@ -111,7 +120,6 @@ class Fit : public Generator<Fit> {
     Expr ok = Db > 0;
     Expr s_amp = select(ok, N * Qb / (c * Db), 0.0f);
     Expr b_rel = select(ok, -s1x(kx, i) * s1y(ky, i) * Qb / Db, 0.0f);
-    Expr b = b_rel + mu(i);
     fit_params(i) = Tuple(b_rel, s_amp, kx, ky);
 
     // Residuals of the winner and their half-sign sums per region.
@@ -123,20 +131,30 @@ class Fit : public Generator<Fit> {
     gyw(v, i) = gy(kyw, v, i);
     Expr model = fit_params(i)[0] + amp(i) * gxw(u, i) * gyw(v, i);
     resid(u, v, i) = model - Vc(u, v, i);
+    // SSE over the window; each region's half-sign sums over its own pixels, in raster order
+    // (the same additions as testing every window pixel for the region, less the zeros).
     Expr d = resid(w.x, w.y, i);
-    Expr pos = max(d, 0.0f), neg = max(-d, 0.0f);
+    sse(i) = 0.0f;
+    sse(i) += d * d;
     Expr hr = r / 2;
-    Expr inUL = w.x < 0 && w.y<0, inUR = w.x> 0 && w.y < 0, inLL = w.x < 0 && w.y > 0, inLR = w.x > 0 && w.y > 0;
-    Expr inC = abs(w.x) <= hr && abs(w.y) <= hr;
-    std::vector<Expr> zero(11, 0.0f);
-    sums(i) = Tuple(zero);
-    std::vector<Expr> upd;
-    upd.push_back(sums(i)[0] + d * d);
-    Expr regions[5] = {inUL, inUR, inLL, inLR, inC};
-    for (int q = 0; q < 5; ++q) upd.push_back(sums(i)[1 + q] + select(regions[q], pos, 0.0f));
-    for (int q = 0; q < 5; ++q) upd.push_back(sums(i)[6 + q] + select(regions[q], neg, 0.0f));
-    sums(i) = Tuple(upd);
+    const RDom regions[5] = {RDom(-r, r, -r, r, "ul"), RDom(1, r, -r, r, "ur"), RDom(-r, r, 1, r, "ll"),
+                             RDom(1, r, 1, r, "lr"), RDom(-hr, 2 * hr + 1, -hr, 2 * hr + 1, "c")};
+    std::vector<Expr> sum_exprs = {sse(i)};
+    for (int q = 0; q < 5; ++q) {
+      Expr dq = resid(regions[q].x, regions[q].y, i);
+      half[q](i) = Tuple(0.0f, 0.0f);
+      half[q](i) = Tuple(half[q](i)[0] + max(dq, 0.0f), half[q](i)[1] + max(-dq, 0.0f));
+    }
+    for (int q = 0; q < 5; ++q) sum_exprs.push_back(half[q](i)[0]);
+    for (int q = 0; q < 5; ++q) sum_exprs.push_back(half[q](i)[1]);
+    sums(i) = Tuple(sum_exprs);
 
+    // The descriptor from the stored winner (each column would otherwise gather Q, det, s1x,
+    // s1y again).
+    Expr b = fit_params(i)[0] + mu(i);
+    Expr s_w = fit_params(i)[1];
+    Expr sxw = sigmas(kxw), syw = sigmas(kyw);
+    Expr cw = 1.0f / (2.0f * float(M_PI) * sxw * syw);
     const float eps = 1e-6f;
     Expr bb = max(abs(b), eps);
     auto lg = [&](Expr S) { return log(max(S, eps) / bb); };
@@ -147,11 +165,11 @@ class Fit : public Generator<Fit> {
       spmin = min(spmin, sp[q]), spmax = max(spmax, sp[q]);
       smmin = min(smmin, sm[q]), smmax = max(smmax, sm[q]);
     }
-    Expr sbr = (bb + abs(s_amp) * c) / bb;
+    Expr sbr = (bb + abs(s_w) * cw) / bb;
     std::vector<Expr> cols = {b,
-                              s_amp,
-                              sx,
-                              sy,
+                              s_w,
+                              sxw,
+                              syw,
                               sbr,
                               lg(spmin),
                               lg(spmax),
@@ -170,8 +188,8 @@ class Fit : public Generator<Fit> {
                               sums(i)[0],
                               cast<float>(u0),
                               cast<float>(v0),
-                              cast<float>(kx),
-                              cast<float>(ky)};
+                              cast<float>(kxw),
+                              cast<float>(kyw)};
     out(j, i) = mux(j, cols);
 
     // ---------------------------------------------------------------- schedule
@@ -191,7 +209,8 @@ class Fit : public Generator<Fit> {
       // without bounding r at build time (their sizes are (2r+1)^2 and K x (2r+1)).
       const int threads = int(gpu_tile_x) * int(gpu_tile_y);
       const int align = daa_gpu::alloc_multiple(get_target());  // the candidate index: clamped (ic)
-      for (Func fn : {mud, centre, Vc, P, Q, s1x, s2x, s1y, s2y, best, fit_params, sums})
+      for (Func fn : {mud, centre, Vc, Pacc, Qacc, s1x, s2x, s1y, s2y, best, fit_params, sse, half[0], half[1], half[2],
+                      half[3], half[4]})
         daa_gpu::root_flat(fn, threads, align);
       if (!frame.type().is_float()) daa_gpu::root_flat(isum, threads, align);
       Var io, ii;
@@ -202,15 +221,12 @@ class Fit : public Generator<Fit> {
     // run in parallel, and every stage of a group is computed with the candidate index i
     // innermost in its loops and in memory, so each multiply-add, each sum and each argmax
     // works on vec windows at once with contiguous loads; only the window and template reads
-    // (data-dependent positions) are gathers. The two matrix passes put the output index
-    // inside the tap loop (consecutive multiply-adds go to different accumulators, no
-    // store-to-load chain). Per window the old schedule (vectorised along the 15 sigmas,
-    // scalar around them) ran 3x slower at the same flushed templates.
-    // Measured (bench/halide_autoschedule, 2-core Xeon, 20000 fits of 15 x 15): 15.8-16.4 ms
-    // = 1.22-1.26 M fits/s at load 1.6, Mullapudi2016 203-218 ms with the same flushed
-    // templates; the per-window schedule 238 ms at load 3. Before the winner's amplitude and
-    // template rows were hoisted per candidate (gxw, gyw), the residual sums gathered them
-    // per pixel: 20-22 ms at load 2.5.
+    // (data-dependent positions) are gathers. The two matrix passes keep blocks of sums in
+    // registers over the tap loop (below). Per window the old schedule (vectorised along the
+    // 15 sigmas, scalar around them) ran 3x slower at the same flushed templates.
+    // 2-core EPYC (AVX2), 16 MP u8, 1000 fits of 15 x 15: 0.87 -> 0.62 ms with the register
+    // blocks, the region sums over their own pixels and the descriptor from the stored winner
+    // (the same sums, though the last bits may differ: SSE within 4e-7 relative).
     const Target tg = get_target();
     const int vec = tg.natural_vector_size<float>();
     Var io{"io"}, ii{"ii"};
@@ -243,19 +259,31 @@ class Fit : public Generator<Fit> {
         fn.update(s).reorder(u_order).vectorize(i, vec, TailStrategy::RoundUp);
       }
     };
-    std::vector<Func> stages = {mu, q0, s1x, s2x, s1y, s2y, mud, centre, best, fit_params, sums,
-                                V,  Vc, gx,  gy,  P,   Q,   det, gain,   amp,  gxw,        gyw};
+    std::vector<Func> stages = {resid, sse, half[0], half[1], half[2], half[3], half[4], col,        row,  mu, q0,
+                                s1x,   s2x, s1y,     s2y,     mud,     centre,  best,    fit_params, sums, V,  Vc,
+                                gx,    gy,  P,       Q,       det,     gain,    amp,     gxw,        gyw};
     if (!frame.type().is_float()) {
       stages.push_back(isum);
       stages.push_back(Vi);
     }
     for (Func fn : stages) across(fn);
-    P.update().reorder(i, k, a, v);
-    Q.update().reorder(i, k, k2, a);
+    // The matrix passes in register blocks: kBlock sums of one vector each stay in registers
+    // over the whole tap loop (one load of the other operand per tap and sum), instead of a
+    // load and a store of every sum per tap.
+    constexpr int kBlock = 5;
+    Var ko{"ko"}, ki{"ki"};
+    P.split(k, ko, ki, kBlock, TailStrategy::GuardWithIf).reorder(i, ki, ko, v);
+    Pacc.compute_at(P, ko).reorder_storage(i, k, v).vectorize(i);
+    Pacc.update().reorder(i, k, a).vectorize(i).unroll(k);
+    Q.split(k2, ko, ki, kBlock, TailStrategy::GuardWithIf).reorder(i, ki, k, ko);
+    Qacc.compute_at(Q, k).reorder_storage(i, k2, k).vectorize(i);
+    Qacc.update().reorder(i, k2, a).vectorize(i).unroll(k2);
   }
 
  private:
   Func Vi{"Vi"}, isum{"isum"}, mud{"mud"};
+  Func sse{"sse"}, half[5] = {Func("half_ul"), Func("half_ur"), Func("half_ll"), Func("half_lr"), Func("half_c")};
+  Func col{"col"}, row{"row"}, Pacc{"Pacc"}, Qacc{"Qacc"};
   Func V{"V"}, mu{"mu"}, centre{"centre"}, Vc{"Vc"}, q0{"q0"}, gx{"gx"}, gy{"gy"}, P{"P"}, Q{"Q"};
   Func s1x{"s1x"}, s2x{"s2x"}, s1y{"s1y"}, s2y{"s2y"}, det{"det"}, gain{"gain"}, best{"best"};
   Func fit_params{"fit_params"}, amp{"amp"}, gxw{"gxw"}, gyw{"gyw"}, resid{"resid"}, sums{"sums"};
