@@ -224,7 +224,7 @@ class Fit : public Generator<Fit> {
     // (data-dependent positions) are gathers. The two matrix passes keep blocks of sums in
     // registers over the tap loop (below). Per window the old schedule (vectorised along the
     // 15 sigmas, scalar around them) ran 3x slower at the same flushed templates.
-    // 2-core EPYC (AVX2), 16 MP u8, 1000 fits of 15 x 15: 0.87 -> 0.62 ms with the register
+    // 2-core EPYC (AVX2), 16 MP u8, 1000 fits of 15 x 15: 0.87 -> 0.53 ms with the register
     // blocks, the region sums over their own pixels and the descriptor from the stored winner
     // (the same sums, though the last bits may differ: SSE within 4e-7 relative).
     const Target tg = get_target();
@@ -273,10 +273,22 @@ class Fit : public Generator<Fit> {
     constexpr int kBlock = 5;
     Var ko{"ko"}, ki{"ki"};
     P.split(k, ko, ki, kBlock, TailStrategy::GuardWithIf).reorder(i, ki, ko, v);
-    Pacc.compute_at(P, ko).reorder_storage(i, k, v).vectorize(i);
+    // A block's sums on the stack (a constant size; the guarded last block is smaller): on
+    // the heap they cost a malloc and a memset per block (45 per pass and group).
+    Pacc.compute_at(P, ko)
+        .reorder_storage(i, k, v)
+        .vectorize(i)
+        .bound_storage(k, kBlock)
+        .bound_storage(i, vec)
+        .store_in(MemoryType::Stack);
     Pacc.update().reorder(i, k, a).vectorize(i).unroll(k);
     Q.split(k2, ko, ki, kBlock, TailStrategy::GuardWithIf).reorder(i, ki, k, ko);
-    Qacc.compute_at(Q, k).reorder_storage(i, k2, k).vectorize(i);
+    Qacc.compute_at(Q, k)
+        .reorder_storage(i, k2, k)
+        .vectorize(i)
+        .bound_storage(k2, kBlock)
+        .bound_storage(i, vec)
+        .store_in(MemoryType::Stack);
     Qacc.update().reorder(i, k2, a).vectorize(i).unroll(k2);
   }
 
