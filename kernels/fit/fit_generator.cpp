@@ -224,7 +224,7 @@ class Fit : public Generator<Fit> {
     // (data-dependent positions) are gathers. The two matrix passes keep blocks of sums in
     // registers over the tap loop (below). Per window the old schedule (vectorised along the
     // 15 sigmas, scalar around them) ran 3x slower at the same flushed templates.
-    // 2-core EPYC (AVX2), 16 MP u8, 1000 fits of 15 x 15: 0.87 -> 0.53 ms with the register
+    // 2-core EPYC (AVX2), 16 MP u8, 1000 fits of 15 x 15 in cache: 0.87 -> 0.53 ms with the register
     // blocks, the region sums over their own pixels and the descriptor from the stored winner
     // (the same sums, though the last bits may differ: SSE within 4e-7 relative).
     const Target tg = get_target();
@@ -267,6 +267,10 @@ class Fit : public Generator<Fit> {
       stages.push_back(Vi);
     }
     for (Func fn : stages) across(fn);
+    // The window read column by column: one column of 2r + 1 rows of vec windows is that many
+    // independent cache misses at once (a frame just uploaded is in L3 at best), where row by
+    // row each row's misses come alone. 1000 fits after a 16 MP upload: 0.63 -> 0.58 ms.
+    (frame.type().is_float() ? V : Vi).reorder(i, v, u);
     // The matrix passes in register blocks: kBlock sums of one vector each stay in registers
     // over the whole tap loop (one load of the other operand per tap and sum), instead of a
     // load and a store of every sum per tap.
