@@ -217,7 +217,7 @@ class Fit : public Generator<Fit> {
       out.bound(j, 0, 24).unroll(j).gpu_tile(i, io, ii, threads, TailStrategy::GuardWithIf);
       return;
     }
-    // CPU: vec candidates per vector (16 on AVX-512). Candidates are grouped by vec, groups
+    // CPU: vec candidates per vector op (16 on AVX2 and AVX-512). Candidates are grouped by vec, groups
     // run in parallel, and every stage of a group is computed with the candidate index i
     // innermost in its loops and in memory, so each multiply-add, each sum and each argmax
     // works on vec windows at once with contiguous loads; only the window and template reads
@@ -228,7 +228,11 @@ class Fit : public Generator<Fit> {
     // blocks, the region sums over their own pixels and the descriptor from the stored winner
     // (the same sums, though the last bits may differ: SSE within 4e-7 relative).
     const Target tg = get_target();
-    const int vec = tg.natural_vector_size<float>();
+    // Two vectors per op below AVX-512: each sum's chain then carries two independent
+    // multiply-adds, and the loops half the overhead (AVX2, 1000 fits in cache: 0.54 -> 0.49
+    // ms; four vectors spill, 1.01 ms). AVX-512 keeps one (16 lanes), as measured on a Xeon.
+    const int natural = tg.natural_vector_size<float>();
+    const int vec = natural < 16 ? 2 * natural : natural;
     Var io{"io"}, ii{"ii"};
     out.bound(j, 0, 24)
         .split(i, io, ii, vec, TailStrategy::GuardWithIf)
