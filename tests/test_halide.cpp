@@ -163,7 +163,8 @@ double flow_difference(const FlowResult& a, const FlowResult& b, Context& ca, Co
   return worst;
 }
 
-// Fused tiles == the untiled definition, per variant. Both run the same float32 operations
+// Fused tiles, and the untiled passes of several sweeps per call, == the definition (one
+// full-image sweep per call), per variant. All run the same float32 operations
 // per pixel per sweep in the same order; the only freedom is the compiler's FMA contraction
 // and vector/scalar epilogue code, a few ulp per sweep. A sweep is an averaging (its
 // error gain is below 1), so after N sweeps the difference stays at N * a few ulp of the
@@ -175,6 +176,7 @@ TEST(Halide, FusedTilesEqualUntiledDefinition) {
   std::mt19937_64 rng(seed);
   Context fused = Context::open("halide,k4=fused");  // auto would pick untiled at these sizes
   Context untiled = Context::open("halide,k4=untiled");
+  Context single = Context::open("halide,k4=single");
   std::vector<std::pair<int, int>> sizes = test::odd_sizes();
   sizes.push_back({523, 301});  // several 256 x 64 tiles, none whole at the right/bottom
   for (FlowVariant var : {FlowVariant::jacobi, FlowVariant::gauss_seidel, FlowVariant::sor})
@@ -190,11 +192,14 @@ TEST(Halide, FusedTilesEqualUntiledDefinition) {
           p.iterations = iters;
           p.alpha = 0.05;
           p.omega = 1.7;
-          const FlowResult rf = fused.horn_schunck(fused.upload(a), fused.upload(b), p);
-          const FlowResult ru = untiled.horn_schunck(untiled.upload(a), untiled.upload(b), p);
-          double scale = 0;
-          const double d = flow_difference(rf, ru, fused, untiled, &scale);
-          EXPECT_LE(d, 1e-5 * std::max(scale, 1e-3)) << "scale " << scale;
+          const FlowResult rs = single.horn_schunck(single.upload(a), single.upload(b), p);
+          for (Context* c : {&fused, &untiled}) {
+            const FlowResult r = c->horn_schunck(c->upload(a), c->upload(b), p);
+            double scale = 0;
+            const double d = flow_difference(r, rs, *c, single, &scale);
+            EXPECT_LE(d, 1e-5 * std::max(scale, 1e-3))
+                << (c == &fused ? "fused" : "untiled") << " against single, scale " << scale;
+          }
         }
 }
 

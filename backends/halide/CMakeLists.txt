@@ -166,6 +166,11 @@ macro(daa_halide_kernel_set prefix targets)
   endforeach()
 endmacro()
 daa_halide_kernel_set("" "${DAA_HALIDE_CPU_TARGETS}")
+# K4's colour orders on small frames, CPU only: kUntiledColour full-image sweeps per call
+# with the planes kept between them (the GPU targets' plain path is one sweep per call).
+foreach(_v gauss_seidel sor)
+  daa_halide_library(daa_hl_hs_${_v}_u horn_schunck hs_iterate PARAMS variant=${_v} fused=4 tiled=false)
+endforeach()
 # K2's threshold pass, CPU only: the CPU launcher tests the window on the host inside the runs
 # it marks (a GPU keeps the whole test on the device).
 foreach(_t u8:uint8 u16:uint16 f32:float32)

@@ -500,11 +500,13 @@ std::vector<detail::BackendEntry> registry_entries() {
       return std::vector<DeviceInfo>{info(row)};
     };
     // "auto" is the default, run by the plain row; the harness adds the forced paths (on a
-    // GPU target auto is fused, so only "untiled" differs there).
+    // GPU target auto is fused, and untiled is one sweep per call, so only "untiled" differs).
     const bool gpu = row.api != Api::cpu;
-    e.options = {{"k4", "K4", gpu ? std::vector<std::string>{"untiled"} : std::vector<std::string>{"fused", "untiled"},
-                  "K4 path: auto (default: fused tiles, on the host CPU from 1 Mpixel), fused tiles, or one sweep "
-                  "per call"}};
+    e.options = {{"k4", "K4",
+                  gpu ? std::vector<std::string>{"untiled"} : std::vector<std::string>{"fused", "untiled", "single"},
+                  "K4 path: auto (default: fused tiles, on the host CPU from 1 Mpixel), fused tiles, untiled "
+                  "(full-image passes; on the host CPU the colour orders 4 sweeps per call), or single (one "
+                  "full-image sweep per call)"}};
     // The test-only fault hook (backends/faults.h) on the GPU targets, whose device
     // allocations, copies and launches a driver can fail. The host CPU row declares none: it
     // has no device memory and no transfers to fail, no device to lose, and a pipeline call
@@ -517,8 +519,11 @@ std::vector<detail::BackendEntry> registry_entries() {
     e.open = [&row, pl, gpu](const std::string& selector,
                              const detail::OpenOptions& o) -> std::unique_ptr<detail::Backend> {
       detail::pick_device(row.name, {gpu ? "gpu" : "cpu"}, 0, selector);
-      const std::string k4 = o.choice("k4", {"auto", "fused", "untiled"}, "auto");
-      const K4Path path = k4 == "fused" ? K4Path::fused : k4 == "untiled" ? K4Path::untiled : K4Path::automatic;
+      const std::string k4 = o.choice("k4", {"auto", "fused", "untiled", "single"}, "auto");
+      const K4Path path = k4 == "fused"     ? K4Path::fused
+                          : k4 == "untiled" ? K4Path::untiled
+                          : k4 == "single"  ? K4Path::single
+                                            : K4Path::automatic;
       auto hook = gpu ? std::make_unique<FaultHook>(detail::FaultPlan(o)) : nullptr;
       if (const auto* device = device_interface(*pl)) require_device(row, device);
       return std::make_unique<HalideBackend>(row, *pl, path, std::move(hook));

@@ -48,9 +48,10 @@ struct Pipelines {
   decltype(&daa_hl_select_runs_u8) select_runs[3];  ///< K2's threshold pass; CPU only (null on a GPU)
   decltype(&daa_hl_hs_derivs_u8) derivs[3];
   decltype(&daa_hl_fit_u8) fit[3];
-  decltype(&daa_hl_hs_jacobi_1) iterate_one[3];    ///< one sweep per call, untiled
-  decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];  ///< kFusedJacobi / kFusedColour sweeps per call
-  PyramidSteps pyramid;                            ///< K5's steps
+  decltype(&daa_hl_hs_jacobi_1) iterate_one[3];            ///< one sweep per call, untiled
+  decltype(&daa_hl_hs_jacobi_f) iterate_fused[3];          ///< kFusedJacobi / kFusedColour sweeps per call
+  decltype(&daa_hl_hs_gauss_seidel_u) iterate_untiled[3];  ///< kUntiledColour full-image sweeps; CPU colour orders only
+  PyramidSteps pyramid;                                    ///< K5's steps
 };
 
 #define DAA_HL_TYPES(p, k) \
@@ -60,30 +61,33 @@ struct Pipelines {
 #define DAA_HL_CPU_RUNS DAA_HL_TYPES(, select_runs)
 #define DAA_HL_NO_RUNS \
   { nullptr, nullptr, nullptr }
+#define DAA_HL_CPU_UNTILED \
+  { nullptr, &daa_hl_hs_gauss_seidel_u, &daa_hl_hs_sor_u }
 #define DAA_HL_PYRAMID(p)                                                                                           \
   PyramidSteps {                                                                                                    \
     DAA_HL_TYPES(p, pf_range), DAA_HL_TYPES(p, pf_normalise), &daa_hl_##p##pf_blur_rows, &daa_hl_##p##pf_blur_cols, \
         &daa_hl_##p##pf_reduce, &daa_hl_##p##pf_prolong, &daa_hl_##p##pf_gradient, &daa_hl_##p##pf_warp,            \
         &daa_hl_##p##pf_rden                                                                                        \
   }
-#define DAA_HL_PIPELINES(name, device, p, runs)                                                      \
-  Pipelines {                                                                                        \
-    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), runs, DAA_HL_TYPES(p, hs_derivs), \
-        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f), DAA_HL_PYRAMID(p)      \
+#define DAA_HL_PIPELINES(name, device, p, runs, untiled)                                                 \
+  Pipelines {                                                                                            \
+    name, device, DAA_HL_TYPES(p, morph), DAA_HL_TYPES(p, select), runs, DAA_HL_TYPES(p, hs_derivs),     \
+        DAA_HL_TYPES(p, fit), DAA_HL_VARIANTS(p, _1), DAA_HL_VARIANTS(p, _f), untiled, DAA_HL_PYRAMID(p) \
   }
 
 const Pipelines* pipelines(Api api) {
-  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS);
+  static const Pipelines cpu = DAA_HL_PIPELINES("halide", nullptr, , DAA_HL_CPU_RUNS, DAA_HL_CPU_UNTILED);
 #if DAA_HALIDE_OPENCL
   static const Pipelines opencl =
-      DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_, DAA_HL_NO_RUNS);
+      DAA_HL_PIPELINES("halide-opencl", &halide_opencl_device_interface, opencl_, DAA_HL_NO_RUNS, DAA_HL_NO_RUNS);
 #endif
 #if DAA_HALIDE_VULKAN
   static const Pipelines vulkan =
-      DAA_HL_PIPELINES("halide-vulkan", &halide_vulkan_device_interface, vulkan_, DAA_HL_NO_RUNS);
+      DAA_HL_PIPELINES("halide-vulkan", &halide_vulkan_device_interface, vulkan_, DAA_HL_NO_RUNS, DAA_HL_NO_RUNS);
 #endif
 #if DAA_HALIDE_CUDA
-  static const Pipelines cuda = DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_, DAA_HL_NO_RUNS);
+  static const Pipelines cuda =
+      DAA_HL_PIPELINES("halide-cuda", &halide_cuda_device_interface, cuda_, DAA_HL_NO_RUNS, DAA_HL_NO_RUNS);
 #endif
   switch (api) {
     case Api::cpu:
@@ -300,6 +304,11 @@ namespace {
 // Sweeps per call of each fused library (the `fused` of CMakeLists.txt).
 constexpr int kFusedJacobi = 8;
 constexpr int kFusedColour = 2;
+// Untiled colour-order sweeps per call (the `fused` of the _u libraries): a call keeps the
+// four colour planes between its sweeps, where single sweeps interleave u, v after each and
+// deinterleave them again (EPYC, 2 cores, 640x512: 11 % of the flow detector's frame in the
+// interleave alone).
+constexpr int kUntiledColour = 4;
 // K4Path::automatic on the host CPU: fused tiles from this many pixels. Below it the frame's
 // planes stay in cache between full-image passes, and the tiles' edge vectors (clamped,
 // scalar loads: most tiles of a small frame touch its edge) cost more than the passes
@@ -334,7 +343,14 @@ void run_sweeps(const Pipelines& pl, FaultHook* hook, const HlBuffer& ix, const 
   }
   const auto one = pl.iterate_one[variant], fused = pl.iterate_fused[variant];
   const bool small = static_cast<long long>(u.width) * u.height < kTiledMinPixels;
-  if (path == K4Path::untiled || (path == K4Path::automatic && !pl.device && small)) per_call = 1;
+  const bool untiled = path == K4Path::untiled || (path == K4Path::automatic && !pl.device && small);
+  auto multi = fused;  // the library of per_call sweeps
+  if (path == K4Path::single) {
+    per_call = 1;
+  } else if (untiled) {
+    multi = pl.iterate_untiled[variant];
+    per_call = multi ? kUntiledColour : 1;
+  }
   HlBuffer *su = &u, *sv = &v, *du = &u2, *dv = &v2;
   const float omega = static_cast<float>(p.omega);
   int left = p.iterations;
@@ -342,7 +358,7 @@ void run_sweeps(const Pipelines& pl, FaultHook* hook, const HlBuffer& ix, const 
     const bool use_fused = left >= per_call && per_call > 1;
     halide_buffer_t* in[] = {ix.in(), iy.in(), it.in(), rden.in(), su->in(), sv->in()};
     run_pipeline(pl, hook, "hs_iterate", [&](Call& call) {
-      return (use_fused ? fused : one)(&call, in[0], in[1], in[2], in[3], in[4], in[5], omega, du->out(), dv->out());
+      return (use_fused ? multi : one)(&call, in[0], in[1], in[2], in[3], in[4], in[5], omega, du->out(), dv->out());
     });
     left -= use_fused ? per_call : 1;
     std::swap(su, du);

@@ -46,9 +46,11 @@ struct FlowScratch {
         v2(m, PixelType::f32, w, h, d, f) {}
   HlBuffer ix, iy, it, rden, u2, v2;
 };
-/// How K4's sweeps run: fused tiles (`fused` sweeps per call), one full-image sweep per call,
-/// or (the default) by frame size on the host CPU, fused tiles on a GPU target.
-enum class K4Path { automatic, fused, untiled };
+/// How K4's sweeps run: fused tiles (`fused` sweeps per call); full-image passes (on the host
+/// CPU the colour orders kUntiledColour sweeps per call, elsewhere one); one full-image sweep
+/// per call, the definition the tests compare against (`single`); or (the default) by frame
+/// size on the host CPU, fused tiles on a GPU target.
+enum class K4Path { automatic, fused, untiled, single };
 void launch_horn_schunck(const Pipelines& pl, FaultHook* hook, detail::MemoryCounter& memory,
                          std::unique_ptr<FlowScratch>& scratch, const HlBuffer& i1, const HlBuffer& i2, HlBuffer& u,
                          HlBuffer& v, const detail::FlowArgs& args, K4Path path);

@@ -88,6 +88,10 @@ class HsIterate : public Generator<HsIterate> {
       Variant::jacobi,
       {{"jacobi", Variant::jacobi}, {"gauss_seidel", Variant::gauss_seidel}, {"sor", Variant::sor}}};
   GeneratorParam<int> fused{"fused", 1};  // sweeps per call; 1 = the untiled definition
+  // false: the `fused` sweeps as full-image passes (every stage at root), no tiles. The colour
+  // orders then keep their four planes between a call's sweeps instead of interleaving u, v
+  // after every sweep and deinterleaving them for the next (the launchers' small frames).
+  GeneratorParam<bool> tiled{"tiled", true};
   // GPU targets only: work-group size (kernels/halide_gpu_schedule.h).
   GeneratorParam<int> gpu_tile_x{"gpu_tile_x", 16}, gpu_tile_y{"gpu_tile_y", 8};
 
@@ -241,9 +245,9 @@ class HsIterate : public Generator<HsIterate> {
     }
     const int vec = t.natural_vector_size<float>();
     Var yo{"yo"}, yi{"yi"}, xo{"xo"}, xi{"xi"}, tile{"tile"};
-    if (int(fused) == 1) {
-      // The untiled definition: every stage (a jacobi sweep, or one colour) is a full-image
-      // pass, strips in parallel.
+    if (int(fused) == 1 || !tiled) {
+      // The untiled definition (and `tiled=false`): every stage (a jacobi sweep, or one colour)
+      // is a full-image pass, strips in parallel.
       // (The colour planes' rows are whole vectors, as in the tiles below: guarded, their
       // clamped loads made the generator 3x slower.)
       const TailStrategy rows = colour_order ? TailStrategy::RoundUp : TailStrategy::GuardWithIf;
