@@ -36,14 +36,24 @@ check() {
   [ "$growth" -le "$allowed_kib" ] || fail "$1 source holds frames: peak RSS grew by $growth KiB over 100 more frames"
 }
 
+# short_kib ARGS...: the larger peak of two short runs. One short run under CI's parallel load
+# once peaked 4.7 MiB below its usual (75.2 against 78.4-79.9 MiB in every other run here),
+# which read as growth; a source that keeps its frames grows by ~30 MiB either way.
+short_kib() {
+  local a b
+  a="$(peak_kib "$@")"
+  b="$(peak_kib "$@")"
+  echo $((a > b ? a : b))
+}
+
 # synth: the frame count is part of the source, so each run gets its own spec.
-check synth "$(peak_kib "synth:frames=30,$size")" "$(peak_kib "synth:frames=130,$size")"
+check synth "$(short_kib "synth:frames=30,$size")" "$(peak_kib "synth:frames=130,$size")"
 
 # An image sequence of the same scene, and a video of it (MJPG, written by --annotate).
 "$daa" synth --width 640 --height 480 --frames 130 --targets 3 -o seq >/dev/null 2>&1
-check sequence "$(peak_kib --frames 30 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
+check sequence "$(short_kib --frames 30 'seq/frame_%04d.png')" "$(peak_kib 'seq/frame_%04d.png')"
 "$daa" detect --backend reference --method cascade --model none --quiet -o a.jsonl --annotate clip.avi 'seq/frame_%04d.png' >/dev/null
 [ -s clip.avi ] || fail "no video written by --annotate clip.avi"
-check video "$(peak_kib --frames 30 clip.avi)" "$(peak_kib clip.avi)"
+check video "$(short_kib --frames 30 clip.avi)" "$(peak_kib clip.avi)"
 [ "$(wc -l < d.jsonl)" -eq 130 ] || fail "the video run read $(wc -l < d.jsonl) frames, expected 130"
 echo "PASS"

@@ -21,7 +21,10 @@ leaked="$(nm -D --defined-only -C "$prefix"/lib/libdaa*.so | grep -E ' (daa::(de
 [ -z "$leaked" ] || { echo "the installed library exports internal symbols, e.g.:"; echo "$leaked"; exit 1; }
 nm -D --defined-only -C "$prefix"/lib/libdaa.so >"$work/libdaa.symbols"
 grep -q ' daa::Context::open(' "$work/libdaa.symbols" || { echo "libdaa does not export daa::Context::open"; exit 1; }
-"$prefix/bin/daa" info | grep -q reference
+# Into a file, not a pipe: grep -q stops reading at its match, and a longer `daa info` then
+# dies of SIGPIPE on its next write, which pipefail reports as a failure with no message.
+"$prefix/bin/daa" info >"$work/info.txt" || { echo "installed daa info failed"; exit 1; }
+grep -q reference "$work/info.txt" || { echo "installed daa info lists no reference backend"; exit 1; }
 for m in default visible ir; do  # one stage 2 model per sensor (docs/DETECTORS.md)
   [ -f "$prefix/share/daa/models/$m.json" ] && [ -f "$prefix/share/daa/models/$m.svm.yml" ] ||
     { echo "missing after install: share/daa/models/$m.json and its SVM"; exit 1; }
