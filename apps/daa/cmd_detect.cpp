@@ -50,7 +50,7 @@ const char* kDetectorOptionsHelp =
     "  --motion M.jsonl the background fit of each frame (and, on a synth: INPUT, its largest\n"
     "                   error over the frame against the true camera motion, px)\n"
     "both:\n"
-    "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8)\n"
+    "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8; flow 6)\n"
     "  --skyline-rise F the ground rises above the horizon's line by up to F of the height\n"
     "                   (hills, tree lines), strip by strip (0: the line only, default; 0.15)\n";
 
@@ -76,7 +76,7 @@ CascadeParams cascade_params(const Args& a) {
   p.tracker.min_track_length = a.integer("min-track", p.tracker.min_track_length);
   p.tracker.moving_frames = a.integer("moving-frames", p.tracker.moving_frames);
   p.use_horizon = !a.has("no-horizon");
-  p.horizon.margin = a.integer("margin", 8);
+  p.horizon.margin = a.integer("margin", p.horizon.margin);
   p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.scales = a.integer("scales", p.scales);
   if (a.has("dead-pixels")) p.dead_pixels = read_dead_pixels(a.str("dead-pixels", ""));
@@ -105,7 +105,7 @@ FlowDetectorParams flow_params(const Args& a) {
   p.sample_gradient = a.number("sample-gradient", p.sample_gradient);
   p.grid = a.integer("grid", p.grid);
   p.use_horizon = !a.has("no-horizon");
-  p.horizon.margin = a.integer("margin", 8);
+  p.horizon.margin = a.integer("margin", p.horizon.margin);
   p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.below_horizon = a.has("below-horizon");
   return p;

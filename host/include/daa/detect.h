@@ -274,13 +274,21 @@ class DAA_API CascadeModel {
 
 // ---------------------------------------------------------------- the cascade
 
+/// The cascade's horizon parameters: HorizonParams{} with an 8 px margin, `daa detect`'s
+/// default (held out on the real clips, 8 does best of 0-32: docs/DETECTORS.md).
+inline HorizonParams cascade_horizon_defaults() {
+  HorizonParams h;
+  h.margin = 8;
+  return h;
+}
+
 /// Cascade parameters.
 struct CascadeParams {
   MorphParams morph;
   SelectParams select{0.02, 7, 200};
   FitParams fit;
   bool use_horizon = true;
-  HorizonParams horizon;
+  HorizonParams horizon = cascade_horizon_defaults();
   int horizon_every = 10;  ///< re-estimate the horizon every n frames
   double p_min = 0.0;      ///< stage 2 keeps candidates with LLR >= p_min
   TrackerParams tracker;
