@@ -3,10 +3,10 @@
 //   daa-gpu-bench --info                          every backend, whether it runs here, its devices
 //   daa-gpu-bench [--backends a,b] [--sizes 4,16] [--repeat N] [--json OUT]
 // For each backend and size (megapixels, square u8 frames): the copy bandwidth the API gets
-// (upload, download; the faster is the floor bandwidth), then K1-K4
-// best-of-N times, each against its floor: the bytes the kernel must read and write at that
-// copy bandwidth. Each call returns when its work is done (the backends synchronise), so a
-// call's wall time is its time.
+// (upload, download; the faster is the floor bandwidth), then K1-K4 best-of-N times and K5
+// with SPEC's defaults against K4 for as many sweeps (one timed call each), each against its
+// floor: the bytes the kernel must read and write at that copy bandwidth. Each call returns
+// when its work is done (the backends synchronise), so a call's wall time is its time.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -99,6 +99,18 @@ void bench_backend(const std::string& name, const std::vector<double>& sizes, in
     flow.iterations = 20;
     add("K4 flow x20", best_seconds(std::min(repeat, 3), [&] { ctx.horn_schunck(frame, frame2, flow); }),
         px * (2 + 8) + 20 * px * 8 * 2);
+    // K5 with SPEC's defaults on a plan, against K4 for the same sweeps on the finest level
+    // alone (issue 14's ratio, bound 1.6). Both floors are K4's 200 sweeps: a lower bound for
+    // K5, whose coarse levels and warps add to it. One warm call, then one timed: seconds each.
+    const daa::PyramidFlowParams pyramid;
+    const int sweeps = pyramid.warps * pyramid.iterations;
+    daa::PyramidFlowPlan pyramid_plan = ctx.make_pyramid_flow_plan(daa::PixelType::u8, side, side, pyramid);
+    ctx.horn_schunck_pyramid(frame, frame2, pyramid_plan);
+    const double sweep_floor = px * (2 + 8) + sweeps * px * 8 * 2;
+    add("K5 defaults", best_seconds(1, [&] { ctx.horn_schunck_pyramid(frame, frame2, pyramid_plan); }), sweep_floor);
+    flow.iterations = sweeps;
+    ctx.horn_schunck(frame, frame2, flow);
+    add("K4 x200", best_seconds(1, [&] { ctx.horn_schunck(frame, frame2, flow); }), sweep_floor);
     std::fprintf(stderr, "daa-gpu-bench: %s at %g MP done\n", name.c_str(), mp);
   }
 }
