@@ -229,19 +229,30 @@ __kernel void fit(__global const T* frame, int w, int h, __global const int* poi
     top = fmax(top, fabs(vc[k]));
   }
 
-  // Centre: argmax |V - mu|, first in raster order. Where other pixels come within float
-  // rounding of the maximum (1e-6, the window's rounding is ~1e-7) the float64 reference may
-  // rank them either way, so each such centre (the first pixel of each distinct value) is
-  // searched and the smallest residual SSE wins (ties: first in raster order) - never worse
-  // than the reference's pick, and the same pick where it is clear.
+  // Centre: argmax |V - mu|, first in raster order. Integer windows centre exactly (above), so
+  // |Vc| ranks as the reference's |V - mu| does: the first maximum is the centre. An f32
+  // window's Vc carries two roundings (<= 2 ulp of the top); pixels within 4 ulp of the top
+  // may rank either way in the float64 reference, so each such centre (the first pixel of each
+  // distinct value) is searched and the smallest residual SSE wins (ties: first in raster
+  // order) - never worse than the reference's pick at the grid, the same pick where it is clear.
+  // (A wider margin, 1e-6, let distinct pixels compete: the other centre then won the grid and
+  // lost after the refinement, by 1 % of SSE, against the reference's.)
   // The first centre's residual is computed only when a second one competes (one centre is
   // the rule); the descriptor pass below sums the winner's SSE in the same order either way.
+#ifdef PIXEL_IS_FLOAT
+  const float near_top = top * 0x1p-21f;
+#else
+  const float near_top = 0.0f;
+#endif
   int u0 = -R, v0 = -R, best_kx = 0, best_ky = 0, centres = 0;
   float bsx = sigmas[0], bsy = sigmas[0], bbc = 0.0f, bs = 0.0f, best_res = INFINITY;
   for (int cv = -R; cv <= R; ++cv)
     for (int cu = -R; cu <= R; ++cu) {
       const int at = (cv + R) * N + (cu + R);
-      if (!(fabs(vc[at]) >= top - 1e-6f)) continue;
+      if (!(fabs(vc[at]) >= top - near_top)) continue;
+#ifndef PIXEL_IS_FLOAT
+      if (centres) continue;  // exact: only the first maximum
+#endif
       // Equal pixel values tie exactly in the reference too: only the first of them counts.
       bool repeat = false;
       for (int k = 0; k < at && !repeat; ++k) repeat = vc[k] == vc[at];

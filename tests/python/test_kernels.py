@@ -90,6 +90,13 @@ def test_fit_within_sse_contract(ctx, ref, rng, dtype, refine):
             assert np.array_equal(got, want)
 
 
+def test_fit_near_tie_centre(ctx, ref):
+    """The inputs of seed 3851477420 (float32, refine 3), where two pixels of a window came
+    within 1e-6 of the top |V - mu|: opencl searched both centres, the other won the grid by
+    0.05 % of SSE and lost after the refinement by 1 %. Only f32 rounding (4 ulp) competes now."""
+    test_fit_within_sse_contract(ctx, ref, np.random.default_rng(3851477420), np.float32, 3)
+
+
 def pinned_gradients(i1, i2):
     """tests/test_horn_schunck.cpp gradients(): the 2x2x2 cube differences, replicate clamp."""
     s = scale_of(i1.dtype)
