@@ -2,8 +2,11 @@
 // scene (positives: stage 1 candidates on targets; negatives: stage 1's false positives)
 // detects the planted targets of another scene at stage 3, with a bounded false-positive
 // count, and stage 2 removes most of stage 1's false positives (dead pixels among them).
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "daa/detect.h"
 #include "daa/synth.h"
@@ -169,6 +172,58 @@ TEST(DetectCascade, DISABLED_ClosedLoopTrainingRejectsStage1FalsePositives) {
   EXPECT_GT(n.fp1, 0);
   EXPECT_LT(n.fp2 * 2, n.fp1) << "stage 1 FP " << n.fp1 << ", stage 2 FP " << n.fp2;
   EXPECT_GE(n.found2, 0.6 * n.expected_all) << n.found2 << " of " << n.expected_all << " sightings kept by stage 2";
+}
+
+// CascadeParams::camera_motion: frames cut from one larger synthetic sky at random offsets
+// (a camera shaking by up to 20 px a frame), each with its own sensor noise. The estimated
+// shift of each frame's content against the last is the cut's, within a quarter of the
+// copy's pixel it is measured on (<= 4 frame px there: 1 px), on the pyramid's level (5
+// scales) and on block means (1 scale).
+TEST(DetectCascade, CameraShiftIsTheFramesOwn) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("reference", seed, std::to_string(kW) + "x" + std::to_string(kH) + " u8"));
+  DAA_OPEN_OR_SKIP(ctx, "reference");
+  constexpr int kPad = 40;
+  SynthConfig c = scene_config(seed, 1);
+  c.width = kW + kPad;
+  c.height = kH + kPad;
+  c.clouds = 1.0;
+  const HostImage sky = synthesize(c).frames.at(0);
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> offset(0, kPad);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (const int scales : {5, 1}) {
+    SCOPED_TRACE("scales " + std::to_string(scales));
+    CascadeParams p;
+    p.scales = scales;
+    CascadeDetector det(ctx, CascadeModel{}, p);
+    int ox = offset(rng), oy = offset(rng);
+    for (int k = 0; k < 6; ++k) {
+      const int nx = k ? offset(rng) : ox, ny = k ? offset(rng) : oy;
+      HostImage frame(PixelType::u8, kW, kH);
+      for (int y = 0; y < kH; ++y)
+        for (int x = 0; x < kW; ++x)
+          frame.at<std::uint8_t>(x, y) = static_cast<std::uint8_t>(
+              std::clamp(std::lround(sky.at<std::uint8_t>(x + nx, y + ny) + noise(rng)), 0L, 255L));
+      det.process(frame);
+      // The window moved by (nx - ox, ny - oy): the content by the opposite.
+      const std::array<double, 2> want = {k ? double(ox - nx) : 0.0, k ? double(oy - ny) : 0.0};
+      EXPECT_NEAR(det.camera_shift()[0], want[0], 1.0) << "frame " << k;
+      EXPECT_NEAR(det.camera_shift()[1], want[1], 1.0) << "frame " << k;
+      ox = nx, oy = ny;
+    }
+  }
+  CascadeParams off;
+  off.camera_motion = false;
+  CascadeDetector det(ctx, CascadeModel{}, off);
+  // Strided views into the larger sky (stride > width), moved by (7, 3).
+  const auto cut = [&](int x0, int y0) {
+    return ConstImageView(sky.view().row<std::uint8_t>(y0) + x0, PixelType::u8, kW, kH, sky.width());
+  };
+  det.process(cut(0, 0));
+  det.process(cut(7, 3));
+  EXPECT_EQ(det.camera_shift()[0], 0.0);
+  EXPECT_EQ(det.camera_shift()[1], 0.0);
 }
 
 TEST(DetectCascade, FrameSizeChangeIsAnError) {

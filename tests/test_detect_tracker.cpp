@@ -1,4 +1,5 @@
 // Stage 3 tracker on scripted detections: gaps, crossings, clutter, dead pixels, dust.
+#include <array>
 #include <cmath>
 
 #include "daa/detect.h"
@@ -171,6 +172,54 @@ TEST(DetectTracker, DescriptorSimilaritySeparatesNeighbours) {
   out = tracker.update({{115.0, 102.0, db, 1.0}, {115.0, 102.5, da, 1.0}});
   EXPECT_EQ(out[0].track_id, b_id);
   EXPECT_EQ(out[1].track_id, a_id);
+}
+
+// A camera that shakes: every detection moves by the frame's shake, up to 12 px, on top of
+// the targets' own 1-2 px/frame. Given the shake, one track per target all the way and every
+// target declared; without it (the control) the same input breaks tracks, so the camera's
+// motion is what holds them.
+TEST(DetectTracker, CameraMotionHoldsTracksThroughAShake) {
+  const std::uint64_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::trace("host", seed));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> jitter(0.0, 0.4);
+  std::uniform_real_distribution<double> shake(-12.0, 12.0), speed(-2.0, 2.0);
+  std::vector<Scripted> targets;
+  for (int t = 0; t < 3; ++t) targets.push_back({100.0 + 150 * t, 200.0 + 40 * t, speed(rng), speed(rng)});
+  std::vector<std::array<double, 2>> camera(40);  // the scene's offset in the image per frame
+  for (std::size_t k = 1; k < camera.size(); ++k) camera[k] = {shake(rng), shake(rng)};
+  auto run = [&](bool with_camera, int& switches, int& declared) {
+    Tracker tracker;
+    std::vector<int> id_of(targets.size(), -1);
+    switches = declared = 0;
+    for (std::size_t k = 0; k < camera.size(); ++k) {
+      std::vector<TrackInput> in;
+      for (const auto& t : targets)
+        in.push_back({t.at_x(static_cast<int>(k)) + camera[k][0] + jitter(rng),
+                      t.at_y(static_cast<int>(k)) + camera[k][1] + jitter(rng),
+                      {},
+                      1.0});
+      const double dx = k ? camera[k][0] - camera[k - 1][0] : 0.0, dy = k ? camera[k][1] - camera[k - 1][1] : 0.0;
+      const auto out = with_camera ? tracker.update(in, dx, dy) : tracker.update(in);
+      for (std::size_t t = 0; t < targets.size(); ++t) {
+        if (id_of[t] >= 0 && id_of[t] != out[t].track_id) ++switches;
+        id_of[t] = out[t].track_id;
+        declared += k + 1 == camera.size() && out[t].declared;
+      }
+    }
+  };
+  int switches = 0, declared = 0;
+  run(true, switches, declared);
+  EXPECT_EQ(switches, 0) << "identity switches with the camera's motion";
+  EXPECT_EQ(declared, 3);
+  run(false, switches, declared);
+  EXPECT_GT(switches, 0) << "the control: without the camera's motion the shake should break tracks";
+}
+
+TEST(DetectTracker, CameraMotionMustBeFinite) {
+  Tracker tracker;
+  EXPECT_THROW(tracker.update({{1.0, 1.0, {}, 1.0}}, NAN, 0.0), Error);
+  EXPECT_THROW(tracker.update({{1.0, 1.0, {}, 1.0}}, 0.0, INFINITY), Error);
 }
 
 TEST(DetectTracker, RejectsBadParameters) {

@@ -4,6 +4,7 @@
 // mid-stream keeps every line already written.
 #include <unistd.h>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <climits>
 #include <cmath>
@@ -33,6 +34,8 @@ const char* kDetectorOptionsHelp =
     "  --moving-frames N  stage 3: the longest window a slow track must move in to be declared (20)\n"
     "  --scales N       scale pyramid: stage 1 on N levels, each reduced 2x (1: the frame alone;\n"
     "                   default: what the model was trained with, else 1)\n"
+    "  --no-camera-motion  stage 3 without the camera's motion (the frame's global shift by\n"
+    "                   phase correlation, default on): the paper's tracker in image pixels\n"
     "flow options:\n"
     "  --flow F         pyramid: K5 carries the background motion (default); single: K4 on\n"
     "                   the previous frame pre-warped on the host by the last background fit\n"
@@ -47,9 +50,10 @@ const char* kDetectorOptionsHelp =
     "  --sample-gradient T  ...where the gradient exceeds T, f(I)/px (K5 0.008, K4 0.02)\n"
     "  --persist N      frames of the last 5 (3)\n"
     "  --below-horizon  also report (stage 1) objects below the horizon\n"
-    "  --motion M.jsonl the background fit of each frame (and, on a synth: INPUT, its largest\n"
-    "                   error over the frame against the true camera motion, px)\n"
     "both:\n"
+    "  --motion M.jsonl each frame's background motion, a 2x3 row-major map (flow: the fit;\n"
+    "                   cascade: the camera's shift) and, on a synth: INPUT, its largest error\n"
+    "                   over the frame against the true camera motion, px\n"
     "  --no-horizon     no horizon mask                       --margin M  rows above the horizon masked (8; flow 6)\n"
     "  --skyline-rise F the ground rises above the horizon's line by up to F of the height\n"
     "                   (hills, tree lines), strip by strip (0: the line only, default; 0.15)\n";
@@ -64,6 +68,7 @@ void add_detector_options(std::map<std::string, bool>& spec) {
     spec[o] = true;
   spec["no-horizon"] = false;
   spec["below-horizon"] = false;
+  spec["no-camera-motion"] = false;
 }
 
 CascadeParams cascade_params(const Args& a) {
@@ -79,6 +84,7 @@ CascadeParams cascade_params(const Args& a) {
   p.horizon.margin = a.integer("margin", p.horizon.margin);
   p.horizon.skyline_rise = a.number("skyline-rise", p.horizon.skyline_rise);
   p.scales = a.integer("scales", p.scales);
+  if (a.has("no-camera-motion")) p.camera_motion = false;
   if (a.has("dead-pixels")) p.dead_pixels = read_dead_pixels(a.str("dead-pixels", ""));
   return p;
 }
@@ -204,9 +210,10 @@ class Annotator {
   std::map<int, std::vector<cv::Point>> trails_;
 };
 
-// --motion: one JSON line per frame pair with the flow detector's background fit (frame
-// k-1 -> k) and, on a synth: scene, the largest distance over the frame (every 8 px and the
-// corners) between where the fit and the true camera motion take a pixel.
+// --motion: one JSON line per frame pair with the background motion (frame k-1 -> k: the
+// flow detector's fit, the cascade's camera shift as a translation) and, on a synth: scene,
+// the largest distance over the frame (every 8 px and the corners) between where that motion
+// and the true camera motion take a pixel.
 std::string motion_json_line(int frame, const std::vector<double>& m, const SynthScene* scene, int width, int height) {
   nlohmann::json j;
   j["frame"] = frame;
@@ -272,7 +279,8 @@ DetectRun detect_input(Context& ctx, const std::string& method, const Args& args
   }
   std::ofstream motion;
   if (args.has("motion")) {
-    if (!flow) throw UsageError("--motion needs --method flow");
+    if (cascade && args.has("no-camera-motion"))
+      throw UsageError("--motion with the cascade writes its camera motion: drop --no-camera-motion");
     motion.open(args.str("motion", ""), std::ios::trunc);
     if (!motion) throw Error(ErrorCategory::io, "cannot write --motion '" + args.str("motion", "") + "'");
   }
@@ -299,7 +307,10 @@ DetectRun detect_input(Context& ctx, const std::string& method, const Args& args
     out.flush();
     if (!out) throw Error(ErrorCategory::io, "writing '" + output + "' failed at frame " + std::to_string(f.frame));
     if (motion.is_open() && f.frame > 0) {
-      motion << motion_json_line(f.frame, flow->last_background_motion(), source.scene(), f.width, f.height) << '\n';
+      const std::array<double, 2> shift = cascade ? cascade->camera_shift() : std::array<double, 2>{};
+      const std::vector<double> m =
+          flow ? flow->last_background_motion() : std::vector<double>{1, 0, shift[0], 0, 1, shift[1]};
+      motion << motion_json_line(f.frame, m, source.scene(), f.width, f.height) << '\n';
       if (!motion) throw Error(ErrorCategory::io, "writing --motion '" + args.str("motion", "") + "' failed");
     }
     for (const auto& d : f.detections) run.stage3 += d.stage >= 3;

@@ -198,12 +198,18 @@ class CascadeDetector:
         p_min: float = 0.0,
         min_track_length: int = 10,
         scales: int = 1,
+        camera_motion: bool = True,
     ) -> None:
         """model: a trained stage 2 model (daa train), or None: stage 2 keeps every candidate.
-        scales: levels of the scale pyramid stage 1 searches (1: the frame alone)."""
+        scales: levels of the scale pyramid stage 1 searches (1: the frame alone).
+        camera_motion: stage 3 predicts targets with the frame's global shift (False: the
+        paper's tracker)."""
     def process(self, frame: ImageArray) -> FrameDetections: ...
     @property
     def horizon(self) -> dict[str, Any]: ...
+    @property
+    def camera_shift(self) -> Tuple[float, float]:
+        """The last frame's content shift (x, y) against the frame before, px (0 on the first)."""
 
 class FlowDetector:
     """The optical-flow detector (IDAAS). The first frame has no detections."""

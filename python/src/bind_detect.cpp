@@ -131,12 +131,12 @@ void bind_detect(nb::module_& m) {
       .def(
           "__init__",
           [](PyCascade* self, nb::handle ctx, nb::handle model, double threshold, int radius, int max_count, int w,
-             int r, bool use_horizon, double p_min, int min_track_length, int scales) {
+             int r, bool use_horizon, double p_min, int min_track_length, int scales, bool camera_motion) {
             PyContext& c = nb::cast<PyContext&>(ctx);
             CascadeParams p;
             p.morph = MorphParams{w}, p.select = SelectParams{threshold, radius, max_count}, p.fit.r = r;
             p.use_horizon = use_horizon, p.p_min = p_min, p.tracker.min_track_length = min_track_length;
-            p.scales = scales;
+            p.scales = scales, p.camera_motion = camera_motion;
             CascadeModel mdl = model.is_none() ? CascadeModel() : CascadeModel::load(path_of(model));
             std::unique_ptr<CascadeDetector> det;
             {
@@ -149,15 +149,25 @@ void bind_detect(nb::module_& m) {
           "ctx"_a, "model"_a = nb::none(), "threshold"_a = cd.select.threshold, "radius"_a = cd.select.radius,
           "max_count"_a = cd.select.max_count, "w"_a = cd.morph.w, "r"_a = cd.fit.r, "use_horizon"_a = cd.use_horizon,
           "p_min"_a = cd.p_min, "min_track_length"_a = cd.tracker.min_track_length, "scales"_a = cd.scales,
+          "camera_motion"_a = cd.camera_motion,
           "model: path of a trained stage 2 model (daa train; e.g. models/default.json), or None: stage 2 "
           "keeps every candidate (llr = 0). scales: levels of the scale pyramid stage 1 searches (1: the frame "
-          "alone; a model made by daa train records the scales it was trained with).")
+          "alone; a model made by daa train records the scales it was trained with). camera_motion: stage 3 "
+          "predicts targets with the frame's global shift (False: the paper's tracker).")
       .def("process", &process<PyCascade>, "frame"_a,
            "Every stage 1 candidate of the frame, each marked with the highest stage that kept it.")
       .def_prop_ro(
           "horizon", [](PyCascade& d) { return horizon_dict(d.detector->horizon()); },
           "The last horizon estimate: {'found', 'intercept', 'slope', 'line_fits', 'skyline'}; the line "
-          "intercept + slope x, raised to skyline[strip] where that is not None (HorizonParams::skyline_rise).");
+          "intercept + slope x, raised to skyline[strip] where that is not None (HorizonParams::skyline_rise).")
+      .def_prop_ro(
+          "camera_shift",
+          [](PyCascade& d) {
+            const auto s = d.detector->camera_shift();
+            return nb::make_tuple(s[0], s[1]);
+          },
+          "The last frame's content shift (x, y) against the frame before, px (camera_motion; 0 on the first "
+          "frame or with camera_motion off).");
 
   const FlowDetectorParams fd;
   nb::class_<PyFlow>(m, "FlowDetector",

@@ -67,7 +67,18 @@ assert all(len(l["motion"]) == 6 and l["max_error_px"] >= 0 for l in lines), lin
 PY
 expect_code 2 "--flow" -- "$daa" detect --method flow --flow k6 "$mspec" -o f2.jsonl
 expect_code 2 "--warps" -- "$daa" detect --method flow --flow single --warps 3 "$mspec" -o f2.jsonl
-expect_code 2 "--motion" -- "$daa" detect --method cascade --model none "$mspec" -o f2.jsonl --motion m2.jsonl
+# the cascade's --motion: its camera shift, a translation, within 0.5 px of the scene's
+cspec="synth:frames=4,seed=6,width=640,height=512,targets=2,dx=3,dy=-2"
+expect_code 0 "" -- "$daa" detect --method cascade --model none "$cspec" -o f2.jsonl --motion m2.jsonl
+python3 - <<'PY' || fail "cascade --motion lines malformed or off: $(cat m2.jsonl)"
+import json
+lines = [json.loads(l) for l in open("m2.jsonl")]
+assert [l["frame"] for l in lines] == [1, 2, 3], lines
+assert all(l["motion"][:2] == [1, 0] and l["motion"][3:5] == [0, 1] for l in lines), lines
+assert all(l["max_error_px"] <= 0.5 for l in lines), lines
+PY
+expect_code 2 "--motion" -- "$daa" detect --method cascade --model none --no-camera-motion "$cspec" -o f2.jsonl \
+  --motion m2.jsonl
 
 # horizon
 expect_code 0 "" -- "$daa" horizon "$data/drone_detection_airplane/frames/V_AIRPLANE_010/frame_0150.png" -o mask.png

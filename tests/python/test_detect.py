@@ -77,6 +77,19 @@ def test_cascade_horizon(scene):
         assert abs(h["intercept"] + h["slope"] * x - scene.horizon_row(x)) < 4, (x, h)
 
 
+def test_cascade_camera_shift():
+    """CascadeParams::camera_motion: the frame's content shift, the synthesiser's camera's."""
+    moving = daa.synthesize(640, 512, seed=11, frames=3, targets=2, camera_dx=3.0, camera_dy=-2.0)
+    on, off = daa.CascadeDetector(daa.Context("reference")), daa.CascadeDetector(daa.Context("reference"),
+                                                                                 camera_motion=False)
+    for k, f in enumerate(moving.frames):
+        on.process(f)
+        off.process(f)
+        want = (3.0, -2.0) if k else (0.0, 0.0)
+        assert np.allclose(on.camera_shift, want, atol=0.5), (k, on.camera_shift)
+        assert off.camera_shift == (0.0, 0.0)
+
+
 def test_cascade_with_the_shipped_model(scene, tmp_path):
     model = os.path.join(DATA_DIR, "..", "models", "default.json")
     if not os.path.exists(model):

@@ -187,6 +187,12 @@ class DAA_API Tracker {
   explicit Tracker(const TrackerParams& params = {}, std::vector<Point> dead_pixels = {});
   /// One frame's detections; returns one output per input, in order.
   std::vector<TrackOutput> update(const std::vector<TrackInput>& detections);
+  /// The same, with the camera's motion since the last frame: the background moved by
+  /// (camera_dx, camera_dy) px in the image. Every target's prediction moves with it, so
+  /// velocities are relative to the background and a shaking or panning camera does not break
+  /// tracks. The stationary and moving tests stay in image pixels (a dead pixel does not move
+  /// with the scene).
+  std::vector<TrackOutput> update(const std::vector<TrackInput>& detections, double camera_dx, double camera_dy);
   /// Live targets (for drawing): id, and the trail of positions.
   struct Track {
     int id = 0;
@@ -302,6 +308,12 @@ struct CascadeParams {
   /// that of the cascade without a pyramid). [1, 8], capped by the frame size (SPEC K5's
   /// level count: no level under 16 px).
   int scales = 1;
+  /// Stage 3 predicts each target with the camera's motion since the last frame: the global
+  /// shift of the frame's content (Lucas-Kanade, coarse to fine, on a copy at most 192 px wide:
+  /// the first pyramid level that small, else block means), passed to Tracker::update where it
+  /// reaches 1 px (camera_shift() reports every estimate). false: the paper's tracker, in image
+  /// pixels. Held out on the real clips it lifts the shaking camera's clip (docs/DETECTORS.md).
+  bool camera_motion = true;
 };
 
 /// The three-stage cascade. Takes frames one by one (same size and type throughout).
@@ -317,6 +329,9 @@ class DAA_API CascadeDetector {
   const FrameResult& last_stage1() const;
   const Horizon& horizon() const;
   const Tracker& tracker() const;
+  /// CascadeParams::camera_motion: the shift (x, y) of the last frame's content against the
+  /// frame before, in frame pixels; (0, 0) on the first frame or with camera_motion off.
+  std::array<double, 2> camera_shift() const;
 
  private:
   struct Impl;

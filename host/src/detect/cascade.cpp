@@ -2,8 +2,10 @@
 // stage 1 K1 + K2 (both polarities, horizon mask) with K3 descriptors from one frame
 // pipeline, stage 2 SVM + LUT, stage 3 the tracker. Every stage 1 candidate is reported,
 // marked with the highest stage that kept it, so one run gives every stage's ROC.
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
 
@@ -26,6 +28,11 @@ const char* to_string(DetectionKind kind) {
   return "?";
 }
 
+/// camera_motion: the global shift is measured on a copy of the frame at most this wide, and
+/// the tracker takes it from this length up.
+constexpr int kShiftWidth = 192;
+constexpr double kShakePx = 1.0;
+
 struct DAA_LOCAL CascadeDetector::Impl {
   /// One level of the scale pyramid: level 0 is the frame, level L its f32 reduction by 2^L.
   struct Level {
@@ -47,6 +54,13 @@ struct DAA_LOCAL CascadeDetector::Impl {
   int frame = 0;
   int width = 0, height = 0;
   PixelType type = PixelType::u8;
+  /// camera_motion: this frame's first pyramid level at most 192 px wide (else the coarsest;
+  /// empty with one level); below, the last frame's small copy and its own reductions.
+  cv::Mat shift_level;
+  std::vector<cv::Mat> shift_last;
+  std::array<double, 2> last_shift{0.0, 0.0};  ///< what camera_shift() returns
+  /// camera_motion: the shift (px) of this frame's content against the last frame's; 0 on the first.
+  std::array<double, 2> camera_shift(ConstImageView frame);
 
   Impl(Context& c, CascadeModel m, const CascadeParams& p)
       : ctx(c), model(std::move(m)), params(p), tracker(p.tracker, p.dead_pixels) {
@@ -68,6 +82,90 @@ CascadeDetector::CascadeDetector(CascadeDetector&&) noexcept = default;
 const FrameResult& CascadeDetector::last_stage1() const { return impl_->last; }
 const Horizon& CascadeDetector::horizon() const { return impl_->horizon; }
 const Tracker& CascadeDetector::tracker() const { return impl_->tracker; }
+std::array<double, 2> CascadeDetector::camera_shift() const { return impl_->last_shift; }
+
+namespace {
+
+/// camera_motion: levels of the shift's own pyramid (each halved, none under 16 px). From 0,
+/// Lucas-Kanade converges for about 2 px on the coarsest, so 4 take about 16 px of the copy
+/// (64 px of a 640 px wide frame).
+constexpr int kShiftLevels = 4;
+
+// One frame's copy for the shift: the copy and its 2x2 block means, finest first. A 3x3
+// median first: a dead pixel is a point that never moves, and its gradients outweigh a
+// smooth sky's in the least squares (on the synthesiser's 8 per frame, 3 px read as 0.5).
+std::vector<cv::Mat> shift_pyramid(const cv::Mat& small) {
+  std::vector<cv::Mat> p(1);
+  small.convertTo(p[0], CV_32F);
+  cv::medianBlur(p[0], p[0], 3);
+  while (static_cast<int>(p.size()) < kShiftLevels && std::min(p.back().cols, p.back().rows) >= 32) {
+    cv::Mat half;
+    cv::resize(p.back(), half, cv::Size(p.back().cols / 2, p.back().rows / 2), 0, 0, cv::INTER_AREA);
+    p.push_back(half);
+  }
+  return p;
+}
+
+// The translation d with cur(x) ~ last(x - d), by Lucas-Kanade on the whole image, coarse to
+// fine: linearise, solve the 2x2 normal equations, warp, repeat. Phase correlation was tried
+// first: on a smooth sky the window's envelope outweighs the content and pulled 3-5 px shifts
+// to 1-2 px. The equations are damped by 1e-3 of their trace, so an axis the image does not
+// measure (a bare horizon along x, a blank sky) stays at 0 rather than at noise.
+std::array<double, 2> global_shift(const std::vector<cv::Mat>& last, const std::vector<cv::Mat>& cur) {
+  double dx = 0, dy = 0;
+  for (int L = static_cast<int>(cur.size()) - 1; L >= 0; --L) {
+    if (L + 1 < static_cast<int>(cur.size())) dx *= 2, dy *= 2;
+    const cv::Mat& a = last[L];
+    const cv::Mat& b = cur[L];
+    cv::Mat gx, gy, warped;
+    cv::Sobel(b, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+    cv::Sobel(b, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+    for (int it = 0; it < 5; ++it) {
+      const int m = 1 + static_cast<int>(std::ceil(std::max(std::abs(dx), std::abs(dy))));
+      if (2 * m + 8 > std::min(b.cols, b.rows)) break;  // too far for this level: the next refines
+      const cv::Matx23d move(1, 0, dx, 0, 1, dy);
+      cv::warpAffine(a, warped, move, a.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      const cv::Rect in(m, m, b.cols - 2 * m, b.rows - 2 * m);
+      const cv::Mat t = b(in) - warped(in), x = gx(in), y = gy(in);
+      const double xx = x.dot(x), xy = x.dot(y), yy = y.dot(y), xt = x.dot(t), yt = y.dot(t);
+      const double damp = 1e-3 * (xx + yy) + 1e-30;
+      const double p = xx + damp, q = yy + damp, det = p * q - xy * xy;
+      // cur - warped = -grad . step, in the least-squares sense
+      const double sx = (xy * yt - q * xt) / det, sy = (xy * xt - p * yt) / det;
+      if (!std::isfinite(sx) || !std::isfinite(sy)) return {0.0, 0.0};
+      dx += sx, dy += sy;
+      if (std::max(std::abs(sx), std::abs(sy)) < 0.01) break;
+    }
+  }
+  return {dx, dy};
+}
+
+}  // namespace
+
+std::array<double, 2> CascadeDetector::Impl::camera_shift(ConstImageView frame) {
+  // On a copy at most kShiftWidth px wide (a reduced level the pyramid made anyway, else block
+  // means of the frame) the shift is that of the scene as a whole, not of a small target, and
+  // cheap at any frame size.
+  cv::Mat small;
+  double f = 1;
+  if (!shift_level.empty()) {
+    small = shift_level;
+    f = static_cast<double>(frame.width) / small.cols;
+  } else {
+    const int k = std::max(1, (frame.width + kShiftWidth - 1) / kShiftWidth);
+    cv::resize(detail::mat_view(frame), small, cv::Size(std::max(1, frame.width / k), std::max(1, frame.height / k)), 0,
+               0, cv::INTER_AREA);
+    f = k;
+  }
+  std::vector<cv::Mat> cur = shift_pyramid(small);
+  std::array<double, 2> shift{0.0, 0.0};
+  if (!shift_last.empty() && cur[0].size() == shift_last[0].size() && cur.size() == shift_last.size()) {
+    const std::array<double, 2> d = global_shift(shift_last, cur);
+    shift = {d[0] * f, d[1] * f};
+  }
+  shift_last = std::move(cur);
+  return shift;
+}
 
 // Stage 1 on every level: the pipelines, the reductions between them, then (with more than
 // one level) the merge of each place's candidates into `last`.
@@ -84,12 +182,14 @@ void CascadeDetector::Impl::run_levels(ConstImageView frame, FrameDetections& ou
   run(levels[0], frame);
   add(levels[0].result.times);
   cv::Mat reduced;
+  shift_level = cv::Mat();
   for (std::size_t k = 1; k < levels.size(); ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     reduced = k == 1 ? detail::reduce_level(detail::mat_view(frame), 1.0 / pixel_scale(frame.type))
                      : detail::reduce_level(reduced);
     reduce_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     run(levels[k], ConstImageView(reduced.ptr<float>(), PixelType::f32, reduced.cols, reduced.rows));
+    if (params.camera_motion && (shift_level.empty() || shift_level.cols > kShiftWidth)) shift_level = reduced;
     add(levels[k].result.times);
   }
   // The pipelines' own stages (summed over levels), then what the calls spent outside them.
@@ -224,7 +324,17 @@ FrameDetections CascadeDetector::process(ConstImageView frame) {
     out.detections.push_back(d);
   }
   clock.lap(out, "classifier");  // descriptors to detections, the model's LLR
-  detail::apply_tracks(out.detections, input_of, s.tracker.update(inputs), /*score_from_track=*/true);
+  std::array<double, 2> shake{0.0, 0.0};
+  if (s.params.camera_motion) {
+    s.last_shift = s.camera_shift(frame);
+    // Below one pixel (a K2 position's own step) a shift is mostly the estimate's noise on a
+    // still camera (0.1-0.4 px), and a slow target's velocity would take it in; a steady slow
+    // pan is carried by the tracks' own velocities.
+    if (std::hypot(s.last_shift[0], s.last_shift[1]) >= kShakePx) shake = s.last_shift;
+    clock.lap(out, "camera_motion");
+  }
+  detail::apply_tracks(out.detections, input_of, s.tracker.update(inputs, shake[0], shake[1]),
+                       /*score_from_track=*/true);
   ++s.frame;
   clock.lap(out, "tracker");
   out.ms = clock.total();

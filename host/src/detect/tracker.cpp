@@ -52,7 +52,14 @@ void Tracker::drop_dead(std::vector<bool>& dropped, const std::vector<TrackInput
   }
 }
 
-std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) {
+std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets) { return update(dets, 0.0, 0.0); }
+
+std::vector<TrackOutput> Tracker::update(const std::vector<TrackInput>& dets, double camera_dx, double camera_dy) {
+  if (!std::isfinite(camera_dx) || !std::isfinite(camera_dy))
+    throw Error(ErrorCategory::invalid_argument, "Tracker::update: camera motion (" + std::to_string(camera_dx) + ", " +
+                                                     std::to_string(camera_dy) + ") must be finite");
+  // Each target's last position carried into this frame by the background's motion.
+  for (State& s : live_) s.x += camera_dx, s.y += camera_dy;
   std::vector<TrackOutput> out(dets.size());
   std::vector<bool> dropped(dets.size(), false);
   drop_dead(dropped, dets);
