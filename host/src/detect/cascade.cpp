@@ -152,9 +152,14 @@ std::array<double, 2> CascadeDetector::Impl::camera_shift(ConstImageView frame) 
     small = shift_level;
     f = static_cast<double>(frame.width) / small.cols;
   } else {
+    // Block means over every (k/4)th row: a 16 MP frame is then a quarter read (1.6 ms per
+    // frame, 8.6 with every row), and the shift still within 1 px there (0.7 with every row).
     const int k = std::max(1, (frame.width + kShiftWidth - 1) / kShiftWidth);
-    cv::resize(detail::mat_view(frame), small, cv::Size(std::max(1, frame.width / k), std::max(1, frame.height / k)), 0,
-               0, cv::INTER_AREA);
+    const int row_step = std::max(1, std::min(k / 4, frame.height));
+    const cv::Mat full = detail::mat_view(frame);
+    const cv::Mat rows(full.rows / row_step, full.cols, full.type(), full.data, full.step[0] * row_step);
+    cv::resize(rows, small, cv::Size(std::max(1, frame.width / k), std::max(1, frame.height / k)), 0, 0,
+               cv::INTER_AREA);
     f = k;
   }
   std::vector<cv::Mat> cur = shift_pyramid(small);
