@@ -1,12 +1,13 @@
 // bench/gpu/gpu_bench.cpp - the GPU bundle's benchmark (scripts/gpu-bundle): the kernels-only
 // library's public API, no OpenCV, so it runs on a bare GPU machine.
 //   daa-gpu-bench --info                          every backend, whether it runs here, its devices
-//   daa-gpu-bench [--backends a,b] [--sizes 4,16] [--repeat N] [--json OUT]
+//   daa-gpu-bench [--backends a,b] [--sizes 4,16] [--repeat N] [--json OUT] [--no-k5]
 // For each backend and size (megapixels, square u8 frames): the copy bandwidth the API gets
 // (upload, download; the faster is the floor bandwidth), then K1-K4 best-of-N times and K5
 // with SPEC's defaults against K4 for as many sweeps (one timed call each), each against its
-// floor: the bytes the kernel must read and write at that copy bandwidth. Each call returns
-// when its work is done (the backends synchronise), so a call's wall time is its time.
+// floor: the bytes the kernel must read and write at that copy bandwidth (--no-k5: K1-K4
+// only). Each call returns when its work is done (the backends synchronise), so a call's wall
+// time is its time.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -70,7 +71,8 @@ daa::HostImage test_frame(int side, unsigned seed) {
   return img;
 }
 
-void bench_backend(const std::string& name, const std::vector<double>& sizes, int repeat, std::vector<Row>& rows) {
+void bench_backend(const std::string& name, const std::vector<double>& sizes, int repeat, bool k5,
+                   std::vector<Row>& rows) {
   daa::Context ctx = daa::Context::open(name);
   const std::string device = ctx.device().name;
   for (double mp : sizes) {
@@ -102,6 +104,10 @@ void bench_backend(const std::string& name, const std::vector<double>& sizes, in
     // K5 with SPEC's defaults on a plan, against K4 for the same sweeps on the finest level
     // alone (issue 14's ratio, bound 1.6). Both floors are K4's 200 sweeps: a lower bound for
     // K5, whose coarse levels and warps add to it. One warm call, then one timed: seconds each.
+    if (!k5) {
+      std::fprintf(stderr, "daa-gpu-bench: %s at %g MP done (K5 left out)\n", name.c_str(), mp);
+      continue;
+    }
     const daa::PyramidFlowParams pyramid;
     const int sweeps = pyramid.warps * pyramid.iterations;
     daa::PyramidFlowPlan pyramid_plan = ctx.make_pyramid_flow_plan(daa::PixelType::u8, side, side, pyramid);
@@ -122,6 +128,7 @@ int main(int argc, char** argv) {
   std::string backends_arg, json_path;
   std::vector<double> sizes = {4, 16};
   int repeat = 5;
+  bool k5 = true;
   for (std::size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> std::string {
       if (i + 1 >= args.size()) {
@@ -140,8 +147,12 @@ int main(int argc, char** argv) {
       repeat = std::atoi(value().c_str());
     } else if (args[i] == "--json") {
       json_path = value();
+    } else if (args[i] == "--no-k5") {
+      k5 = false;
     } else {
-      std::fprintf(stderr, "usage: daa-gpu-bench --info | [--backends a,b] [--sizes 4,16] [--repeat N] [--json OUT]\n");
+      std::fprintf(
+          stderr,
+          "usage: daa-gpu-bench --info | [--backends a,b] [--sizes 4,16] [--repeat N] [--json OUT] [--no-k5]\n");
       return 2;
     }
   }
@@ -157,7 +168,7 @@ int main(int argc, char** argv) {
   int failed = 0;
   for (const auto& n : names) {
     try {
-      bench_backend(n, sizes, repeat, rows);
+      bench_backend(n, sizes, repeat, k5, rows);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "daa-gpu-bench: %s failed: %s\n", n.c_str(), e.what());
       ++failed;
